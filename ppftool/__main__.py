@@ -1,0 +1,5 @@
+"""``python -m ppftool`` runs the command line."""
+
+from ppftool.cli import main
+
+main()

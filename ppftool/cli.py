@@ -1,0 +1,234 @@
+"""The ``ppftool`` command line: the only code that parses arguments and talks to the terminal.
+
+Each command reads its input stage file, calls one stage function, and writes the result. Errors
+become one line ``Error: ...`` on stderr: exit status 2 for a bad option value (a usage error),
+1 for bad data or files, 130 for Ctrl-C; ``--debug`` shows the traceback instead.
+"""
+
+import os
+import signal
+import sys
+import tomllib
+from dataclasses import asdict
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ppftool import __version__
+from ppftool.errors import ParameterError, PpfError
+
+app = typer.Typer(
+    name="ppftool",
+    help="Positive Position Feedback vibration control: model, measure, identify, design, "
+    "discretize and run, passing HDF5 stage files through pipes or files.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+_debug = os.environ.get("PPFTOOL_DEBUG", "") not in ("", "0")
+
+InputArg = Annotated[str, typer.Argument(help="Input stage file; '-' reads stdin.", show_default=True)]
+OutputOpt = Annotated[str, typer.Option("--output", "-o", help="Output stage file; '-' writes stdout.")]
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"ppftool {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")] = False,
+):
+    global _debug
+    _debug = _debug or debug
+
+
+def _check_output(output: str) -> None:
+    """Refuse binary output to a terminal before any work is done."""
+    if output == "-" and sys.stdout.isatty():
+        raise ParameterError("--output", "refusing to write a binary HDF5 stage file to a terminal; "
+                             "use -o FILE or pipe into the next command")  # fmt: skip
+
+
+def _command_line() -> list[str]:
+    return ["ppftool", *sys.argv[1:]]
+
+
+def _read(path: str):
+    from ppftool.stagefile import read_stage_file
+
+    return read_stage_file(path)
+
+
+def _write_stage(source, stage: str, content: dict, parameters: dict, output: str) -> None:
+    from ppftool.stagefile import provenance, with_stage, write_stage_file
+
+    record = {**content, **provenance(_command_line(), parameters, source if source.sha256 else None)}
+    write_stage_file(with_stage(source, stage, record), output)
+
+
+def _load_config(path: str | None, table: str) -> dict:
+    """Options from a TOML file: keys of its ``[table]`` (or top level), as on the command line."""
+    if path is None:
+        return {}
+    try:
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+    except FileNotFoundError:
+        raise ParameterError("--config", f"{path}: no such file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ParameterError("--config", f"{path} is not valid TOML ({exc})") from None
+    section = data.get(table, data)
+    if not isinstance(section, dict):
+        raise ParameterError("--config", f"{path}: [{table}] must be a table")
+    return {k: v for k, v in section.items() if not isinstance(v, dict)}
+
+
+LengthOpt = Annotated[str | None, typer.Option(help="Length (m; suffixes m, cm, mm, in, ft).", show_default=False)]
+_MODEL = "Beam"
+_PATCH = "Patches and sensor"
+_CHAIN = "Signal chain"
+
+
+@app.command()
+def model(
+    length: Annotated[str | None, typer.Option(help="Span between supports [37in].", rich_help_panel=_MODEL)] = None,
+    width: Annotated[str | None, typer.Option(help="Beam width [3in].", rich_help_panel=_MODEL)] = None,
+    thickness: Annotated[str | None, typer.Option(help="Beam thickness [1/8 in].", rich_help_panel=_MODEL)] = None,
+    youngs: Annotated[float | None, typer.Option(help="Young's modulus, Pa [70e9].", rich_help_panel=_MODEL)] = None,
+    density: Annotated[float | None, typer.Option(help="Density, kg/m^3 [2700].", rich_help_panel=_MODEL)] = None,
+    modes: Annotated[int | None, typer.Option(help="Number of modes kept [20].", rich_help_panel=_MODEL)] = None,
+    zeta: Annotated[
+        str | None,
+        typer.Option(help="Modal damping: one value, or a comma list for modes 1..k (others 0.01) "
+                     "[thesis: 0.01,0.0078,0.0141,0.0117,0.0085,0.0030].", rich_help_panel=_MODEL),
+    ] = None,  # fmt: skip
+    support_stiffness: Annotated[
+        float | None,
+        typer.Option(help="Rotational spring at each end, N m/rad: 0 pinned, large = clamped [0].",
+                     rich_help_panel=_MODEL),
+    ] = None,  # fmt: skip
+    actuator_at: Annotated[str | None, typer.Option(help="Control patch centre from the left end [6in].", rich_help_panel=_PATCH)] = None,
+    disturbance_at: Annotated[str | None, typer.Option(help="Disturbance patch centre [length - 14in].", rich_help_panel=_PATCH)] = None,
+    sensor_at: Annotated[str | None, typer.Option(help="Strain bridge centre [actuator centre].", rich_help_panel=_PATCH)] = None,
+    patch_length: Annotated[str | None, typer.Option(help="PZT patch length [1in].", rich_help_panel=_PATCH)] = None,
+    patch_width: Annotated[str | None, typer.Option(help="PZT patch width [beam width].", rich_help_panel=_PATCH)] = None,
+    patch_thickness: Annotated[str | None, typer.Option(help="PZT patch thickness [0.19mm].", rich_help_panel=_PATCH)] = None,
+    patch_youngs: Annotated[float | None, typer.Option(help="PZT Young's modulus, Pa [66e9].", rich_help_panel=_PATCH)] = None,
+    d31: Annotated[float | None, typer.Option(help="PZT strain constant d31, m/V [-190e-12].", rich_help_panel=_PATCH)] = None,
+    gauge_length: Annotated[
+        str | None,
+        typer.Option(help="Length the bridge averages strain over; 0 = point [patch length].", rich_help_panel=_PATCH),
+    ] = None,  # fmt: skip
+    gauge_factor: Annotated[float | None, typer.Option(help="Strain-gauge factor [2.165].", rich_help_panel=_PATCH)] = None,
+    bridge_volts: Annotated[float | None, typer.Option(help="Bridge excitation, V [5].", rich_help_panel=_CHAIN)] = None,
+    strain_gain: Annotated[float | None, typer.Option(help="Strain amplifier gain [1000].", rich_help_panel=_CHAIN)] = None,
+    adc_gain: Annotated[float | None, typer.Option(help="A/D board gain [3.005].", rich_help_panel=_CHAIN)] = None,
+    amp_gain: Annotated[float | None, typer.Option(help="Power amplifier and transformer, V/V [30].", rich_help_panel=_CHAIN)] = None,
+    smoothing_hz: Annotated[float | None, typer.Option(help="2nd-order smoothing low-pass after the DAC, Hz [off].", rich_help_panel=_CHAIN)] = None,
+    smoothing_zeta: Annotated[float | None, typer.Option(help="Smoothing filter damping [0.7071].", rich_help_panel=_CHAIN)] = None,
+    config: Annotated[str | None, typer.Option(help="TOML file of these options ([model] table); options win.")] = None,
+    output: OutputOpt = "-",
+):
+    """Build the analytic simply-supported beam model and write /model.
+
+    Example: ppftool model --modes 30 --support-stiffness 50 -o beam.h5
+    """
+    given = {k: v for k, v in locals().items() if k not in ("config", "output") and v is not None}
+    from ppftool.model import BeamParameters, build_model, model_record
+    from ppftool.stagefile import new_stage_file
+
+    _check_output(output)
+    params = BeamParameters.from_options({**_load_config(config, "model"), **given})
+    beam = build_model(params)
+    _write_stage(new_stage_file(), "model", model_record(beam), asdict(beam.parameters), output)
+
+
+@app.command()
+def show(
+    file: InputArg = "-",
+    json: Annotated[bool, typer.Option("--json", help="Print a machine-readable JSON object.")] = False,
+):
+    """Summarise a stage file: the stages it holds and their key tables.
+
+    Example: ppftool model | ppftool show - --json
+    """
+    from ppftool.summary import render_text, summarize, to_json
+
+    stage_file = _read(file)
+    sys.stdout.write(to_json(summarize(stage_file)) + "\n" if json else render_text(stage_file))
+
+
+@app.command()
+def plot(
+    file: InputArg = "-",
+    output: Annotated[str, typer.Option("--output", "-o", help="Figure file: .png, .pdf or .svg.")] = ...,
+):
+    """Draw the standard figure of the last stage in a stage file.
+
+    Example: ppftool plot beam.h5 -o beam.png
+    """
+    from ppftool import plots
+    from ppftool.stagefile import write_atomically
+
+    fmt = Path(output).suffix.lower().lstrip(".")
+    if fmt not in plots.FORMATS:
+        raise ParameterError("--output", f"expected a .png, .pdf or .svg file name (got {output!r})")
+    stage_file = _read(file)
+    if not stage_file.stages:
+        raise PpfError(f"{stage_file.name} holds no ppftool stage to plot")
+    figure = _figure_of(stage_file, stage_file.stages[-1])
+    write_atomically(output, plots.figure_bytes(figure, fmt))
+
+
+def _figure_of(stage_file, stage: str):
+    from ppftool import plots
+
+    if stage == "model":
+        from ppftool.model import model_figure_data, model_from_record
+
+        return plots.draw_model(model_figure_data(model_from_record(stage_file.groups["model"])))
+    raise PpfError(f"no figure for /{stage} yet")
+
+
+def _fail(message: str, status: int) -> None:
+    sys.stderr.write(f"Error: {message}\n")
+    sys.exit(status)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``ppftool`` console script."""
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `ppftool show ... | head` ends quietly
+    command = typer.main.get_command(app)
+    try:
+        status = command.main(args=argv, prog_name="ppftool", standalone_mode=False)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        _fail("interrupted", 130)
+    except typer.TyperException as exc:  # usage errors: unknown option, bad type, missing value
+        _fail(exc.format_message().replace("\n", " "), exc.exit_code)
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
+    except ParameterError as exc:
+        if _debug:
+            raise
+        _fail(str(exc), 2)
+    except PpfError as exc:
+        if _debug:
+            raise
+        _fail(str(exc), 1)
+    except Exception as exc:  # a bug: still one line, with the way to see more
+        if _debug:
+            raise
+        _fail(f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)", 1)
+    sys.exit(status if isinstance(status, int) else 0)

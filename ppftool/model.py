@@ -1,0 +1,417 @@
+"""The ``model`` stage: the analytic beam with piezoelectric patch pairs and a strain-gauge bridge.
+
+Chapter 4 of the thesis, by modal expansion. A patch pair (opposite poling on the two faces)
+driven with V volts adds the bending moment M = E_p d31 b_p (h + t_p) V over its length
+(uniform-strain model, Crawley & de Luis 1987, patch stiffness neglected as in the thesis), so
+mode n receives the modal force -M (psi_n'(x2) - psi_n'(x1)). The full bending bridge measures the
+surface strain -(h/2) w'' averaged over its gauge length: y = V_bridge GF G_amp (-(h/2)) (w'(g2) -
+w'(g1)) / l_g. With the default gauge length equal to the patch length and the same centre the
+sensor is exactly collocated with the control pair, so every control->sensor residue has one sign
+and poles and zeros interlace.
+
+Modes left out by truncation still respond quasi-statically. Their contribution is the exact static
+gain (``beam.static_slope_change``, the closed-form static solution) minus the static gain of the
+retained modes, and it enters as the feedthrough ``D`` (static correction), so the DC gain is exact
+whatever ``modes`` is.
+
+State vector: per mode ``[q_n, dq_n/dt]`` (2x2 blocks ``[[0, 1], [-w^2, -2 zeta w]]``), followed
+by the two states of the optional smoothing filter (a 2nd-order low-pass between the DAC and the
+control patch). Inputs ``[control_volts, disturbance_volts]`` (DAC-side volts, before the power
+amplifier), output ``[sensor_volts]`` (strain-amplifier output).
+"""
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+from ppftool.beam import Beam, ModeSet, modes_of, static_slope_change
+from ppftool.errors import ParameterError
+from ppftool.statespace import frequency_response, transmission_zeros, upper_half
+from ppftool.units import parse_length
+
+INCH = 0.0254
+
+#: The thesis's measured damping of modes 2-6 (Table 6.1); other modes take DEFAULT_ZETA.
+THESIS_ZETA = (0.01, 0.0078, 0.0141, 0.0117, 0.0085, 0.0030)
+DEFAULT_ZETA = 0.01
+
+INPUT_NAMES = ("control_volts", "disturbance_volts")
+OUTPUT_NAMES = ("sensor_volts",)
+
+# Fields given as lengths (accept unit suffixes on the command line and in TOML).
+LENGTH_FIELDS = (
+    "length", "width", "thickness", "actuator_at", "disturbance_at", "sensor_at",
+    "patch_length", "patch_width", "patch_thickness", "gauge_length",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class BeamParameters:
+    """Every parameter of the analytic model, SI units; defaults are the thesis beam.
+
+    Positions are measured from the left support. ``None`` means "derived": the disturbance pair
+    14 in from the right end, the sensor at the actuator centre, the gauge length equal to the
+    patch length, the patch width equal to the beam width. :meth:`resolved` fills them in.
+    """
+
+    length: float = 37 * INCH
+    width: float = 3 * INCH
+    thickness: float = INCH / 8
+    youngs: float = 70e9
+    density: float = 2700.0
+    modes: int = 20
+    zeta: tuple[float, ...] = THESIS_ZETA
+    actuator_at: float = 6 * INCH
+    disturbance_at: float | None = None
+    sensor_at: float | None = None
+    patch_length: float = 1 * INCH
+    patch_width: float | None = None
+    patch_thickness: float = 0.19e-3  # PSI-5A4E sheet, 0.0075 in
+    patch_youngs: float = 66e9  # PZT-5A, Y11 at constant field
+    d31: float = -190e-12  # PZT-5A, m/V
+    gauge_length: float | None = None
+    gauge_factor: float = 2.165  # Micro-Measurements CEA-13-062UW-350 (thesis ch. 5)
+    support_stiffness: float = 0.0
+    bridge_volts: float = 5.0  # bridge excitation
+    strain_gain: float = 1000.0  # strain amplifier
+    adc_gain: float = 3.005  # A/D board amplifier (PPF_T8.C ADCGAIN); used by the converters
+    amp_gain: float = 30.0  # power amplifier and transformer, PZT volts per DAC volt
+    smoothing_hz: float | None = None  # 2nd-order low-pass after the DAC; None = off
+    smoothing_zeta: float = 0.7071
+
+    @classmethod
+    def from_options(cls, options: dict) -> "BeamParameters":
+        """Build from option values as typed by a user (strings with units, lists as text).
+
+        Keys are field names (``patch_length``) or option spellings (``patch-length``);
+        unknown keys raise :class:`ParameterError`. Validates and resolves the result.
+        """
+        known = {f.name for f in fields(cls)}
+        values = {}
+        for key, value in options.items():
+            name = key.lstrip("-").replace("-", "_")
+            if name not in known:
+                raise ParameterError(f"--{key}", f"unknown model parameter (known: {', '.join(sorted(known))})")
+            if value is None:
+                continue
+            option = _option(name)
+            if name in LENGTH_FIELDS:
+                value = parse_length(value, option)
+            elif name == "zeta":
+                value = _parse_float_list(value, option)
+            elif name == "modes":
+                value = _parse_int(value, option)
+            else:
+                value = _parse_float(value, option)
+            values[name] = value
+        return cls(**values).resolved()
+
+    def resolved(self) -> "BeamParameters":
+        """A copy with the derived (``None``) fields filled in, validated."""
+        derived = dict(
+            disturbance_at=self.length - 14 * INCH if self.disturbance_at is None else self.disturbance_at,
+            sensor_at=self.actuator_at if self.sensor_at is None else self.sensor_at,
+            gauge_length=self.patch_length if self.gauge_length is None else self.gauge_length,
+            patch_width=self.width if self.patch_width is None else self.patch_width,
+        )
+        params = BeamParameters(**{**asdict(self), **derived, "zeta": tuple(self.zeta)})
+        params.validate()
+        return params
+
+    def validate(self) -> None:
+        """Raise :class:`ParameterError` naming the first bad option."""
+        for name in ("length", "width", "thickness", "youngs", "density", "patch_length",
+                     "patch_thickness", "patch_youngs", "gauge_factor", "bridge_volts",
+                     "strain_gain", "adc_gain", "amp_gain", "smoothing_zeta", "patch_width"):  # fmt: skip
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ParameterError(_option(name), f"must be a positive number (got {value!r})")
+        if not (isinstance(self.modes, int) and 1 <= self.modes <= 2000):
+            raise ParameterError("--modes", f"must be a whole number from 1 to 2000 (got {self.modes!r})")
+        if not self.zeta or len(self.zeta) > self.modes and len(self.zeta) != 1 and self.zeta != THESIS_ZETA:
+            raise ParameterError("--zeta", f"give one value or at most --modes={self.modes} values")
+        if any(not (0 < z < 1) for z in self.zeta):
+            raise ParameterError("--zeta", f"each damping ratio must lie in (0, 1) (got {list(self.zeta)})")
+        if not (np.isfinite(self.support_stiffness) and self.support_stiffness >= 0):
+            raise ParameterError("--support-stiffness", f"must be >= 0 N m/rad (got {self.support_stiffness!r})")
+        if self.smoothing_hz is not None and not (np.isfinite(self.smoothing_hz) and self.smoothing_hz > 0):
+            raise ParameterError("--smoothing-hz", f"must be a positive frequency (got {self.smoothing_hz!r})")
+        if not np.isfinite(self.d31) or self.d31 == 0:
+            raise ParameterError("--d31", f"must be a non-zero number in m/V (got {self.d31!r})")
+        if self.gauge_length is not None and self.gauge_length < 0:
+            raise ParameterError("--gauge-length", f"must be >= 0 (0 = a point gauge) (got {self.gauge_length!r})")
+        for name, span in (("actuator_at", self.patch_length), ("disturbance_at", self.patch_length),
+                           ("sensor_at", self.gauge_length or 0.0)):  # fmt: skip
+            centre = getattr(self, name)
+            if centre is None:
+                continue
+            if not (span / 2 < centre < self.length - span / 2) or (span == 0 and not 0 < centre < self.length):
+                raise ParameterError(
+                    _option(name),
+                    f"a patch or gauge of {span * 1e3:.1f} mm centred at {centre * 1e3:.1f} mm "
+                    f"leaves the {self.length * 1e3:.1f} mm beam",
+                )
+
+    def damping(self) -> np.ndarray:
+        """Modal damping ratios for modes 1..modes (a list shorter than modes is padded)."""
+        if len(self.zeta) == 1:
+            return np.full(self.modes, self.zeta[0])
+        z = np.full(self.modes, DEFAULT_ZETA)
+        n = min(self.modes, len(self.zeta))
+        z[:n] = self.zeta[:n]
+        return z
+
+
+def _option(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _parse_float(value, option: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(option, f"expected a number (got {value!r})") from None
+
+
+def _parse_int(value, option: str) -> int:
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    try:
+        return int(value)
+    except (TypeError, ValueError):
+        raise ParameterError(option, f"expected a whole number (got {value!r})") from None
+
+
+def _parse_float_list(value, option: str) -> tuple[float, ...]:
+    items = value.split(",") if isinstance(value, str) else list(np.atleast_1d(value))
+    return tuple(_parse_float(v, option) for v in items)
+
+
+@dataclass(frozen=True)
+class BeamModel:
+    """The analytic model: modes, modal input/output vectors and the state space.
+
+    Attributes
+    ----------
+    parameters : BeamParameters
+        The resolved parameters.
+    freq_hz, zeta : ndarray (N,)
+        Natural frequencies (Hz) and modal damping ratios.
+    b_control, b_disturbance : ndarray (N,)
+        Modal inputs: generalized force on mass-normalised mode n per volt at that input (DAC side).
+    c_sensor : ndarray (N,)
+        Sensor volts per unit of mass-normalised modal displacement q_n.
+    static_correction : ndarray (2,)
+        Feedthrough of the truncated modes for [control, disturbance] -> sensor.
+    A, B, C, D : ndarray
+        The state space, inputs ``INPUT_NAMES``, output ``OUTPUT_NAMES``.
+    """
+
+    parameters: BeamParameters
+    freq_hz: np.ndarray
+    zeta: np.ndarray
+    b_control: np.ndarray
+    b_disturbance: np.ndarray
+    c_sensor: np.ndarray
+    static_correction: np.ndarray
+    A: np.ndarray = field(repr=False)
+    B: np.ndarray = field(repr=False)
+    C: np.ndarray = field(repr=False)
+    D: np.ndarray = field(repr=False)
+
+    @property
+    def omega(self) -> np.ndarray:
+        return 2 * np.pi * self.freq_hz
+
+    def frf(self, freq_hz) -> np.ndarray:
+        """Complex FRF from [control, disturbance] to sensor, shape (F, 2)."""
+        return frequency_response(self.A, self.B, self.C, self.D, freq_hz)[:, 0, :]
+
+    def zeros(self) -> np.ndarray:
+        """Transmission zeros of control -> sensor, one per conjugate pair (Im > 0), by |z|."""
+        return upper_half(transmission_zeros(self.A, self.B[:, :1], self.C, self.D[:, :1]))
+
+    def dc_gain(self) -> np.ndarray:
+        """Static gain of [control, disturbance] -> sensor (the exact static solution)."""
+        return (self.C @ np.linalg.solve(-self.A, self.B) + self.D).ravel()
+
+
+def beam_of(params: BeamParameters) -> Beam:
+    """The mechanical beam (EI, rho A, supports) the parameters describe."""
+    area = params.width * params.thickness
+    ei = params.youngs * params.width * params.thickness**3 / 12
+    return Beam(params.length, ei, params.density * area, params.support_stiffness)
+
+
+def build_model(params: BeamParameters | None = None) -> BeamModel:
+    """Build the analytic model (the ``model`` stage).
+
+    Parameters
+    ----------
+    params : BeamParameters, optional
+        Defaults to the thesis beam.
+
+    Examples
+    --------
+    >>> m = build_model()
+    >>> round(float(m.freq_hz[19]))
+    3320
+    """
+    p = (params or BeamParameters()).resolved()
+    beam = beam_of(p)
+    modes = modes_of(beam, p.modes)
+    h, tp = p.thickness, p.patch_thickness
+    moment_per_volt = p.patch_youngs * p.d31 * p.patch_width * (h + tp) * p.amp_gain
+    sensor_per_slope = -p.bridge_volts * p.gauge_factor * p.strain_gain * h / 2
+
+    def patch(centre):
+        return (centre - p.patch_length / 2, centre + p.patch_length / 2)
+
+    gauge = (p.sensor_at - p.gauge_length / 2, p.sensor_at + p.gauge_length / 2)
+    c_sensor = sensor_per_slope * _sensed_curvature(modes, gauge)
+    b = np.array([-moment_per_volt * _slope_difference(modes, patch(x)) for x in (p.actuator_at, p.disturbance_at)])
+    omega2 = modes.omega**2
+    # exact static gain minus what the retained modes give statically: the truncated modes' share
+    exact_static = np.array(
+        [sensor_per_slope * moment_per_volt * static_slope_change(beam, patch(x), gauge) / _gauge_scale(gauge)
+         for x in (p.actuator_at, p.disturbance_at)]  # fmt: skip
+    )
+    static_correction = exact_static - (b * c_sensor / omega2).sum(axis=1)
+
+    zeta = p.damping()
+    A, B, C, D = _state_space(modes.omega, zeta, b, c_sensor, static_correction, p)
+    return BeamModel(
+        parameters=p,
+        freq_hz=modes.omega / (2 * np.pi),
+        zeta=zeta,
+        b_control=b[0],
+        b_disturbance=b[1],
+        c_sensor=c_sensor,
+        static_correction=static_correction,
+        A=A,
+        B=B,
+        C=C,
+        D=D,
+    )
+
+
+def _slope_difference(modes: ModeSet, span) -> np.ndarray:
+    slopes = modes.shape(list(span), derivative=1)
+    return slopes[:, 1] - slopes[:, 0]
+
+
+def _gauge_scale(gauge) -> float:
+    """Length that turns a slope difference into a mean curvature (1 for a point gauge)."""
+    return gauge[1] - gauge[0] if gauge[1] > gauge[0] else 1.0
+
+
+def _sensed_curvature(modes: ModeSet, gauge) -> np.ndarray:
+    """Mean curvature of each mode over the gauge (point curvature for a zero-length gauge)."""
+    if gauge[1] > gauge[0]:
+        return _slope_difference(modes, gauge) / _gauge_scale(gauge)
+    return modes.shape([gauge[0]], derivative=2)[:, 0]
+
+
+def _state_space(omega, zeta, b, c, static_correction, p: BeamParameters):
+    n = omega.size
+    A = np.zeros((2 * n, 2 * n))
+    B = np.zeros((2 * n, 2))
+    C = np.zeros((1, 2 * n))
+    idx = 2 * np.arange(n)
+    A[idx, idx + 1] = 1.0
+    A[idx + 1, idx] = -(omega**2)
+    A[idx + 1, idx + 1] = -2 * zeta * omega
+    B[idx + 1, :] = b.T
+    C[0, idx] = c
+    D = static_correction.reshape(1, 2).copy()
+    if p.smoothing_hz is None:
+        return A, B, C, D
+    # smoothing filter  wf^2 / (s^2 + 2 zf wf s + wf^2)  between the DAC and the control patch
+    wf, zf = 2 * np.pi * p.smoothing_hz, p.smoothing_zeta
+    Af = np.array([[0.0, 1.0], [-(wf**2), -2 * zf * wf]])
+    Bf = np.array([0.0, wf**2])
+    A2 = np.zeros((2 * n + 2, 2 * n + 2))
+    A2[: 2 * n, : 2 * n] = A
+    A2[2 * n :, 2 * n :] = Af
+    A2[: 2 * n, 2 * n] = B[:, 0]  # the filter output (its first state) drives the control patch
+    B2 = np.zeros((2 * n + 2, 2))
+    B2[: 2 * n, 1] = B[:, 1]
+    B2[2 * n :, 0] = Bf
+    C2 = np.hstack([C, [[D[0, 0], 0.0]]])
+    D2 = np.array([[0.0, D[0, 1]]])
+    return A2, B2, C2, D2
+
+
+def model_record(model: BeamModel) -> dict:
+    """The ``/model`` group's content (see docs/FORMAT.md).
+
+    The parameters travel in the group's ``parameters`` attribute (JSON), which every stage group
+    carries; :func:`model_from_record` reads them back from there.
+    """
+    p = model.parameters
+    zeros = model.zeros()
+    return {
+        "mode_n": np.arange(1, p.modes + 1),
+        "freq_hz": model.freq_hz,
+        "zeta": model.zeta,
+        "b_control": model.b_control,
+        "b_disturbance": model.b_disturbance,
+        "c_sensor": model.c_sensor,
+        "static_correction": model.static_correction,
+        "zeros": zeros,
+        "dc_gain": model.dc_gain(),
+        "A": model.A,
+        "B": model.B,
+        "C": model.C,
+        "D": model.D,
+        "input_names": list(INPUT_NAMES),
+        "output_names": list(OUTPUT_NAMES),
+        "state_layout": "per mode [q_n, dq_n/dt], then smoothing-filter states"
+        if p.smoothing_hz
+        else "per mode [q_n, dq_n/dt]",
+    }
+
+
+def model_from_record(record: dict) -> BeamModel:
+    """Rebuild a :class:`BeamModel` from a ``/model`` group as read by ``stagefile``."""
+    stored = json.loads(record["parameters"])
+    stored["zeta"] = tuple(np.atleast_1d(stored["zeta"]).tolist())
+    params = BeamParameters(**stored)
+    return BeamModel(
+        parameters=params,
+        freq_hz=record["freq_hz"],
+        zeta=record["zeta"],
+        b_control=record["b_control"],
+        b_disturbance=record["b_disturbance"],
+        c_sensor=record["c_sensor"],
+        static_correction=record["static_correction"],
+        A=record["A"],
+        B=record["B"],
+        C=record["C"],
+        D=record["D"],
+    )
+
+
+@dataclass(frozen=True)
+class ModelFigureData:
+    """What the model figure draws: both FRFs on a log grid and the mode table."""
+
+    freq_hz: np.ndarray
+    control: np.ndarray
+    disturbance: np.ndarray
+    mode_freq_hz: np.ndarray
+    mode_zeta: np.ndarray
+    zero_freq_hz: np.ndarray
+
+
+def model_figure_data(model: BeamModel, points: int = 4000) -> ModelFigureData:
+    """FRFs from 0.5 x the first mode to 1.15 x the last, dense enough to resolve every peak."""
+    lo, hi = 0.5 * model.freq_hz[0], 1.15 * model.freq_hz[-1]
+    grid = np.geomspace(lo, hi, points)
+    # add points around each pole so the plotted peaks reach their true height
+    near = [f * (1 + z * np.linspace(-3, 3, 25)) for f, z in zip(model.freq_hz, model.zeta)]
+    grid = np.unique(np.concatenate([grid, *near]))
+    H = model.frf(grid)
+    zero_hz = np.abs(model.zeros()) / (2 * np.pi)
+    return ModelFigureData(grid, H[:, 0], H[:, 1], model.freq_hz, model.zeta, zero_hz)

@@ -1,0 +1,263 @@
+"""Stage files: the HDF5 files that carry a pipeline's results from one stage to the next.
+
+The only module that touches h5py. A stage file *accumulates*: each stage copies every group of
+its input and adds its own (``/model``, ``/measure``, ...); re-running a stage replaces its group
+and drops the groups downstream of it, which would be stale. Groups are read into plain nested
+dictionaries (:class:`Record`): numpy arrays are datasets, nested dictionaries are subgroups,
+everything else (numbers, strings, lists of them) is an attribute. Writing goes through memory
+and then an atomic ``os.replace`` of a temporary file in the destination folder, so a failed or
+interrupted command leaves no output file and never damages an existing one.
+"""
+
+import hashlib
+import io
+import json
+import os
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+
+import h5py
+import numpy as np
+
+from ppftool import __version__
+from ppftool.errors import StageFileError
+
+FORMAT = "ppftool"
+SCHEMA_VERSION = 1
+
+#: Stage groups in pipeline order, and the command that makes each.
+STAGES = ("model", "measure", "identify", "design", "discretize", "run")
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+Record = dict  # nested dict: ndarray -> dataset, dict -> group, anything else -> attribute
+
+
+@dataclass
+class StageFile:
+    """A stage file read into memory.
+
+    Attributes
+    ----------
+    name : str
+        How to call it in messages (the path, or ``stdin``).
+    groups : dict[str, Record]
+        Top-level groups by name, in file order.
+    attrs : dict
+        Root attributes.
+    sha256 : str
+        Digest of the file's bytes (the next stage's ``input_sha256``).
+    """
+
+    name: str
+    groups: dict[str, Record] = field(default_factory=dict)
+    attrs: dict = field(default_factory=dict)
+    sha256: str = ""
+
+    @property
+    def stages(self) -> list[str]:
+        """The pipeline stages present, in pipeline order."""
+        return [s for s in STAGES if s in self.groups]
+
+    def require(self, stage: str, needed_by: str) -> Record:
+        """The group ``stage``, or a StageFileError saying which command makes it."""
+        if stage not in self.groups:
+            held = ", ".join(self.stages) or "no ppftool stage"
+            raise StageFileError(
+                f"{needed_by} needs /{stage} (made by 'ppftool {stage}'); {self.name} holds {held}"
+            )
+        return self.groups[stage]
+
+
+def read_stage_file(path: str) -> StageFile:
+    """Read a stage file from a path, or from stdin when ``path`` is ``-``.
+
+    Raises StageFileError for a missing file, empty stdin, a file that is not HDF5, is truncated
+    or damaged, is not a ppftool file, or has a newer ``schema_version`` than this ppftool reads.
+    """
+    name = "stdin" if path == "-" else path
+    if path == "-":
+        if sys.stdin is None or sys.stdin.isatty():
+            raise StageFileError("no input: give a stage file, or pipe one in (stdin is a terminal)")
+        data = sys.stdin.buffer.read()
+        if not data:
+            raise StageFileError("no input on stdin: the previous command wrote nothing")
+    else:
+        try:
+            with open(path, "rb") as handle:
+                data = handle.read()
+        except FileNotFoundError:
+            raise StageFileError(f"{path}: no such file") from None
+        except IsADirectoryError:
+            raise StageFileError(f"{path}: is a folder, expected a ppftool stage file") from None
+        except OSError as exc:
+            raise StageFileError(f"{path}: cannot read ({exc.strerror})") from None
+    return parse_stage_bytes(data, name)
+
+
+def parse_stage_bytes(data: bytes, name: str) -> StageFile:
+    """Decode the bytes of a stage file (see :func:`read_stage_file`)."""
+    if not data.startswith(HDF5_SIGNATURE):
+        raise StageFileError(f"{name} is not an HDF5 file (expected a ppftool stage file)")
+    try:
+        with h5py.File(io.BytesIO(data), "r") as h5:
+            attrs = _read_attrs(h5.attrs)
+            if attrs.get("format") != FORMAT:
+                raise StageFileError(f"{name} is an HDF5 file but not a ppftool stage file")
+            version = attrs.get("schema_version")
+            if not isinstance(version, int) or version > SCHEMA_VERSION:
+                raise StageFileError(
+                    f"{name} has schema_version {version}; this ppftool ({__version__}) reads up to "
+                    f"{SCHEMA_VERSION}: upgrade ppftool"
+                )
+            groups = {key: _read_group(h5[key]) for key in h5.keys()}
+    except StageFileError:
+        raise
+    except Exception as exc:  # h5py reports damage as OSError, KeyError, RuntimeError, ...
+        raise StageFileError(f"{name} is truncated or damaged ({type(exc).__name__}: {exc})") from None
+    return StageFile(name, groups, attrs, hashlib.sha256(data).hexdigest())
+
+
+def new_stage_file() -> StageFile:
+    """An empty stage file (the input of the first stage)."""
+    return StageFile("(none)")
+
+
+def provenance(command: list[str], parameters: dict, source: StageFile | None) -> dict:
+    """The attributes every stage group carries."""
+    return {
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": list(command),
+        "parameters": json.dumps(parameters, sort_keys=True, default=_json_default),
+        "input_sha256": source.sha256 if source is not None else "",
+    }
+
+
+def with_stage(source: StageFile, stage: str, record: Record) -> StageFile:
+    """A copy of ``source`` with ``stage`` set to ``record`` and every downstream stage dropped."""
+    downstream = set(STAGES[STAGES.index(stage) :])
+    groups = {k: v for k, v in source.groups.items() if k not in downstream}
+    groups[stage] = record
+    return StageFile(source.name, groups, dict(source.attrs), "")
+
+
+def stage_file_bytes(stage_file: StageFile) -> bytes:
+    """Encode a stage file as HDF5 bytes (root attributes refreshed)."""
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as h5:
+        ordered = [s for s in STAGES if s in stage_file.groups]
+        ordered += [s for s in stage_file.groups if s not in STAGES]  # foreign groups are kept
+        for key in ordered:
+            _write_group(h5.create_group(key), stage_file.groups[key])
+        for key, value in stage_file.attrs.items():
+            h5.attrs[key] = value
+        h5.attrs["format"] = FORMAT
+        h5.attrs["schema_version"] = SCHEMA_VERSION
+        h5.attrs["ppftool_version"] = __version__
+    return buffer.getvalue()
+
+
+def write_stage_file(stage_file: StageFile, output: str) -> None:
+    """Write atomically to ``output`` (a path, or ``-`` for stdout).
+
+    The bytes are built in memory first; a file is written to a temporary name in the destination
+    folder and moved into place with ``os.replace``, so an error or Ctrl-C at any point leaves the
+    old file (if any) as it was and no partial file behind.
+    """
+    data = stage_file_bytes(stage_file)
+    if output == "-":
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+        return
+    write_atomically(output, data)
+
+
+def write_atomically(path: str, data: bytes) -> None:
+    """Replace ``path`` with ``data`` through a temporary file in the same folder."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise StageFileError(f"{path}: folder {folder} does not exist")
+    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as out:
+            out.write(data)
+            out.flush()
+            os.fsync(out.fileno())
+        os.chmod(temporary, 0o666 & ~_umask())
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple | set):
+        return list(value)
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
+def _write_group(group: h5py.Group, record: Record) -> None:
+    for key, value in record.items():
+        if isinstance(value, dict):
+            _write_group(group.create_group(key), value)
+        elif isinstance(value, np.ndarray):
+            if value.dtype.kind == "U":
+                group.create_dataset(key, data=value.astype(object), dtype=h5py.string_dtype())
+            else:
+                group.create_dataset(key, data=value)
+        elif value is None:
+            group.attrs[key] = h5py.Empty("f8")
+        elif isinstance(value, list | tuple) and value and all(isinstance(v, str) for v in value):
+            group.attrs.create(key, list(value), dtype=h5py.string_dtype())
+        elif isinstance(value, list | tuple):
+            group.attrs[key] = np.asarray(value)
+        else:
+            group.attrs[key] = value
+
+
+def _read_group(group: h5py.Group) -> Record:
+    record: Record = _read_attrs(group.attrs)
+    for key, item in group.items():
+        if isinstance(item, h5py.Group):
+            record[key] = _read_group(item)
+        elif item.dtype.kind == "O":
+            record[key] = np.array(item.asstr()[()], dtype=str)
+        else:
+            record[key] = item[()]
+            if not isinstance(record[key], np.ndarray):
+                record[key] = np.asarray(record[key])
+    return record
+
+
+def _read_attrs(attrs) -> dict:
+    out = {}
+    for key in attrs.keys():
+        value = attrs[key]
+        if isinstance(value, h5py.Empty):
+            value = None
+        elif isinstance(value, bytes):
+            value = value.decode()
+        elif isinstance(value, np.ndarray):
+            value = [v.decode() if isinstance(v, bytes) else v.item() if isinstance(v, np.generic) else v
+                     for v in value.tolist()]  # fmt: skip
+        elif isinstance(value, np.bool_):
+            value = bool(value)
+        elif isinstance(value, np.integer):
+            value = int(value)
+        elif isinstance(value, np.floating):
+            value = float(value)
+        out[key] = value
+    return out

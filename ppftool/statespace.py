@@ -1,0 +1,118 @@
+"""Linear-system helpers shared by every stage: poles, zeros and frequency responses.
+
+Poles and zeros come from state space (eigenvalues and the Rosenbrock pencil), never from
+polynomial roots, which lose accuracy on a 40-state beam and at fast sampling.
+"""
+
+import numpy as np
+import scipy.linalg
+
+
+def pole_frequency_damping(poles):
+    """Natural frequency (Hz) and damping ratio of continuous-time poles.
+
+    Parameters
+    ----------
+    poles : array_like of complex
+        Poles in the s-plane (rad/s).
+
+    Returns
+    -------
+    freq_hz, zeta : ndarray
+        ``|s| / 2 pi`` and ``-Re(s) / |s|`` (``zeta = 1`` for a pole at the origin).
+
+    Examples
+    --------
+    >>> f, z = pole_frequency_damping([-0.1 + 1j * 2 * np.pi])
+    >>> round(float(f[0]), 4), round(float(z[0]), 5)
+    (1.0001, 0.01591)
+    """
+    s = np.asarray(poles, dtype=complex)
+    magnitude = np.abs(s)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = np.where(magnitude > 0, -s.real / magnitude, 1.0)
+    return magnitude / (2 * np.pi), zeta
+
+
+def upper_half(values, tol=0.0):
+    """The members of a set of conjugate pairs with positive imaginary part, sorted by |value|."""
+    v = np.asarray(values, dtype=complex)
+    v = v[v.imag > tol]
+    return v[np.argsort(np.abs(v))]
+
+
+def transmission_zeros(A, B, C, D):
+    """Finite transmission zeros of a square system from the Rosenbrock system pencil.
+
+    The zeros are the finite generalized eigenvalues of ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``.
+    Input and output channels are scaled to unit norm first: zeros do not depend on that scaling
+    but the eigenvalue solver's accuracy does.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        State-space matrices (n x n, n x m, m x n, m x m); the system must be square.
+
+    Returns
+    -------
+    ndarray of complex
+        The finite zeros, in no particular order.
+
+    Examples
+    --------
+    >>> A = np.array([[0.0, 1.0], [-4.0, -0.4]])  # 1 / (s^2 + 0.4 s + 4) times (s + 3)
+    >>> z = transmission_zeros(A, [[0.0], [1.0]], [[3.0, 1.0]], [[0.0]])
+    >>> np.round(z.real, 12)
+    array([-3.])
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    n, m = A.shape[0], B.shape[1]
+    if C.shape[0] != m:
+        raise ValueError(f"transmission_zeros needs a square system, got {m} inputs, {C.shape[0]} outputs")
+    col = np.linalg.norm(np.vstack([B, D]), axis=0)
+    row = np.linalg.norm(np.hstack([C, D]), axis=1)
+    col[col == 0] = 1.0
+    row[row == 0] = 1.0
+    Bs, Cs, Ds = B / col, C / row[:, None], D / col / row[:, None]
+    pencil_a = np.block([[A, Bs], [Cs, Ds]])
+    pencil_e = np.zeros((n + m, n + m))
+    pencil_e[:n, :n] = np.eye(n)
+    alpha, beta = scipy.linalg.eig(pencil_a, pencil_e, right=False, homogeneous_eigvals=True)
+    scale = np.maximum(np.abs(alpha), 1.0)
+    finite = np.abs(beta) > 1e-9 * scale
+    return alpha[finite] / beta[finite]
+
+
+def frequency_response(A, B, C, D, freq_hz):
+    """Frequency response ``C (j w I - A)^-1 B + D`` of a continuous system.
+
+    Solved through the eigen-decomposition of ``A`` when it is well conditioned (every
+    frequency then costs O(n m p)), otherwise by one linear solve per frequency.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        State-space matrices.
+    freq_hz : array_like
+        Frequencies in Hz.
+
+    Returns
+    -------
+    ndarray of complex, shape (F, outputs, inputs)
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) < 1e8:
+        Bm = np.linalg.solve(V, B)  # modal input matrix
+        Cm = C @ V
+        G = np.einsum("pk,fk,km->fpm", Cm, 1.0 / (s[:, None] - lam[None, :]), Bm)
+        return G + D[None, :, :]
+    eye = np.eye(A.shape[0])
+    return np.stack([C @ np.linalg.solve(si * eye - A, B) + D for si in s])
