@@ -129,7 +129,8 @@ class BeamParameters:
                 raise ParameterError(_option(name), f"must be a positive number (got {value!r})")
         if not (isinstance(self.modes, int) and 1 <= self.modes <= 2000):
             raise ParameterError("--modes", f"must be a whole number from 1 to 2000 (got {self.modes!r})")
-        if not self.zeta or len(self.zeta) > self.modes and len(self.zeta) != 1 and self.zeta != THESIS_ZETA:
+        too_many = len(self.zeta) > self.modes and self.zeta != THESIS_ZETA  # the default may be longer
+        if not self.zeta or too_many:
             raise ParameterError("--zeta", f"give one value or at most --modes={self.modes} values")
         if any(not (0 < z < 1) for z in self.zeta):
             raise ParameterError("--zeta", f"each damping ratio must lie in (0, 1) (got {list(self.zeta)})")

@@ -1,0 +1,145 @@
+"""The command line as a user runs it: real subprocesses, pipes, exit codes and one-line errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+COMMANDS = ["model", "show", "plot"]
+
+
+def assert_one_line_error(result, status, fragment):
+    err = result.stderr.decode()
+    assert result.returncode == status, err
+    assert err.startswith("Error: ") and err.count("\n") == 1, err
+    assert fragment in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", [None, *COMMANDS])
+def test_every_command_has_help_with_an_example(ppftool, command):
+    result = ppftool(*([command] if command else []), "--help")
+    assert result.returncode == 0
+    out = result.stdout.decode()
+    assert "Usage" in out
+    if command:
+        assert "Example" in out
+
+
+def test_model_pipes_into_show_json(ppftool):
+    model = ppftool("model")
+    assert model.returncode == 0 and model.stdout.startswith(b"\x89HDF")
+    shown = ppftool("show", "-", "--json", stdin=model.stdout)
+    assert shown.returncode == 0, shown.stderr
+    data = json.loads(shown.stdout)
+    assert data["stages"] == ["model"]
+    modes = data["model"]["modes"]
+    assert [m["n"] for m in modes] == list(range(1, 21))
+    assert modes[19]["freq_hz"] == pytest.approx(3320, rel=0.005)
+    assert set(modes[0]) == {"n", "freq_hz", "zeta"}
+    assert len(data["model"]["zeros"]) == 20 and set(data["model"]["zeros"][0]) == {"freq_hz", "zeta"}
+    assert data["model"]["dc_gain"] < 0
+    assert data["model"]["parameters"]["modes"] == 20
+
+
+def test_stage_file_records_provenance(ppftool, tmp_path):
+    import h5py
+
+    out = tmp_path / "beam.h5"
+    assert ppftool("model", "--modes", "8", "--length", "1m", "-o", out).returncode == 0
+    with h5py.File(out) as h5:
+        attrs = h5["model"].attrs
+        assert json.loads(attrs["parameters"])["length"] == 1.0
+        assert list(attrs["command"])[:2] == ["ppftool", "model"]
+        assert attrs["input_sha256"] == ""
+        assert attrs["created"].endswith("+00:00")
+        assert h5["model/A"].shape == (16, 16) and h5["model/B"].shape == (16, 2)
+        assert list(h5["model"].attrs["input_names"]) == ["control_volts", "disturbance_volts"]
+
+
+def test_config_file_sets_options_and_options_win(ppftool, tmp_path):
+    config = tmp_path / "beam.toml"
+    config.write_text('[model]\nlength = "1m"\nmodes = 6\nsupport-stiffness = 10.0\n')
+    result = ppftool("model", "--config", config, "--modes", "4")
+    data = json.loads(ppftool("show", "-", "--json", stdin=result.stdout).stdout)["model"]
+    assert data["parameters"]["length"] == 1.0
+    assert data["parameters"]["support_stiffness"] == 10.0
+    assert len(data["modes"]) == 4
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--length", "-2"], "--length"),
+        (["--modes", "0"], "--modes"),
+        (["--length", "3parsec"], "unknown unit"),
+        (["--actuator-at", "0.001"], "--actuator-at"),
+        (["--modes", "many"], "--modes"),
+        (["--no-such-option"], "--no-such-option"),
+    ],
+)
+def test_bad_model_options_exit_2_with_one_line(ppftool, tmp_path, args, fragment):
+    out = tmp_path / "beam.h5"
+    result = ppftool("model", *args, "-o", out)
+    assert_one_line_error(result, 2, fragment)
+    assert not out.exists()
+
+
+def test_malformed_toml_exits_2(ppftool, tmp_path):
+    config = tmp_path / "bad.toml"
+    config.write_text("[model\nlength = ")
+    assert_one_line_error(ppftool("model", "--config", config), 2, "--config")
+
+
+def test_failed_command_keeps_the_existing_output(ppftool, tmp_path):
+    out = tmp_path / "beam.h5"
+    assert ppftool("model", "-o", out).returncode == 0
+    before = out.read_bytes()
+    assert ppftool("model", "--length", "-1", "-o", out).returncode == 2
+    assert out.read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    "content, status, fragment",
+    [
+        (b"", 1, "no input on stdin"),
+        (b"not hdf5 at all", 1, "is not an HDF5 file"),
+    ],
+)
+def test_bad_stdin_gives_one_line(ppftool, content, status, fragment):
+    assert_one_line_error(ppftool("show", "-", stdin=content), status, fragment)
+
+
+def test_truncated_input_gives_one_line(ppftool, tmp_path):
+    data = ppftool("model").stdout
+    cut = tmp_path / "cut.h5"
+    cut.write_bytes(data[: len(data) // 3])
+    assert_one_line_error(ppftool("show", cut), 1, "truncated or damaged")
+
+
+def test_debug_shows_the_traceback(ppftool):
+    result = ppftool("--debug", "show", "-", stdin=b"junk")
+    assert result.returncode != 0 and b"Traceback" in result.stderr
+
+
+def test_plot_draws_the_model_figure(ppftool, tmp_path):
+    beam = tmp_path / "beam.h5"
+    assert ppftool("model", "--modes", "10", "-o", beam).returncode == 0
+    for suffix, magic in ((".png", b"\x89PNG"), (".svg", b"<?xml"), (".pdf", b"%PDF")):
+        out = tmp_path / f"beam{suffix}"
+        result = ppftool("plot", beam, "-o", out)
+        assert result.returncode == 0, result.stderr
+        assert out.read_bytes().startswith(magic)
+    assert_one_line_error(ppftool("plot", beam, "-o", tmp_path / "x.gif"), 2, "--output")
+
+
+def test_model_output_matches_the_library(ppftool, tmp_path):
+    from ppftool.model import BeamParameters, build_model
+    from ppftool.stagefile import read_stage_file
+
+    out = tmp_path / "beam.h5"
+    ppftool("model", "--support-stiffness", "50", "-o", out)
+    stored = read_stage_file(str(out)).groups["model"]
+    expected = build_model(BeamParameters(support_stiffness=50.0))
+    np.testing.assert_array_equal(stored["A"], expected.A)
+    np.testing.assert_array_equal(stored["D"], expected.D)
