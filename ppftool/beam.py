@@ -13,8 +13,8 @@ xi = x - L/2, a = L/2, theta = beta a and kappa = K a / EI the exact frequency e
 from w = 0 and EI w'' = -+K w' at the ends (the spring moment opposes the rotation). Root n lies in
 beta L in [n pi, (n + 1/2) pi): n pi when pinned, the clamped-clamped root (4.7300, 7.8532, ...)
 when K -> infinity. Hyperbolic ratios are evaluated as decaying exponentials so that no cosh
-overflows for high modes. Mode shapes are mass normalised, int rho A psi^2 dx = 1, and signed so that
-they correlate positively with sin(n pi x / L).
+overflows for high modes. Mode shapes are mass normalised, int rho A psi^2 dx = 1, and signed so
+that they correlate positively with sin(n pi x / L).
 """
 
 from dataclasses import dataclass
@@ -55,9 +55,9 @@ class Beam:
 
 
 def _symmetric_equation(theta, kappa):
-    return (2 * theta * np.cos(theta) + kappa * (np.sin(theta) + np.cos(theta) * np.tanh(theta))) / (
-        2 * theta + kappa
-    )
+    return (
+        2 * theta * np.cos(theta) + kappa * (np.sin(theta) + np.cos(theta) * np.tanh(theta))
+    ) / (2 * theta + kappa)
 
 
 def _antisymmetric_equation(theta, kappa):
@@ -86,7 +86,12 @@ def wavenumbers(beam: Beam, modes: int) -> np.ndarray:
         else:  # antisymmetric, theta in (k pi, (k + 1/2) pi)
             lo, hi, equation = k * np.pi, (k + 0.5) * np.pi, _antisymmetric_equation
         theta = brentq(
-            equation, lo - _BRACKET_OFFSET, hi - _BRACKET_OFFSET, args=(kappa,), xtol=1e-15, rtol=1e-15
+            equation,
+            lo - _BRACKET_OFFSET,
+            hi - _BRACKET_OFFSET,
+            args=(kappa,),
+            xtol=1e-15,
+            rtol=1e-15,
         )
         roots[n - 1] = 2 * theta
     return roots
@@ -143,8 +148,24 @@ class ModeSet:
         """psi_n^(derivative)(x) for every mode, shape (modes, len(x)); derivative in 0, 1, 2."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         return np.array(
-            [f * _shape_terms(self.beam, bl, x, derivative) for bl, f in zip(self.beta_l, self.norm)]
+            [
+                f * _shape_terms(self.beam, bl, x, derivative)
+                for bl, f in zip(self.beta_l, self.norm)
+            ]
         )
+
+
+def _quadrature(length: float, panels: int, order: int = 16):
+    """Composite Gauss-Legendre nodes and weights on [0, length].
+
+    With more panels than modes each panel holds under half a wavelength of the highest mode
+    (and a few decay lengths of its hyperbolic part), where 16 nodes are exact to rounding.
+    """
+    nodes, weights = np.polynomial.legendre.leggauss(order)
+    edges = np.linspace(0.0, length, panels + 1)
+    half = np.diff(edges)[:, None] / 2
+    x = (edges[:-1, None] + half * (nodes + 1)).ravel()
+    return x, (half * weights).ravel()
 
 
 def modes_of(beam: Beam, modes: int) -> ModeSet:
@@ -153,15 +174,12 @@ def modes_of(beam: Beam, modes: int) -> ModeSet:
     Examples
     --------
     >>> m = modes_of(Beam(2.0, 1.0, 3.0), 2)  # pinned: psi_n = sqrt(2 / (rho A L)) sin(n pi x / L)
-    >>> bool(np.allclose(m.shape([0.5]).ravel(), np.sqrt(2 / 6) * np.sin(np.pi * np.arange(1, 3) / 4)))
+    >>> pinned = np.sqrt(2 / 6) * np.sin(np.pi * np.arange(1, 3) / 4)
+    >>> bool(np.allclose(m.shape([0.5]).ravel(), pinned))
     True
     """
     beta_l = wavenumbers(beam, modes)
-    # Gauss-Legendre nodes: exact to double precision for these entire functions once the
-    # node count comfortably exceeds the number of half-waves
-    nodes, weights = np.polynomial.legendre.leggauss(64 + 8 * modes)
-    x = (nodes + 1) * beam.length / 2
-    w = weights * beam.length / 2
+    x, w = _quadrature(beam.length, panels=modes + 8)
     reference = np.sin(np.outer(np.arange(1, modes + 1), np.pi * x / beam.length))
     norm = np.empty(modes)
     for i, bl in enumerate(beta_l):
@@ -187,7 +205,9 @@ def static_slope_change(beam: Beam, moment_span, sensor_span) -> float:
         return np.clip(x - x1, 0.0, span)
 
     def r2(x):  # integral of r1
-        return np.where(x < x1, 0.0, np.where(x < x2, (x - x1) ** 2 / 2, span**2 / 2 + span * (x - x2)))
+        return np.where(
+            x < x1, 0.0, np.where(x < x2, (x - x1) ** 2 / 2, span**2 / 2 + span * (x - x2))
+        )
 
     # unknowns m0, m1 (end moment and shear of the linear bending moment) and s0 = w'(0)
     # EI w'(x) = m0 x + m1 x^2 / 2 - r1(x) + EI s0,  EI w(x) = m0 x^2/2 + m1 x^3/6 - r2(x) + EI s0 x

@@ -30,8 +30,12 @@ app = typer.Typer(
 
 _debug = os.environ.get("PPFTOOL_DEBUG", "") not in ("", "0")
 
-InputArg = Annotated[str, typer.Argument(help="Input stage file; '-' reads stdin.", show_default=True)]
-OutputOpt = Annotated[str, typer.Option("--output", "-o", help="Output stage file; '-' writes stdout.")]
+InputArg = Annotated[
+    str, typer.Argument(help="Input stage file; '-' reads stdin.", show_default=True)
+]
+OutputOpt = Annotated[
+    str, typer.Option("--output", "-o", help="Output stage file; '-' writes stdout.")
+]
 
 
 def _version(value: bool):
@@ -43,9 +47,14 @@ def _version(value: bool):
 @app.callback()
 def _main(
     version: Annotated[
-        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
     ] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")] = False,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")
+    ] = False,
 ):
     global _debug
     _debug = _debug or debug
@@ -54,8 +63,11 @@ def _main(
 def _check_output(output: str) -> None:
     """Refuse binary output to a terminal before any work is done."""
     if output == "-" and sys.stdout.isatty():
-        raise ParameterError("--output", "refusing to write a binary HDF5 stage file to a terminal; "
-                             "use -o FILE or pipe into the next command")  # fmt: skip
+        raise ParameterError(
+            "--output",
+            "refusing to write a binary HDF5 stage file to a terminal; "
+            "use -o FILE or pipe into the next command",
+        )
 
 
 def _command_line() -> list[str]:
@@ -71,7 +83,10 @@ def _read(path: str):
 def _write_stage(source, stage: str, content: dict, parameters: dict, output: str) -> None:
     from ppftool.stagefile import provenance, with_stage, write_stage_file
 
-    record = {**content, **provenance(_command_line(), parameters, source if source.sha256 else None)}
+    record = {
+        **content,
+        **provenance(_command_line(), parameters, source if source.sha256 else None),
+    }
     write_stage_file(with_stage(source, stage, record), output)
 
 
@@ -92,7 +107,9 @@ def _load_config(path: str | None, table: str) -> dict:
     return {k: v for k, v in section.items() if not isinstance(v, dict)}
 
 
-LengthOpt = Annotated[str | None, typer.Option(help="Length (m; suffixes m, cm, mm, in, ft).", show_default=False)]
+LengthOpt = Annotated[
+    str | None, typer.Option(help="Length (m; suffixes m, cm, mm, in, ft).", show_default=False)
+]
 _MODEL = "Beam"
 _PATCH = "Patches and sensor"
 _CHAIN = "Signal chain"
@@ -100,42 +117,103 @@ _CHAIN = "Signal chain"
 
 @app.command()
 def model(
-    length: Annotated[str | None, typer.Option(help="Span between supports [37in].", rich_help_panel=_MODEL)] = None,
-    width: Annotated[str | None, typer.Option(help="Beam width [3in].", rich_help_panel=_MODEL)] = None,
-    thickness: Annotated[str | None, typer.Option(help="Beam thickness [1/8 in].", rich_help_panel=_MODEL)] = None,
-    youngs: Annotated[float | None, typer.Option(help="Young's modulus, Pa [70e9].", rich_help_panel=_MODEL)] = None,
-    density: Annotated[float | None, typer.Option(help="Density, kg/m^3 [2700].", rich_help_panel=_MODEL)] = None,
-    modes: Annotated[int | None, typer.Option(help="Number of modes kept [20].", rich_help_panel=_MODEL)] = None,
+    length: Annotated[
+        str | None, typer.Option(help="Span between supports [37in].", rich_help_panel=_MODEL)
+    ] = None,
+    width: Annotated[
+        str | None, typer.Option(help="Beam width [3in].", rich_help_panel=_MODEL)
+    ] = None,
+    thickness: Annotated[
+        str | None, typer.Option(help="Beam thickness [1/8 in].", rich_help_panel=_MODEL)
+    ] = None,
+    youngs: Annotated[
+        float | None, typer.Option(help="Young's modulus, Pa [70e9].", rich_help_panel=_MODEL)
+    ] = None,
+    density: Annotated[
+        float | None, typer.Option(help="Density, kg/m^3 [2700].", rich_help_panel=_MODEL)
+    ] = None,
+    modes: Annotated[
+        int | None, typer.Option(help="Number of modes kept [20].", rich_help_panel=_MODEL)
+    ] = None,
     zeta: Annotated[
         str | None,
-        typer.Option(help="Modal damping: one value, or a comma list for modes 1..k (others 0.01) "
-                     "[thesis: 0.01,0.0078,0.0141,0.0117,0.0085,0.0030].", rich_help_panel=_MODEL),
-    ] = None,  # fmt: skip
+        typer.Option(
+            help="Modal damping: one value, or a comma list for modes 1..k (others 0.01) "
+            "[thesis: 0.01,0.0078,0.0141,0.0117,0.0085,0.0030].",
+            rich_help_panel=_MODEL,
+        ),
+    ] = None,
     support_stiffness: Annotated[
         float | None,
-        typer.Option(help="Rotational spring at each end, N m/rad: 0 pinned, large = clamped [0].",
-                     rich_help_panel=_MODEL),
-    ] = None,  # fmt: skip
-    actuator_at: Annotated[str | None, typer.Option(help="Control patch centre from the left end [6in].", rich_help_panel=_PATCH)] = None,
-    disturbance_at: Annotated[str | None, typer.Option(help="Disturbance patch centre [length - 14in].", rich_help_panel=_PATCH)] = None,
-    sensor_at: Annotated[str | None, typer.Option(help="Strain bridge centre [actuator centre].", rich_help_panel=_PATCH)] = None,
-    patch_length: Annotated[str | None, typer.Option(help="PZT patch length [1in].", rich_help_panel=_PATCH)] = None,
-    patch_width: Annotated[str | None, typer.Option(help="PZT patch width [beam width].", rich_help_panel=_PATCH)] = None,
-    patch_thickness: Annotated[str | None, typer.Option(help="PZT patch thickness [0.19mm].", rich_help_panel=_PATCH)] = None,
-    patch_youngs: Annotated[float | None, typer.Option(help="PZT Young's modulus, Pa [66e9].", rich_help_panel=_PATCH)] = None,
-    d31: Annotated[float | None, typer.Option(help="PZT strain constant d31, m/V [-190e-12].", rich_help_panel=_PATCH)] = None,
+        typer.Option(
+            help="Rotational spring at each end, N m/rad: 0 pinned, large = clamped [0].",
+            rich_help_panel=_MODEL,
+        ),
+    ] = None,
+    actuator_at: Annotated[
+        str | None,
+        typer.Option(help="Control patch centre from the left end [6in].", rich_help_panel=_PATCH),
+    ] = None,
+    disturbance_at: Annotated[
+        str | None,
+        typer.Option(help="Disturbance patch centre [length - 14in].", rich_help_panel=_PATCH),
+    ] = None,
+    sensor_at: Annotated[
+        str | None,
+        typer.Option(help="Strain bridge centre [actuator centre].", rich_help_panel=_PATCH),
+    ] = None,
+    patch_length: Annotated[
+        str | None, typer.Option(help="PZT patch length [1in].", rich_help_panel=_PATCH)
+    ] = None,
+    patch_width: Annotated[
+        str | None, typer.Option(help="PZT patch width [beam width].", rich_help_panel=_PATCH)
+    ] = None,
+    patch_thickness: Annotated[
+        str | None, typer.Option(help="PZT patch thickness [0.19mm].", rich_help_panel=_PATCH)
+    ] = None,
+    patch_youngs: Annotated[
+        float | None, typer.Option(help="PZT Young's modulus, Pa [66e9].", rich_help_panel=_PATCH)
+    ] = None,
+    d31: Annotated[
+        float | None,
+        typer.Option(help="PZT strain constant d31, m/V [-190e-12].", rich_help_panel=_PATCH),
+    ] = None,
     gauge_length: Annotated[
         str | None,
-        typer.Option(help="Length the bridge averages strain over; 0 = point [patch length].", rich_help_panel=_PATCH),
-    ] = None,  # fmt: skip
-    gauge_factor: Annotated[float | None, typer.Option(help="Strain-gauge factor [2.165].", rich_help_panel=_PATCH)] = None,
-    bridge_volts: Annotated[float | None, typer.Option(help="Bridge excitation, V [5].", rich_help_panel=_CHAIN)] = None,
-    strain_gain: Annotated[float | None, typer.Option(help="Strain amplifier gain [1000].", rich_help_panel=_CHAIN)] = None,
-    adc_gain: Annotated[float | None, typer.Option(help="A/D board gain [3.005].", rich_help_panel=_CHAIN)] = None,
-    amp_gain: Annotated[float | None, typer.Option(help="Power amplifier and transformer, V/V [30].", rich_help_panel=_CHAIN)] = None,
-    smoothing_hz: Annotated[float | None, typer.Option(help="2nd-order smoothing low-pass after the DAC, Hz [off].", rich_help_panel=_CHAIN)] = None,
-    smoothing_zeta: Annotated[float | None, typer.Option(help="Smoothing filter damping [0.7071].", rich_help_panel=_CHAIN)] = None,
-    config: Annotated[str | None, typer.Option(help="TOML file of these options ([model] table); options win.")] = None,
+        typer.Option(
+            help="Length the bridge averages strain over; 0 = point [patch length].",
+            rich_help_panel=_PATCH,
+        ),
+    ] = None,
+    gauge_factor: Annotated[
+        float | None, typer.Option(help="Strain-gauge factor [2.165].", rich_help_panel=_PATCH)
+    ] = None,
+    bridge_volts: Annotated[
+        float | None, typer.Option(help="Bridge excitation, V [5].", rich_help_panel=_CHAIN)
+    ] = None,
+    strain_gain: Annotated[
+        float | None, typer.Option(help="Strain amplifier gain [1000].", rich_help_panel=_CHAIN)
+    ] = None,
+    adc_gain: Annotated[
+        float | None, typer.Option(help="A/D board gain [3.005].", rich_help_panel=_CHAIN)
+    ] = None,
+    amp_gain: Annotated[
+        float | None,
+        typer.Option(help="Power amplifier and transformer, V/V [30].", rich_help_panel=_CHAIN),
+    ] = None,
+    smoothing_hz: Annotated[
+        float | None,
+        typer.Option(
+            help="2nd-order smoothing low-pass after the DAC, Hz [off].", rich_help_panel=_CHAIN
+        ),
+    ] = None,
+    smoothing_zeta: Annotated[
+        float | None,
+        typer.Option(help="Smoothing filter damping [0.7071].", rich_help_panel=_CHAIN),
+    ] = None,
+    config: Annotated[
+        str | None, typer.Option(help="TOML file of these options ([model] table); options win.")
+    ] = None,
     output: OutputOpt = "-",
 ):
     """Build the analytic simply-supported beam model and write /model.
@@ -155,7 +233,9 @@ def model(
 @app.command()
 def show(
     file: InputArg = "-",
-    json: Annotated[bool, typer.Option("--json", help="Print a machine-readable JSON object.")] = False,
+    json: Annotated[
+        bool, typer.Option("--json", help="Print a machine-readable JSON object.")
+    ] = False,
 ):
     """Summarise a stage file: the stages it holds and their key tables.
 
@@ -170,7 +250,9 @@ def show(
 @app.command()
 def plot(
     file: InputArg = "-",
-    output: Annotated[str, typer.Option("--output", "-o", help="Figure file: .png, .pdf or .svg.")] = ...,
+    output: Annotated[
+        str, typer.Option("--output", "-o", help="Figure file: .png, .pdf or .svg.")
+    ] = ...,
 ):
     """Draw the standard figure of the last stage in a stage file.
 
@@ -181,7 +263,9 @@ def plot(
 
     fmt = Path(output).suffix.lower().lstrip(".")
     if fmt not in plots.FORMATS:
-        raise ParameterError("--output", f"expected a .png, .pdf or .svg file name (got {output!r})")
+        raise ParameterError(
+            "--output", f"expected a .png, .pdf or .svg file name (got {output!r})"
+        )
     stage_file = _read(file)
     if not stage_file.stages:
         raise PpfError(f"{stage_file.name} holds no ppftool stage to plot")
@@ -230,5 +314,7 @@ def main(argv: list[str] | None = None) -> None:
     except Exception as exc:  # a bug: still one line, with the way to see more
         if _debug:
             raise
-        _fail(f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)", 1)
+        _fail(
+            f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)", 1
+        )
     sys.exit(status if isinstance(status, int) else 0)

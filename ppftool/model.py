@@ -41,9 +41,17 @@ OUTPUT_NAMES = ("sensor_volts",)
 
 # Fields given as lengths (accept unit suffixes on the command line and in TOML).
 LENGTH_FIELDS = (
-    "length", "width", "thickness", "actuator_at", "disturbance_at", "sensor_at",
-    "patch_length", "patch_width", "patch_thickness", "gauge_length",
-)  # fmt: skip
+    "length",
+    "width",
+    "thickness",
+    "actuator_at",
+    "disturbance_at",
+    "sensor_at",
+    "patch_length",
+    "patch_width",
+    "patch_thickness",
+    "gauge_length",
+)
 
 
 @dataclass(frozen=True)
@@ -92,7 +100,9 @@ class BeamParameters:
         for key, value in options.items():
             name = key.lstrip("-").replace("-", "_")
             if name not in known:
-                raise ParameterError(f"--{key}", f"unknown model parameter (known: {', '.join(sorted(known))})")
+                raise ParameterError(
+                    f"--{key}", f"unknown model parameter (known: {', '.join(sorted(known))})"
+                )
             if value is None:
                 continue
             option = _option(name)
@@ -110,7 +120,9 @@ class BeamParameters:
     def resolved(self) -> "BeamParameters":
         """A copy with the derived (``None``) fields filled in, validated."""
         derived = dict(
-            disturbance_at=self.length - 14 * INCH if self.disturbance_at is None else self.disturbance_at,
+            disturbance_at=self.length - 14 * INCH
+            if self.disturbance_at is None
+            else self.disturbance_at,
             sensor_at=self.actuator_at if self.sensor_at is None else self.sensor_at,
             gauge_length=self.patch_length if self.gauge_length is None else self.gauge_length,
             patch_width=self.width if self.patch_width is None else self.patch_width,
@@ -121,33 +133,66 @@ class BeamParameters:
 
     def validate(self) -> None:
         """Raise :class:`ParameterError` naming the first bad option."""
-        for name in ("length", "width", "thickness", "youngs", "density", "patch_length",
-                     "patch_thickness", "patch_youngs", "gauge_factor", "bridge_volts",
-                     "strain_gain", "adc_gain", "amp_gain", "smoothing_zeta", "patch_width"):  # fmt: skip
+        for name in (
+            "length",
+            "width",
+            "thickness",
+            "youngs",
+            "density",
+            "patch_length",
+            "patch_thickness",
+            "patch_youngs",
+            "gauge_factor",
+            "bridge_volts",
+            "strain_gain",
+            "adc_gain",
+            "amp_gain",
+            "smoothing_zeta",
+            "patch_width",
+        ):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
                 raise ParameterError(_option(name), f"must be a positive number (got {value!r})")
         if not (isinstance(self.modes, int) and 1 <= self.modes <= 2000):
-            raise ParameterError("--modes", f"must be a whole number from 1 to 2000 (got {self.modes!r})")
-        too_many = len(self.zeta) > self.modes and self.zeta != THESIS_ZETA  # the default may be longer
+            raise ParameterError(
+                "--modes", f"must be a whole number from 1 to 2000 (got {self.modes!r})"
+            )
+        too_many = (
+            len(self.zeta) > self.modes and self.zeta != THESIS_ZETA
+        )  # the default may be longer
         if not self.zeta or too_many:
             raise ParameterError("--zeta", f"give one value or at most --modes={self.modes} values")
         if any(not (0 < z < 1) for z in self.zeta):
-            raise ParameterError("--zeta", f"each damping ratio must lie in (0, 1) (got {list(self.zeta)})")
+            raise ParameterError(
+                "--zeta", f"each damping ratio must lie in (0, 1) (got {list(self.zeta)})"
+            )
         if not (np.isfinite(self.support_stiffness) and self.support_stiffness >= 0):
-            raise ParameterError("--support-stiffness", f"must be >= 0 N m/rad (got {self.support_stiffness!r})")
-        if self.smoothing_hz is not None and not (np.isfinite(self.smoothing_hz) and self.smoothing_hz > 0):
-            raise ParameterError("--smoothing-hz", f"must be a positive frequency (got {self.smoothing_hz!r})")
+            raise ParameterError(
+                "--support-stiffness", f"must be >= 0 N m/rad (got {self.support_stiffness!r})"
+            )
+        if self.smoothing_hz is not None and not (
+            np.isfinite(self.smoothing_hz) and self.smoothing_hz > 0
+        ):
+            raise ParameterError(
+                "--smoothing-hz", f"must be a positive frequency (got {self.smoothing_hz!r})"
+            )
         if not np.isfinite(self.d31) or self.d31 == 0:
             raise ParameterError("--d31", f"must be a non-zero number in m/V (got {self.d31!r})")
         if self.gauge_length is not None and self.gauge_length < 0:
-            raise ParameterError("--gauge-length", f"must be >= 0 (0 = a point gauge) (got {self.gauge_length!r})")
-        for name, span in (("actuator_at", self.patch_length), ("disturbance_at", self.patch_length),
-                           ("sensor_at", self.gauge_length or 0.0)):  # fmt: skip
+            raise ParameterError(
+                "--gauge-length", f"must be >= 0 (0 = a point gauge) (got {self.gauge_length!r})"
+            )
+        for name, span in (
+            ("actuator_at", self.patch_length),
+            ("disturbance_at", self.patch_length),
+            ("sensor_at", self.gauge_length or 0.0),
+        ):
             centre = getattr(self, name)
             if centre is None:
                 continue
-            if not (span / 2 < centre < self.length - span / 2) or (span == 0 and not 0 < centre < self.length):
+            if not (span / 2 < centre < self.length - span / 2) or (
+                span == 0 and not 0 < centre < self.length
+            ):
                 raise ParameterError(
                     _option(name),
                     f"a patch or gauge of {span * 1e3:.1f} mm centred at {centre * 1e3:.1f} mm "
@@ -271,12 +316,22 @@ def build_model(params: BeamParameters | None = None) -> BeamModel:
 
     gauge = (p.sensor_at - p.gauge_length / 2, p.sensor_at + p.gauge_length / 2)
     c_sensor = sensor_per_slope * _sensed_curvature(modes, gauge)
-    b = np.array([-moment_per_volt * _slope_difference(modes, patch(x)) for x in (p.actuator_at, p.disturbance_at)])
+    b = np.array(
+        [
+            -moment_per_volt * _slope_difference(modes, patch(x))
+            for x in (p.actuator_at, p.disturbance_at)
+        ]
+    )
     omega2 = modes.omega**2
     # exact static gain minus what the retained modes give statically: the truncated modes' share
     exact_static = np.array(
-        [sensor_per_slope * moment_per_volt * static_slope_change(beam, patch(x), gauge) / _gauge_scale(gauge)
-         for x in (p.actuator_at, p.disturbance_at)]  # fmt: skip
+        [
+            sensor_per_slope
+            * moment_per_volt
+            * static_slope_change(beam, patch(x), gauge)
+            / _gauge_scale(gauge)
+            for x in (p.actuator_at, p.disturbance_at)
+        ]
     )
     static_correction = exact_static - (b * c_sensor / omega2).sum(axis=1)
 

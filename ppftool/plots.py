@@ -30,7 +30,10 @@ def draw_model(data) -> plt.Figure:
     grid = fig.add_gridspec(2, 2, width_ratios=[3, 1])
     mag = fig.add_subplot(grid[0, 0])
     phase = fig.add_subplot(grid[1, 0], sharex=mag)
-    for h, label in ((data.control, "control -> sensor"), (data.disturbance, "disturbance -> sensor")):
+    for h, label in (
+        (data.control, "control -> sensor"),
+        (data.disturbance, "disturbance -> sensor"),
+    ):
         mag.semilogx(data.freq_hz, _db(h), label=label, lw=1)
         phase.semilogx(data.freq_hz, _phase_deg(h), lw=1)
     for f in data.mode_freq_hz:
@@ -44,7 +47,10 @@ def draw_model(data) -> plt.Figure:
     mag.set_title("Analytic beam model")
     table = fig.add_subplot(grid[:, 1])
     table.axis("off")
-    rows = [[str(i + 1), f"{f:.1f}", f"{z:.4f}"] for i, (f, z) in enumerate(zip(data.mode_freq_hz, data.mode_zeta))]
+    rows = [
+        [str(i + 1), f"{f:.1f}", f"{z:.4f}"]
+        for i, (f, z) in enumerate(zip(data.mode_freq_hz, data.mode_zeta))
+    ]
     drawn = table.table(cellText=rows, colLabels=["mode", "Hz", "zeta"], loc="upper center")
     drawn.auto_set_font_size(False)
     drawn.set_fontsize(8)

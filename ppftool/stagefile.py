@@ -80,7 +80,9 @@ def read_stage_file(path: str) -> StageFile:
     name = "stdin" if path == "-" else path
     if path == "-":
         if sys.stdin is None or sys.stdin.isatty():
-            raise StageFileError("no input: give a stage file, or pipe one in (stdin is a terminal)")
+            raise StageFileError(
+                "no input: give a stage file, or pipe one in (stdin is a terminal)"
+            )
         data = sys.stdin.buffer.read()
         if not data:
             raise StageFileError("no input on stdin: the previous command wrote nothing")
@@ -109,14 +111,16 @@ def parse_stage_bytes(data: bytes, name: str) -> StageFile:
             version = attrs.get("schema_version")
             if not isinstance(version, int) or version > SCHEMA_VERSION:
                 raise StageFileError(
-                    f"{name} has schema_version {version}; this ppftool ({__version__}) reads up to "
-                    f"{SCHEMA_VERSION}: upgrade ppftool"
+                    f"{name} has schema_version {version}; this ppftool ({__version__}) reads "
+                    f"up to {SCHEMA_VERSION}: upgrade ppftool"
                 )
             groups = {key: _read_group(h5[key]) for key in h5.keys()}
     except StageFileError:
         raise
     except Exception as exc:  # h5py reports damage as OSError, KeyError, RuntimeError, ...
-        raise StageFileError(f"{name} is truncated or damaged ({type(exc).__name__}: {exc})") from None
+        raise StageFileError(
+            f"{name} is truncated or damaged ({type(exc).__name__}: {exc})"
+        ) from None
     return StageFile(name, groups, attrs, hashlib.sha256(data).hexdigest())
 
 
@@ -179,7 +183,9 @@ def write_atomically(path: str, data: bytes) -> None:
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise StageFileError(f"{path}: folder {folder} does not exist")
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
+    handle, temporary = tempfile.mkstemp(
+        dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp"
+    )
     try:
         with os.fdopen(handle, "wb") as out:
             out.write(data)
@@ -251,8 +257,10 @@ def _read_attrs(attrs) -> dict:
         elif isinstance(value, bytes):
             value = value.decode()
         elif isinstance(value, np.ndarray):
-            value = [v.decode() if isinstance(v, bytes) else v.item() if isinstance(v, np.generic) else v
-                     for v in value.tolist()]  # fmt: skip
+            value = [
+                v.decode() if isinstance(v, bytes) else v.item() if isinstance(v, np.generic) else v
+                for v in value.tolist()
+            ]
         elif isinstance(value, np.bool_):
             value = bool(value)
         elif isinstance(value, np.integer):

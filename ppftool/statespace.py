@@ -71,7 +71,9 @@ def transmission_zeros(A, B, C, D):
     D = np.atleast_2d(np.asarray(D, dtype=float))
     n, m = A.shape[0], B.shape[1]
     if C.shape[0] != m:
-        raise ValueError(f"transmission_zeros needs a square system, got {m} inputs, {C.shape[0]} outputs")
+        raise ValueError(
+            f"transmission_zeros needs a square system, got {m} inputs, {C.shape[0]} outputs"
+        )
     col = np.linalg.norm(np.vstack([B, D]), axis=0)
     row = np.linalg.norm(np.hstack([C, D]), axis=1)
     col[col == 0] = 1.0

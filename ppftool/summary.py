@@ -9,8 +9,8 @@ import json
 
 import numpy as np
 
-from ppftool.statespace import pole_frequency_damping
 from ppftool.stagefile import StageFile
+from ppftool.statespace import pole_frequency_damping
 
 
 def _pairs(values) -> list[dict]:
@@ -51,7 +51,9 @@ def to_json(summary: dict) -> str:
 
 
 def _table(headers: list[str], rows: list[list[str]]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
+    widths = [
+        max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)
+    ]
     line = "  ".join(h.rjust(w) for h, w in zip(headers, widths))
     body = ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
     return "\n".join([line, "  ".join("-" * w for w in widths), *body])
@@ -64,10 +66,15 @@ def model_text(summary: dict) -> str:
     rows = []
     for i, mode in enumerate(summary["modes"]):
         zero = zeros[i] if i < len(zeros) else None
-        rows.append([
-            str(mode["n"]), f"{mode['freq_hz']:.2f}", f"{mode['zeta']:.4f}",
-            f"{zero['freq_hz']:.2f}" if zero else "", f"{zero['zeta']:.4f}" if zero else "",
-        ])  # fmt: skip
+        rows.append(
+            [
+                str(mode["n"]),
+                f"{mode['freq_hz']:.2f}",
+                f"{mode['zeta']:.4f}",
+                f"{zero['freq_hz']:.2f}" if zero else "",
+                f"{zero['zeta']:.4f}" if zero else "",
+            ]
+        )
     head = (
         f"model: {p['modes']}-mode beam, {p['length'] * 1e3:.1f} x {p['width'] * 1e3:.1f} x "
         f"{p['thickness'] * 1e3:.3f} mm, E = {p['youngs'] / 1e9:.3g} GPa, "

@@ -27,12 +27,16 @@ def parse_length(value, option: str) -> float:
     0.5
     """
     if isinstance(value, bool):
-        raise ParameterError(option, f"expected a length such as 0.94, 940mm or 37in (got {value!r})")
+        raise ParameterError(
+            option, f"expected a length such as 0.94, 940mm or 37in (got {value!r})"
+        )
     if isinstance(value, int | float):
         return float(value)
     match = _LENGTH.match(str(value))
     if not match:
-        raise ParameterError(option, f"expected a length such as 0.94, 940mm or 37in (got {value!r})")
+        raise ParameterError(
+            option, f"expected a length such as 0.94, 940mm or 37in (got {value!r})"
+        )
     number, unit = match.groups()
     unit = unit.lower() or "m"
     if unit not in LENGTH_UNITS_M:

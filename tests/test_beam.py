@@ -41,8 +41,12 @@ def test_modes_are_mass_orthonormal_and_satisfy_the_spring_boundary_condition(st
     np.testing.assert_allclose(modes.shape(ends), 0.0, atol=1e-9)
     curvature, slope = modes.shape(ends, 2), modes.shape(ends, 1)
     # EI w''(0) = K w'(0) and EI w''(L) = -K w'(L)
-    np.testing.assert_allclose(beam.ei * curvature[:, 0], stiffness * slope[:, 0], rtol=1e-8, atol=1e-8)
-    np.testing.assert_allclose(beam.ei * curvature[:, 1], -stiffness * slope[:, 1], rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(
+        beam.ei * curvature[:, 0], stiffness * slope[:, 0], rtol=1e-8, atol=1e-8
+    )
+    np.testing.assert_allclose(
+        beam.ei * curvature[:, 1], -stiffness * slope[:, 1], rtol=1e-8, atol=1e-8
+    )
 
 
 def test_mode_shapes_satisfy_the_beam_equation():
@@ -58,7 +62,9 @@ def test_mode_shapes_satisfy_the_beam_equation():
 def test_pinned_static_response_is_the_statically_determinate_closed_form():
     # pinned ends carry no moment, so EI w'' = -M inside the patch and 0 outside
     beam = Beam(1.0, 2.0, 1.5, 0.0)
-    assert static_slope_change(beam, (0.15, 0.2), (0.15, 0.2)) == pytest.approx(-0.05 / 2.0, rel=1e-12)
+    assert static_slope_change(beam, (0.15, 0.2), (0.15, 0.2)) == pytest.approx(
+        -0.05 / 2.0, rel=1e-12
+    )
     assert static_slope_change(beam, (0.15, 0.2), (0.5, 0.6)) == pytest.approx(0.0, abs=1e-15)
 
 
@@ -79,5 +85,7 @@ def test_modal_sum_converges_to_the_exact_static_solution(stiffness):
     # the collocated tail falls like 1/N: Richardson-extrapolate two partial sums
     s1, s2 = partial_sum(300), partial_sum(600)
     extrapolated = 2 * s2 - s1
-    exact = np.array([static_slope_change(beam, patch, patch), static_slope_change(beam, patch, gauge)])
+    exact = np.array(
+        [static_slope_change(beam, patch, patch), static_slope_change(beam, patch, gauge)]
+    )
     np.testing.assert_allclose(extrapolated, exact, rtol=2e-4, atol=1e-7 * abs(exact[0]))

@@ -37,7 +37,10 @@ def test_model_pipes_into_show_json(ppftool):
     assert [m["n"] for m in modes] == list(range(1, 21))
     assert modes[19]["freq_hz"] == pytest.approx(3320, rel=0.005)
     assert set(modes[0]) == {"n", "freq_hz", "zeta"}
-    assert len(data["model"]["zeros"]) == 20 and set(data["model"]["zeros"][0]) == {"freq_hz", "zeta"}
+    assert len(data["model"]["zeros"]) == 20 and set(data["model"]["zeros"][0]) == {
+        "freq_hz",
+        "zeta",
+    }
     assert data["model"]["dc_gain"] < 0
     assert data["model"]["parameters"]["modes"] == 20
 

@@ -48,7 +48,9 @@ def assert_interlaced(model):
     zeros = np.sort(np.abs(model.zeros()) / (2 * np.pi))
     assert zeros.size == poles.size  # the static correction leaves one zero pair per mode
     merged = np.concatenate([poles, zeros])
-    kind = np.concatenate([np.zeros(poles.size), np.ones(zeros.size)])[np.argsort(merged, kind="stable")]
+    kind = np.concatenate([np.zeros(poles.size), np.ones(zeros.size)])[
+        np.argsort(merged, kind="stable")
+    ]
     # p z p z ...: no two poles without a zero between them
     np.testing.assert_array_equal(kind, np.tile([0, 1], poles.size))
 
@@ -72,7 +74,9 @@ def test_static_correction_is_what_the_truncated_modes_would_give():
     """D of a 10-mode model equals the static share of modes 11..400 plus their tail (< 1 %)."""
     small = build_model(BeamParameters(modes=10))
     large = build_model(BeamParameters(modes=400))
-    share = (large.b_control * large.c_sensor / large.omega**2)[10:].sum() + large.static_correction[0]
+    share = (large.b_control * large.c_sensor / large.omega**2)[
+        10:
+    ].sum() + large.static_correction[0]
     assert small.static_correction[0] == pytest.approx(share, rel=1e-9)
 
 
@@ -92,7 +96,9 @@ def test_zeros_are_where_the_frf_vanishes(thesis_beam):
     undamped = build_model(BeamParameters(zeta=(1e-9,)))
     omega = np.abs(undamped.zeros())
     r = undamped.b_control * undamped.c_sensor
-    h = undamped.static_correction[0] + (r[None, :] / (undamped.omega**2 - omega[:, None] ** 2)).sum(axis=1)
+    h = undamped.static_correction[0] + (
+        r[None, :] / (undamped.omega**2 - omega[:, None] ** 2)
+    ).sum(axis=1)
     scale = np.abs(r / undamped.omega**2).sum()
     assert np.max(np.abs(h)) < 1e-6 * scale
 
@@ -120,8 +126,11 @@ def test_smoothing_filter_enters_the_state_space():
     assert smooth.A.shape == (42, 42)
     np.testing.assert_allclose(smooth.dc_gain(), plain.dc_gain(), rtol=1e-9, atol=1e-15)
     f = np.array([500.0])
-    filt = (2 * np.pi * 500) ** 2 / ((2j * np.pi * 500) ** 2 + 2 * 0.7071 * (2 * np.pi * 500) * (2j * np.pi * 500)
-                                      + (2 * np.pi * 500) ** 2)  # fmt: skip
+    filt = (2 * np.pi * 500) ** 2 / (
+        (2j * np.pi * 500) ** 2
+        + 2 * 0.7071 * (2 * np.pi * 500) * (2j * np.pi * 500)
+        + (2 * np.pi * 500) ** 2
+    )
     np.testing.assert_allclose(smooth.frf(f)[0, 0], plain.frf(f)[0, 0] * filt, rtol=1e-9)
     np.testing.assert_allclose(smooth.frf(f)[0, 1], plain.frf(f)[0, 1], rtol=1e-9)
 
