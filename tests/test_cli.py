@@ -146,3 +146,19 @@ def test_model_output_matches_the_library(ppftool, tmp_path):
     expected = build_model(BeamParameters(support_stiffness=50.0))
     np.testing.assert_array_equal(stored["A"], expected.A)
     np.testing.assert_array_equal(stored["D"], expected.D)
+
+
+@pytest.mark.parametrize("name", ["thesis_beam", "imperfect_clamp", "steel_strip"])
+def test_example_configs_build_models(ppftool, name):
+    from pathlib import Path
+
+    config = Path(__file__).parent.parent / "examples" / f"{name}.toml"
+    result = ppftool("model", "--config", config)
+    assert result.returncode == 0, result.stderr
+    data = json.loads(ppftool("show", "-", "--json", stdin=result.stdout).stdout)["model"]
+    if name == "thesis_beam":  # the commented file is exactly the defaults
+        default = json.loads(ppftool("show", "-", "--json", stdin=ppftool("model").stdout).stdout)
+        expected = default["model"]["parameters"]
+        assert data["parameters"].keys() == expected.keys()
+        for key, value in expected.items():
+            assert data["parameters"][key] == pytest.approx(value), key
