@@ -162,3 +162,26 @@ def test_example_configs_build_models(ppftool, name):
         assert data["parameters"].keys() == expected.keys()
         for key, value in expected.items():
             assert data["parameters"][key] == pytest.approx(value), key
+
+
+def test_binary_output_to_a_terminal_is_refused(tmp_path):
+    import os
+    import pty
+    import subprocess
+    import sys
+
+    leader, follower = pty.openpty()
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "ppftool", "model"],
+            stdout=follower,
+            stderr=subprocess.PIPE,
+            stdin=subprocess.DEVNULL,
+            timeout=60,
+        )
+    finally:
+        os.close(follower)
+        os.close(leader)
+    assert result.returncode == 2
+    assert result.stderr.decode().startswith("Error: --output: refusing to write")
+    assert "-o FILE" in result.stderr.decode()
