@@ -230,6 +230,256 @@ def model(
     _write_stage(new_stage_file(), "model", model_record(beam), asdict(beam.parameters), output)
 
 
+_EXCITE = "Excitation"
+_ANALYZER = "Analyzer"
+
+
+@app.command()
+def measure(
+    file: InputArg = "-",
+    excitation: Annotated[
+        str, typer.Option(help="random (thesis), multisine or chirp.", rich_help_panel=_EXCITE)
+    ] = "random",
+    excitation_rms: Annotated[
+        float, typer.Option(help="Excitation RMS at the control input, V.", rich_help_panel=_EXCITE)
+    ] = 1.0,
+    fmax: Annotated[
+        float | None,
+        typer.Option(help="Top of the excited band, Hz [0.4 fs].", rich_help_panel=_EXCITE),
+    ] = None,
+    duration: Annotated[
+        float, typer.Option(help="Record length, s.", rich_help_panel=_EXCITE)
+    ] = 400.0,
+    seed: Annotated[
+        int, typer.Option(help="Random seed (same seed, same numbers).", rich_help_panel=_EXCITE)
+    ] = 1993,
+    fs: Annotated[
+        float, typer.Option(help="Sampling rate, Hz.", rich_help_panel=_ANALYZER)
+    ] = 2500.0,
+    nperseg: Annotated[
+        int,
+        typer.Option(
+            help="Welch segment, samples (the thesis used 5120: 0.4883 Hz).",
+            rich_help_panel=_ANALYZER,
+        ),
+    ] = 65536,
+    overlap: Annotated[
+        float, typer.Option(help="Segment overlap fraction.", rich_help_panel=_ANALYZER)
+    ] = 0.5,
+    window: Annotated[
+        str, typer.Option(help="Welch window (scipy name).", rich_help_panel=_ANALYZER)
+    ] = "hann",
+    estimator: Annotated[str, typer.Option(help="H1 or H2.", rich_help_panel=_ANALYZER)] = "H1",
+    noise: Annotated[
+        float, typer.Option(help="Sensor noise, V RMS.", rich_help_panel=_ANALYZER)
+    ] = 1e-3,
+    adc_bits: Annotated[
+        int, typer.Option(help="ADC bits on the response; 0 = ideal.", rich_help_panel=_ANALYZER)
+    ] = 12,
+    adc_range: Annotated[
+        float, typer.Option(help="ADC range +-V at the converter.", rich_help_panel=_ANALYZER)
+    ] = 10.0,
+    adc_gain: Annotated[
+        float | None,
+        typer.Option(
+            help="Board gain before the ADC [the model's adc_gain].", rich_help_panel=_ANALYZER
+        ),
+    ] = None,
+    oversample: Annotated[
+        int,
+        typer.Option(help="Internal rate of the held excitation, x fs.", rich_help_panel=_ANALYZER),
+    ] = 4,
+    save_time: Annotated[
+        bool, typer.Option("--save-time", help="Also store the time records.")
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    output: OutputOpt = "-",
+):
+    """Simulate a random-excitation FRF test (loop open) and write /measure: H1 and coherence.
+
+    Example: ppftool model | ppftool measure --duration 200 -o frf.h5
+    """
+    from ppftool.measure import MeasureSettings, measure_frf, measure_record
+    from ppftool.model import model_from_record
+
+    _check_output(output)
+    source = _read(file)
+    plant = model_from_record(source.require("model", "measure"))
+    settings = MeasureSettings(
+        fs=fs,
+        duration=duration,
+        excitation=excitation,
+        excitation_rms=excitation_rms,
+        fmax=fmax,
+        nperseg=nperseg,
+        overlap=overlap,
+        window=window,
+        estimator=estimator,
+        noise=noise,
+        adc_bits=adc_bits,
+        adc_range_v=adc_range,
+        adc_gain=plant.parameters.adc_gain if adc_gain is None else adc_gain,
+        oversample=oversample,
+        seed=seed,
+        save_time=save_time,
+    )
+    settings.validate()
+    with _progress("measure", quiet) as report:
+        result = measure_frf(plant.A, plant.B, plant.C, plant.D, settings, progress=report)
+    _write_stage(source, "measure", measure_record(result), asdict(settings), output)
+
+
+class _progress:
+    """A progress bar on stderr once a run has taken a second, on a terminal only (never when
+    stderr is piped or with --quiet). The context yields the callback a stage function calls
+    with the fraction done."""
+
+    def __init__(self, label: str, quiet: bool):
+        self.label, self.enabled, self.bar, self.task = (
+            label,
+            not quiet and sys.stderr.isatty(),
+            None,
+            None,
+        )
+
+    def __enter__(self):
+        import time
+
+        if not self.enabled:
+            return lambda fraction: None
+        start = time.monotonic()
+
+        def report(fraction: float) -> None:
+            if self.bar is None and time.monotonic() - start > 1.0:
+                from rich.console import Console
+                from rich.progress import Progress
+
+                self.bar = Progress(console=Console(stderr=True), transient=True)
+                self.bar.start()
+                self.task = self.bar.add_task(self.label, total=1.0)
+            if self.bar is not None:
+                self.bar.update(self.task, completed=fraction)
+
+        return report
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.stop()
+        return False
+
+
+_METHOD = "Method"
+_CERT = "Certificates"
+
+
+@app.command()
+def design(
+    file: InputArg = "-",
+    target: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Mode to control, Hz (repeatable): the identified pole nearest it.",
+            rich_help_panel=_METHOD,
+        ),
+    ] = None,
+    method: Annotated[
+        str, typer.Option(help="rule, placement or optimize.", rich_help_panel=_METHOD)
+    ] = "rule",
+    ratio: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Filter/mode frequency ratio, one or one per target [1.45].",
+            rich_help_panel=_METHOD,
+        ),
+    ] = None,
+    zeta_f: Annotated[
+        list[float] | None,
+        typer.Option(help="Filter damping, one or one per target [0.15].", rich_help_panel=_METHOD),
+    ] = None,
+    gain: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Filter gains, one per target (skips the locus search).", rich_help_panel=_METHOD
+        ),
+    ] = None,
+    past: Annotated[
+        float,
+        typer.Option(help="Go this fraction past coalescence (rule).", rich_help_panel=_METHOD),
+    ] = 0.0,
+    zeta_target: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Closed-loop damping to place, one or one per target [0.1].",
+            rich_help_panel=_METHOD,
+        ),
+    ] = None,
+    fs: Annotated[
+        float,
+        typer.Option(
+            help="Sampling rate of the loop (optimize; Nyquist check), Hz.", rich_help_panel=_METHOD
+        ),
+    ] = 2500.0,
+    plant: Annotated[
+        str,
+        typer.Option(
+            help="identified (from /identify) or model (the analytic /model).",
+            rich_help_panel=_METHOD,
+        ),
+    ] = "identified",
+    min_gain_margin: Annotated[
+        float, typer.Option(help="Refuse designs with less gain margin.", rich_help_panel=_CERT)
+    ] = 1.5,
+    allow_unstable: Annotated[
+        bool,
+        typer.Option(
+            "--allow-unstable",
+            help="Write unstable or low-margin designs anyway.",
+            rich_help_panel=_CERT,
+        ),
+    ] = False,
+    output: OutputOpt = "-",
+):
+    """Tune PPF filters (top-down on the root locus, by placement, or optimized) and write /design.
+
+    Example: ppftool identify frf.h5 | ppftool design --target 33 --target 75 -o d.h5
+    """
+    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    from ppftool import design as ppf
+
+    _check_output(output)
+    if not target:
+        raise ParameterError("--target", "give at least one mode to control, e.g. --target 33")
+    source = _read(file)
+    design_plant = _design_plant(source, plant)
+    result = ppf.design(
+        design_plant,
+        target,
+        method=method,
+        ratio=ratio,
+        zeta_f=zeta_f,
+        gains=gain,
+        past=past,
+        zeta_target=zeta_target,
+        fs=fs,
+        min_gain_margin=min_gain_margin,
+        allow_unstable=allow_unstable,
+    )
+    _write_stage(source, "design", ppf.design_record(result, plant), parameters, output)
+
+
+def _design_plant(source, plant: str):
+    """The control -> sensor plant the design works on: the identified one or the model."""
+    from ppftool.design import plant_from_state_space
+
+    if plant == "model":
+        m = source.require("model", "design --plant model")
+        return plant_from_state_space(m["A"], m["B"], m["C"], m["D"], disturbance_input=1)
+    if plant == "identified":
+        i = source.require("identify", "design")
+        return plant_from_state_space(i["A"], i["B"], i["C"], i["D"])
+    raise ParameterError("--plant", f"must be identified or model (got {plant!r})")
+
+
 @app.command()
 def show(
     file: InputArg = "-",
@@ -253,6 +503,10 @@ def plot(
     output: Annotated[
         str, typer.Option("--output", "-o", help="Figure file: .png, .pdf or .svg.")
     ] = ...,
+    with_model: Annotated[
+        bool,
+        typer.Option("--with-model", help="Overlay the analytic model's FRF on a measured one."),
+    ] = False,
 ):
     """Draw the standard figure of the last stage in a stage file.
 
@@ -269,17 +523,31 @@ def plot(
     stage_file = _read(file)
     if not stage_file.stages:
         raise PpfError(f"{stage_file.name} holds no ppftool stage to plot")
-    figure = _figure_of(stage_file, stage_file.stages[-1])
+    figure = _figure_of(stage_file, stage_file.stages[-1], with_model=with_model)
     write_atomically(output, plots.figure_bytes(figure, fmt))
 
 
-def _figure_of(stage_file, stage: str):
+def _figure_of(stage_file, stage: str, with_model: bool = False):
     from ppftool import plots
+    from ppftool.model import model_figure_data, model_from_record
 
+    groups = stage_file.groups
     if stage == "model":
-        from ppftool.model import model_figure_data, model_from_record
+        return plots.draw_model(model_figure_data(model_from_record(groups["model"])))
+    if stage == "measure":
+        m = groups["measure"]
+        model_H = None
+        if with_model:
+            model_H = model_from_record(stage_file.require("model", "plot --with-model")).frf(
+                m["freq_hz"]
+            )[:, 0]
+        return plots.draw_measure(m["freq_hz"], m["H"], m["coherence"], model_H)
+    if stage == "design":
+        from ppftool.design import design_figure_data
 
-        return plots.draw_model(model_figure_data(model_from_record(stage_file.groups["model"])))
+        record = groups["design"]
+        plant = _design_plant(stage_file, record["plant"])
+        return plots.draw_design(design_figure_data(plant, record))
     raise PpfError(f"no figure for /{stage} yet")
 
 

@@ -63,3 +63,69 @@ def figure_bytes(fig: plt.Figure, fmt: str) -> bytes:
     fig.savefig(buffer, format=fmt, dpi=120)
     plt.close(fig)
     return buffer.getvalue()
+
+
+def draw_measure(freq_hz, H, coherence, model_H=None) -> plt.Figure:
+    """Measured FRF magnitude, phase and coherence (thesis Fig. 5.5), with the model's FRF
+    overlaid when given (Fig. 5.7's comparison)."""
+    fig, (mag, phase, coh) = plt.subplots(
+        3, 1, figsize=(10, 8), sharex=True, layout="constrained", height_ratios=[3, 2, 1.3]
+    )
+    mag.semilogx(freq_hz, _db(H), lw=0.8, label="measured (H1)")
+    phase.semilogx(freq_hz, np.degrees(np.angle(H)), lw=0.8)
+    if model_H is not None:
+        mag.semilogx(freq_hz, _db(model_H), lw=0.8, ls="--", label="analytic model")
+        phase.semilogx(freq_hz, np.degrees(np.angle(model_H)), lw=0.8, ls="--")
+        mag.legend(loc="lower right")
+    coh.semilogx(freq_hz, coherence, lw=0.8, color="C2")
+    mag.set_ylabel("magnitude, dB (V/V)")
+    phase.set_ylabel("phase, degrees")
+    phase.set_yticks(range(-180, 181, 90))
+    coh.set_ylabel("coherence")
+    coh.set_ylim(0, 1.05)
+    coh.set_xlabel("frequency, Hz")
+    for ax in (mag, phase, coh):
+        ax.grid(True, which="both", alpha=0.3)
+    mag.set_title("Drive-point FRF, control patch -> strain bridge")
+    return fig
+
+
+def draw_design(data) -> plt.Figure:
+    """Each design step's root locus with the chosen point (Figs 3.5, 6.1, 6.3), and the
+    disturbance -> sensor FRF with the loop open and closed."""
+    n = len(data.steps)
+    fig = plt.figure(figsize=(5 * max(n, 2), 9), layout="constrained")
+    grid = fig.add_gridspec(2, max(n, 2))
+    for i, step in enumerate(data.steps):
+        ax = fig.add_subplot(grid[0, i])
+        poles = step["poles"]
+        kinds = list(step["kinds"])
+        targeted = {int(step["structure_branch"]), int(step["filter_branch"])}
+        top = 1.6 * max(step["freq_hz"], step["target_hz"]) * 2 * np.pi
+        for j in range(poles.shape[1]):
+            branch = poles[:, j]
+            if branch[0].imag <= 0 or branch[0].imag > top:
+                continue
+            style = dict(lw=1.6) if j in targeted else dict(lw=0.7, alpha=0.6)
+            color = "C1" if kinds[j] == "filter" else "C0"
+            ax.plot(branch.real, branch.imag / (2 * np.pi), color=color, **style)
+            ax.plot(branch[0].real, branch[0].imag / (2 * np.pi), "x", color=color, ms=6)
+        chosen = step["chosen_poles"]
+        shown = (chosen.imag > 0) & (chosen.imag < top)
+        ax.plot(chosen[shown].real, chosen[shown].imag / (2 * np.pi), "+k", ms=9, mew=1.5)
+        ax.set_xlabel("real part, 1/s")
+        ax.set_ylabel("imaginary part, Hz")
+        ax.set_title(
+            f"step {i + 1}: filter {step['freq_hz']:.1f} Hz, zeta {step['zeta']:.2f}\n"
+            f"gain {step['chosen_gain']:.3g} (coalescence {step['coalescence_gain']:.3g})",
+            fontsize=9,
+        )
+        ax.grid(True, alpha=0.3)
+    frf = fig.add_subplot(grid[1, :])
+    frf.semilogx(data.freq_hz, _db(data.open_loop), lw=0.9, label="open loop")
+    frf.semilogx(data.freq_hz, _db(data.closed_loop), lw=0.9, label="closed loop (predicted)")
+    frf.set_xlabel("frequency, Hz")
+    frf.set_ylabel("disturbance -> sensor, dB (V/V)")
+    frf.grid(True, which="both", alpha=0.3)
+    frf.legend()
+    return fig

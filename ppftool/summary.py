@@ -34,7 +34,64 @@ def model_summary(group: dict) -> dict:
     }
 
 
-SUMMARIES = {"model": model_summary}
+def measure_summary(group: dict) -> dict:
+    """``show --json`` keys of ``/measure``."""
+    freq = group["freq_hz"]
+    return {
+        "fs": float(group["fs"]),
+        "df_hz": float(group["fs"]) / int(group["nperseg"]),
+        "nperseg": int(group["nperseg"]),
+        "n_averages": int(group["n_averages"]),
+        "estimator": group["estimator"],
+        "excitation": group["excitation"],
+        "freq_range_hz": [float(freq[0]), float(freq[-1])],
+        "coherence_median": float(np.median(group["coherence"])),
+        "clipped_fraction": float(group.get("clipped_fraction", 0.0)),
+    }
+
+
+def design_summary(group: dict) -> dict:
+    """``show --json`` keys of ``/design``."""
+    t, cl = group["filters"], group["closed_loop"]
+    filters = [
+        {key: float(t[key][i]) for key in ("target_hz", "freq_hz", "zeta", "gain", "gain_fraction")}
+        for i in range(len(t["freq_hz"]))
+    ]
+    closed_loop = [
+        {
+            "freq_hz": float(cl["freq_hz"][i]),
+            "zeta": float(cl["zeta"][i]),
+            "kind": str(cl["kind"][i]),
+            "open_loop_freq_hz": float(cl["open_loop_freq_hz"][i]),
+            "open_loop_zeta": float(cl["open_loop_zeta"][i]),
+        }
+        for i in range(len(cl["freq_hz"]))
+    ]
+    out = {
+        "method": group["method"],
+        "plant": group["plant"],
+        "sign": int(group["sign"]),
+        "filters": filters,
+        "closed_loop": closed_loop,
+        "stable": bool(group["stable"]),
+        "gain_margin": float(group["gain_margin"]),
+        "dc_loop_gain": float(group["dc_loop_gain"]),
+        "negative_imaginary": bool(group["negative_imaginary"]),
+        "objective": None,
+    }
+    if "objective" in group:
+        o = group["objective"]
+        out["objective"] = {
+            "fs": float(o["fs"]),
+            "objective_db": float(o["objective_db"]),
+            "rule_objective_db": float(o["rule_objective_db"]),
+            "open_loop_objective_db": float(o["open_loop_objective_db"]),
+            "improved": bool(o["improved"]),
+        }
+    return out
+
+
+SUMMARIES = {"model": model_summary, "measure": measure_summary, "design": design_summary}
 
 
 def summarize(stage_file: StageFile) -> dict:
@@ -88,7 +145,68 @@ def model_text(summary: dict) -> str:
     return head + _table(["mode", "freq Hz", "zeta", "zero Hz", "zero zeta"], rows)
 
 
-TEXTS = {"model": model_text}
+def measure_text(summary: dict) -> str:
+    """``/measure`` as text: how the FRF was estimated."""
+    lo, hi = summary["freq_range_hz"]
+    return (
+        f"measure: {summary['estimator']} FRF from {summary['excitation']} excitation, "
+        f"fs {summary['fs']:g} Hz, {summary['nperseg']}-sample segments "
+        f"(df {summary['df_hz']:.4g} Hz), "
+        f"{summary['n_averages']} averages, {lo:.4g}-{hi:.4g} Hz\n"
+        f"  median coherence {summary['coherence_median']:.4f}, "
+        f"ADC clipped {summary['clipped_fraction']:.2%} of samples"
+    )
+
+
+def design_text(summary: dict) -> str:
+    """``/design`` as text: the filter table and the open- vs closed-loop damping table."""
+    filters = _table(
+        ["filter", "target Hz", "freq Hz", "zeta", "gain", "gain fraction"],
+        [
+            [
+                str(i + 1),
+                f"{f['target_hz']:.2f}",
+                f"{f['freq_hz']:.2f}",
+                f"{f['zeta']:.4f}",
+                f"{f['gain']:.4g}",
+                f"{f['gain_fraction']:.3f}",
+            ]
+            for i, f in enumerate(summary["filters"])
+        ],
+    )
+    poles = _table(
+        ["kind", "open loop Hz", "zeta", "closed loop Hz", "zeta", "damping x"],
+        [
+            [
+                p["kind"],
+                f"{p['open_loop_freq_hz']:.2f}",
+                f"{p['open_loop_zeta']:.4f}",
+                f"{p['freq_hz']:.2f}",
+                f"{p['zeta']:.4f}",
+                f"{p['zeta'] / p['open_loop_zeta']:.2f}" if p["open_loop_zeta"] > 0 else "",
+            ]
+            for p in summary["closed_loop"]
+        ],
+    )
+    head = (
+        f"design: {summary['method']} on the {summary['plant']} plant, sign {summary['sign']:+d}, "
+        f"{'stable' if summary['stable'] else 'UNSTABLE'}, "
+        f"gain margin {summary['gain_margin']:.3f}, "
+        f"dc_loop_gain {summary['dc_loop_gain']:.4f} "
+        f"({'negative-imaginary plant' if summary['negative_imaginary'] else 'plant not NI'})"
+    )
+    objective = summary["objective"]
+    if objective:
+        head += (
+            f"\n  largest targeted peak at fs {objective['fs']:g} Hz: open loop "
+            f"{objective['open_loop_objective_db']:.2f} dB, "
+            f"rule {objective['rule_objective_db']:.2f} dB, "
+            f"optimized {objective['objective_db']:.2f} dB"
+        )
+    return f"{head}\n{filters}\n\n{poles}"
+
+
+TEXTS = {"model": model_text, "measure": measure_text, "design": design_text}
 
 
 def render_text(stage_file: StageFile) -> str:
