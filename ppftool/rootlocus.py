@@ -1,0 +1,249 @@
+"""Root loci of loops whose state matrix is affine in one gain, ``A(g) = A0 + g E``.
+
+This module owns the eigenvalue branches of such a pencil followed by continuity, the closest
+approach of two branches (the PPF coalescence point), and the stability limit of the gain found by
+bisection on eigenvalues. Every PPF loop is affine in each filter gain and in a common scale of all
+gains, in continuous time and in the causal sampled loop alike, so ``design`` and ``sampled`` both
+build on it. Loci come from state-space eigenvalues, never from polynomial roots: python-control's
+``root_locus_map`` goes through the characteristic polynomial, which loses the lightly damped poles
+of a 40-state beam.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+# A step is accepted when every eigenvalue moved less than this fraction of its distance to the
+# nearest other eigenvalue; otherwise the step is halved (the assignment could be ambiguous).
+_SAFE_FRACTION = 0.3
+# Halvings allowed per grid step: below 2**-10 of a step only exact multiple roots stay ambiguous,
+# and there either labelling is as good as the other.
+_MAX_HALVINGS = 10
+
+
+@dataclass(frozen=True, eq=False)
+class RootLocus:
+    """Eigenvalues of ``A0 + g E`` along increasing gains, one column per branch.
+
+    Attributes
+    ----------
+    gains : ndarray, shape (K,)
+        Increasing gains, including the points inserted where the branches were hard to follow.
+    poles : ndarray of complex, shape (K, n)
+        ``poles[k, j]`` is branch ``j`` at ``gains[k]``; a branch is followed by continuity from
+        the open-loop eigenvalue ``poles[0, j]``.
+    """
+
+    gains: np.ndarray
+    poles: np.ndarray
+
+    def merged(self, other: "RootLocus") -> "RootLocus":
+        """This locus and another one over a sub-range, columns already consistent, by gain."""
+        gains = np.concatenate([self.gains, other.gains])
+        order = np.argsort(gains, kind="stable")
+        gains = gains[order]
+        keep = np.concatenate([[True], np.diff(gains) > 0])
+        poles = np.concatenate([self.poles, other.poles])[order]
+        return RootLocus(gains[keep], poles[keep])
+
+
+def match_eigenvalues(previous, current, predicted=None):
+    """Order ``current`` so that entry j continues the branch at ``previous[j]``.
+
+    The optimal assignment (``scipy.optimize.linear_sum_assignment`` on the distances to the
+    ``predicted`` positions, ``previous`` when not given) keeps conjugate pairs and clustered
+    poles apart better than a nearest-neighbour rule, and a linear prediction carries branches
+    through true crossings, where two eigenvalues meet without interacting.
+
+    Returns
+    -------
+    ordered : ndarray of complex
+        ``current`` reordered.
+    unambiguous : bool
+        True when every eigenvalue lies within a safe fraction of its distance to the nearest
+        other prediction, so the assignment cannot have swapped two branches.
+    """
+    previous = np.asarray(previous)
+    predicted = previous if predicted is None else np.asarray(predicted)
+    current = np.asarray(current)
+    _, columns = linear_sum_assignment(np.abs(predicted[:, None] - current[None, :]))
+    ordered = current[columns]
+    miss = np.abs(ordered - predicted)
+    separation = np.abs(predicted[:, None] - predicted[None, :])
+    np.fill_diagonal(separation, np.inf)
+    scale = max(float(np.max(np.abs(previous), initial=0.0)), 1.0)
+    unambiguous = bool(np.all(miss <= _SAFE_FRACTION * separation.min(axis=1) + 1e-12 * scale))
+    return ordered, unambiguous
+
+
+def _eigenvalues(A0, E, gain):
+    return np.linalg.eigvals(A0 + gain * E)
+
+
+def _follow(A0, E, g0, p0, v0, g1, halvings, out_gains, out_poles):
+    """Branches from (g0, p0) with slopes v0 to g1; returns (p1, v1)."""
+    predicted = p0 + v0 * (g1 - g0)
+    p1, unambiguous = match_eigenvalues(p0, _eigenvalues(A0, E, g1), predicted)
+    gm = 0.5 * (g0 + g1)
+    if not unambiguous and halvings > 0 and g0 < gm < g1:
+        pm, vm = _follow(A0, E, g0, p0, v0, gm, halvings - 1, out_gains, out_poles)
+        return _follow(A0, E, gm, pm, vm, g1, halvings - 1, out_gains, out_poles)
+    out_gains.append(g1)
+    out_poles.append(p1)
+    return p1, (p1 - p0) / (g1 - g0)
+
+
+def root_locus(A0, E, gains, start=None) -> RootLocus:
+    """Eigenvalue branches of ``A0 + g E`` over a gain grid, followed by continuity.
+
+    Each step predicts the branches linearly from the last one and assigns the new eigenvalues
+    to the predictions; where that assignment is not unambiguous the step is halved (up to ten
+    times), and the inserted points are kept in the result.
+
+    Parameters
+    ----------
+    A0, E : array_like, shape (n, n)
+        The loop matrix at zero gain and its derivative with respect to the gain.
+    gains : array_like
+        Increasing gains; the first is where the branches start.
+    start : array_like of complex, optional
+        Eigenvalues at ``gains[0]`` in the order the branches should have (e.g. labelled
+        open-loop poles); they are matched to the computed ones first.
+
+    Returns
+    -------
+    RootLocus
+
+    Examples
+    --------
+    >>> A0 = np.array([[0.0, 1.0], [-1.0, -0.2]])
+    >>> E = np.array([[0.0, 0.0], [-1.0, 0.0]])  # the gain adds stiffness
+    >>> locus = root_locus(A0, E, np.linspace(0, 3, 31))
+    >>> np.round(np.abs(locus.poles[-1]), 6)  # sqrt(1 + 3)
+    array([2., 2.])
+    """
+    A0 = np.asarray(A0, dtype=float)
+    E = np.asarray(E, dtype=float)
+    gains = np.asarray(gains, dtype=float)
+    p0 = _eigenvalues(A0, E, gains[0])
+    if start is not None:
+        p0, _ = match_eigenvalues(np.asarray(start, dtype=complex), p0)
+    v0 = np.zeros_like(p0)
+    out_gains, out_poles = [gains[0]], [p0]
+    for g0, g1 in zip(gains[:-1], gains[1:]):
+        if g1 > g0:
+            p0, v0 = _follow(A0, E, g0, p0, v0, g1, _MAX_HALVINGS, out_gains, out_poles)
+    return RootLocus(np.array(out_gains), np.array(out_poles))
+
+
+def closest_approach(
+    A0,
+    E,
+    locus: RootLocus,
+    branch_a: int,
+    branch_b: int,
+    max_gain=np.inf,
+    levels: int = 4,
+    points: int = 17,
+):
+    """The gain where two branches of a locus come closest (coalesce), refined near the minimum.
+
+    The minimum over the locus's grid (gains in ``(0, max_gain)``) is bracketed by its neighbours
+    and the bracket is re-sampled ``levels`` times with ``points`` points, each sub-locus followed
+    by continuity from the bracket's lower end so the branch labels carry over.
+
+    Returns
+    -------
+    gain : float
+        The gain of closest approach.
+    distance : float
+        ``|s_a - s_b|`` there (rad/s in continuous time).
+    locus : RootLocus
+        The input locus with the refinement points merged in.
+    """
+    for _ in range(levels + 1):
+        distance = np.abs(locus.poles[:, branch_a] - locus.poles[:, branch_b])
+        allowed = (locus.gains > 0) & (locus.gains < max_gain)
+        if not allowed.any():
+            raise ValueError("closest_approach: no gain of the locus lies in (0, max_gain)")
+        k = int(np.argmin(np.where(allowed, distance, np.inf)))
+        if _ == levels:
+            break
+        lo, hi = max(k - 1, 0), min(k + 1, locus.gains.size - 1)
+        sub = root_locus(
+            A0, E, np.linspace(locus.gains[lo], locus.gains[hi], points), start=locus.poles[lo]
+        )
+        locus = locus.merged(sub)
+    return float(locus.gains[k]), float(distance[k]), locus
+
+
+def continuous_stable(eigenvalues) -> bool:
+    """Every eigenvalue strictly in the open left half plane."""
+    return bool(np.max(np.real(eigenvalues)) < 0)
+
+
+def discrete_stable(eigenvalues) -> bool:
+    """Every eigenvalue strictly inside the unit circle."""
+    return bool(np.max(np.abs(eigenvalues)) < 1)
+
+
+def stability_limit(
+    matrix_at: Callable[[float], np.ndarray],
+    is_stable=continuous_stable,
+    *,
+    lower: float = 1e-3,
+    upper: float = 1e4,
+    rtol: float = 1e-10,
+) -> float:
+    """The scale ``a*`` at which ``matrix_at(a)`` first loses stability as ``a`` grows from 0.
+
+    A geometric march (factor 2**(1/4)) from ``lower`` finds the first unstable scale, then
+    bisection on eigenvalues pins the crossing to ``rtol``. Loci whose stability comes and goes
+    within one march step are not resolved; PPF loops lose stability once, at the DC crossing or
+    (sampled) where a high mode leaves the unit circle.
+
+    Parameters
+    ----------
+    matrix_at : callable
+        ``a -> A(a)``, the loop matrix at scale ``a``.
+    is_stable : callable
+        Eigenvalues -> bool (:func:`continuous_stable` or :func:`discrete_stable`).
+    lower, upper : float
+        March range; ``0.0`` is returned when ``matrix_at(0)`` or ``matrix_at(lower)`` is
+        already unstable, ``inf`` when ``matrix_at(upper)`` is still stable.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> A = lambda a: np.array([[0.0, 1.0], [a - 1.0, -0.5]])  # stiffness 1 - a
+    >>> round(stability_limit(A), 8)
+    1.0
+    """
+
+    def stable(a):
+        return is_stable(np.linalg.eigvals(matrix_at(a)))
+
+    if not stable(0.0) or not stable(lower):
+        return 0.0
+    step = 2.0**0.25
+    a_stable = lower
+    while True:
+        a_next = a_stable * step
+        if a_next > upper:
+            return np.inf
+        if not stable(a_next):
+            break
+        a_stable = a_next
+    a_unstable = a_next
+    while a_unstable - a_stable > rtol * a_unstable:
+        mid = 0.5 * (a_stable + a_unstable)
+        if stable(mid):
+            a_stable = mid
+        else:
+            a_unstable = mid
+    return float(0.5 * (a_stable + a_unstable))
