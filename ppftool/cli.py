@@ -480,6 +480,172 @@ def _design_plant(source, plant: str):
     raise ParameterError("--plant", f"must be identified or model (got {plant!r})")
 
 
+_LOOP = "Loop"
+_CONVERTERS = "Converters"
+
+
+@app.command()
+def run(
+    file: InputArg = "-",
+    disturbance: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="sine:FREQ_HZ:AMP_V, random:RMS_V[:FMAX_HZ], chirp:F0:F1:AMP_V or "
+            "file:PATH (repeatable, summed).",
+            rich_help_panel=_LOOP,
+        ),
+    ] = None,
+    duration: Annotated[
+        float, typer.Option(help="Simulated time, s.", rich_help_panel=_LOOP)
+    ] = 8.0,
+    t_on: Annotated[
+        str, typer.Option(help="Controller switch-on time, s, or 'never'.", rich_help_panel=_LOOP)
+    ] = "2.0",
+    fs: Annotated[
+        float | None,
+        typer.Option(
+            help="Loop rate, Hz; must equal /discretize's [its fs].", rich_help_panel=_LOOP
+        ),
+    ] = None,
+    plant: Annotated[
+        str, typer.Option(help="truth (/model) or identified (/identify).", rich_help_panel=_LOOP)
+    ] = "truth",
+    seed: Annotated[int, typer.Option(help="Random seed.", rich_help_panel=_LOOP)] = 0,
+    oversample: Annotated[
+        int, typer.Option(help="Disturbance points per loop step.", rich_help_panel=_LOOP)
+    ] = 8,
+    delay: Annotated[
+        float,
+        typer.Option(
+            help="Computational delay, samples (fractions allowed).", rich_help_panel=_LOOP
+        ),
+    ] = 0.0,
+    saturation: Annotated[
+        str, typer.Option(help="|u| limit, V, or 'none'.", rich_help_panel=_CONVERTERS)
+    ] = "1.2",
+    adc_bits: Annotated[
+        int, typer.Option(help="ADC bits; 0 = ideal.", rich_help_panel=_CONVERTERS)
+    ] = 12,
+    dac_bits: Annotated[
+        int, typer.Option(help="DAC bits; 0 = ideal.", rich_help_panel=_CONVERTERS)
+    ] = 12,
+    noise: Annotated[
+        float, typer.Option(help="Sensor noise, V RMS.", rich_help_panel=_CONVERTERS)
+    ] = 0.0,
+    decimate: Annotated[
+        int, typer.Option(help="Store every n-th sample.", rich_help_panel=_LOOP)
+    ] = 1,
+    store_fine: Annotated[
+        bool, typer.Option("--store-fine", help="Also store the response at the fine rate.")
+    ] = False,
+    output: OutputOpt = "-",
+):
+    """Run the sampled closed loop as the real-time C loop ran it and write /run.
+
+    Exit status 4 when the loop is unstable (the run stops at divergence and writes what it has).
+    Example: ppftool discretize d.h5 | ppftool run --disturbance sine:33:0.3 -o r.h5
+    """
+    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    import numpy as np
+
+    from ppftool import run as loop_run
+
+    _check_output(output)
+    if not disturbance:
+        raise ParameterError("--disturbance", f"give at least one; {loop_run.DISTURBANCE_GRAMMAR}")
+    switch_on = None if t_on.strip().lower() == "never" else _number(t_on, "--t-on")
+    limit = None if saturation.strip().lower() == "none" else _number(saturation, "--saturation")
+    disturbances = [_load_signal(loop_run.parse_disturbance(spec)) for spec in disturbance]
+    source = _read(file)
+    z = source.require("discretize", "run")
+    model = source.require("model", "run")
+    loop_fs = float(z["fs"])
+    if fs is not None and not np.isclose(fs, loop_fs, rtol=1e-12):
+        raise ParameterError(
+            "--fs", f"{fs:g} Hz differs from the controller's {loop_fs:g} Hz in {source.name}"
+        )
+    if plant == "truth":
+        matrices = (model["A"], model["B"], model["C"], model["D"])
+    elif plant == "identified":
+        i = source.require("identify", "run --plant identified")
+        # the identified model has no disturbance path: the disturbance enters with the control
+        matrices = (i["A"], np.hstack([i["B"], i["B"]]), i["C"], np.hstack([i["D"], i["D"]]))
+    else:
+        raise ParameterError("--plant", f"must be truth or identified (got {plant!r})")
+    settings = loop_run.RunSettings(
+        duration=duration,
+        t_on=switch_on,
+        saturation=limit,
+        adc_bits=adc_bits,
+        dac_bits=dac_bits,
+        noise=noise,
+        delay=delay,
+        oversample=oversample,
+        seed=seed,
+        store_fine=store_fine,
+        decimate=decimate,
+    )
+    settings.validate()
+    c = z["controller"]
+    result = loop_run.simulate(
+        matrices,
+        (c["A"], c["B"], c["C"], c["D"]),
+        fs=loop_fs,
+        sign=float(z["sign"]),
+        disturbances=disturbances,
+        settings=settings,
+        mode_freq_hz=model["freq_hz"],
+    )
+    _write_stage(source, "run", loop_run.run_record(result), parameters, output)
+    _report_run(result)
+    if not result.stable:
+        sys.exit(4)
+
+
+def _number(text: str, option: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ParameterError(option, f"expected a number (got {text!r})") from None
+
+
+def _load_signal(item):
+    """Read the samples of a file: disturbance (.npy, or a one-column CSV)."""
+    from ppftool.run import FileSignal
+
+    if not isinstance(item, FileSignal):
+        return item
+    import numpy as np
+
+    try:
+        if item.path.endswith(".npy"):
+            samples = np.load(item.path, allow_pickle=False)
+        else:
+            samples = np.loadtxt(item.path, delimiter=",", ndmin=1)
+    except (OSError, ValueError) as exc:
+        raise ParameterError("--disturbance", f"cannot read {item.path}: {exc}") from None
+    if samples.ndim != 1:
+        raise ParameterError(
+            "--disturbance", f"{item.path} must hold one column (got shape {samples.shape})"
+        )
+    return item.with_samples(samples)
+
+
+def _report_run(result) -> None:
+    """The run's headline on stderr: reductions, RMS, stability."""
+    m = result.metrics
+    for sine in m.sines:
+        if sine.reduction_db is not None:
+            sys.stderr.write(
+                f"run: {sine.freq_hz:g} Hz sine: {sine.amplitude_before:.4g} V before, "
+                f"{sine.amplitude_after:.4g} V after, reduction {sine.reduction_db:.2f} dB\n"
+            )
+    if m.rms_before is not None and m.rms_after is not None:
+        sys.stderr.write(f"run: RMS {m.rms_before:.4g} V before, {m.rms_after:.4g} V after\n")
+    if not m.stable:
+        sys.stderr.write("run: the loop is UNSTABLE" + (" (diverged)" if m.diverged else "") + "\n")
+
+
 @app.command()
 def show(
     file: InputArg = "-",
@@ -548,6 +714,10 @@ def _figure_of(stage_file, stage: str, with_model: bool = False):
         record = groups["design"]
         plant = _design_plant(stage_file, record["plant"])
         return plots.draw_design(design_figure_data(plant, record))
+    if stage == "run":
+        r = groups["run"]
+        frf = (r["frf"]["freq_hz"], r["frf"]["open"], r["frf"]["closed"]) if "frf" in r else None
+        return plots.draw_run(r["t"], r["y"], r["u"], r.get("t_on"), frf)
     raise PpfError(f"no figure for /{stage} yet")
 
 

@@ -129,3 +129,30 @@ def draw_design(data) -> plt.Figure:
     frf.grid(True, which="both", alpha=0.3)
     frf.legend()
     return fig
+
+
+def draw_run(t, y, u, t_on, frf=None) -> plt.Figure:
+    """The sensor and control time histories with the switch-on marked (Figs 6.2, 6.4-6.6), and
+    for a random run the open- vs closed-loop disturbance -> sensor FRF (Fig. 6.7)."""
+    rows = 3 if frf is not None else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(10, 3 * rows + 1), layout="constrained")
+    axes[0].plot(t, y, lw=0.5)
+    axes[0].set_ylabel("sensor, V")
+    axes[1].plot(t, u, lw=0.5, color="C1")
+    axes[1].set_ylabel("control, V")
+    axes[1].set_xlabel("time, s")
+    for ax in axes[:2]:
+        if t_on is not None:
+            ax.axvline(t_on, color="k", ls="--", lw=0.8, label="control on")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="upper right")
+    axes[0].set_title("Sampled closed loop")
+    if frf is not None:
+        freq, open_loop, closed = frf
+        axes[2].semilogx(freq, _db(open_loop), lw=0.8, label="open loop (before)")
+        axes[2].semilogx(freq, _db(closed), lw=0.8, label="closed loop (after)")
+        axes[2].set_xlabel("frequency, Hz")
+        axes[2].set_ylabel("disturbance -> sensor, dB")
+        axes[2].grid(True, which="both", alpha=0.3)
+        axes[2].legend()
+    return fig

@@ -832,3 +832,43 @@ def run_summary(result: RunResult) -> dict:
         "diverged": m.diverged,
         "spectral_radius": m.spectral_radius,
     }
+
+
+def run_record(result: RunResult) -> dict:
+    """The ``/run`` group's content (see docs/FORMAT.md): the records, the metrics as attributes
+    (``show --json``'s ``run`` keys; ``None`` where they do not apply) and the FRFs of a random
+    run."""
+    m = result.metrics
+    summary = run_summary(result)
+    changes = summary.pop("mode_peak_change_db")
+    record = {
+        "t": result.t,
+        "y": result.y,
+        "u": result.u,
+        "d": result.d,
+        "n_steps": int(result.n_steps),
+        "decimate": int(result.settings.decimate),
+        **summary,
+        "sines": {
+            "freq_hz": np.array([s.freq_hz for s in m.sines], dtype=float),
+            "amplitude_before": np.array(
+                [np.nan if s.amplitude_before is None else s.amplitude_before for s in m.sines]
+            ),
+            "amplitude_after": np.array(
+                [np.nan if s.amplitude_after is None else s.amplitude_after for s in m.sines]
+            ),
+            "reduction_db": np.array(
+                [np.nan if s.reduction_db is None else s.reduction_db for s in m.sines]
+            ),
+        },
+    }
+    if result.y_fine is not None:
+        record["t_fine"], record["y_fine"] = result.t_fine, result.y_fine
+    if m.frf_freq_hz is not None:
+        record["frf"] = {"freq_hz": m.frf_freq_hz, "open": m.frf_open, "closed": m.frf_closed}
+    if changes is not None:
+        record["mode_peak_change"] = {
+            "freq_hz": np.array([c["freq_hz"] for c in changes], dtype=float),
+            "change_db": np.array([c["change_db"] for c in changes], dtype=float),
+        }
+    return record

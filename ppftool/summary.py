@@ -91,7 +91,65 @@ def design_summary(group: dict) -> dict:
     return out
 
 
-SUMMARIES = {"model": model_summary, "measure": measure_summary, "design": design_summary}
+RUN_KEYS = (
+    "fs",
+    "duration",
+    "t_on",
+    "disturbance",
+    "reduction_db",
+    "amplitude_before",
+    "amplitude_after",
+    "rms_before",
+    "rms_after",
+    "stable",
+    "saturated_fraction",
+    "diverged",
+    "spectral_radius",
+)
+
+
+def run_summary(group: dict) -> dict:
+    """``show --json`` keys of ``/run`` (``None`` where a key does not apply)."""
+    out = {key: group.get(key) for key in RUN_KEYS}
+    disturbance = out["disturbance"]
+    out["disturbance"] = [disturbance] if isinstance(disturbance, str) else list(disturbance)
+    changes = group.get("mode_peak_change")
+    out["mode_peak_change_db"] = (
+        None
+        if changes is None
+        else [
+            {"freq_hz": float(f), "change_db": float(c)}
+            for f, c in zip(changes["freq_hz"], changes["change_db"])
+        ]
+    )
+    sines = group["sines"]
+    out["sines"] = [
+        {
+            "freq_hz": float(f),
+            "amplitude_before": _finite(b),
+            "amplitude_after": _finite(a),
+            "reduction_db": _finite(r),
+        }
+        for f, b, a, r in zip(
+            sines["freq_hz"],
+            sines["amplitude_before"],
+            sines["amplitude_after"],
+            sines["reduction_db"],
+        )
+    ]
+    return out
+
+
+def _finite(value) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+SUMMARIES = {
+    "model": model_summary,
+    "measure": measure_summary,
+    "design": design_summary,
+    "run": run_summary,
+}
 
 
 def summarize(stage_file: StageFile) -> dict:
@@ -206,7 +264,40 @@ def design_text(summary: dict) -> str:
     return f"{head}\n{filters}\n\n{poles}"
 
 
-TEXTS = {"model": model_text, "measure": measure_text, "design": design_text}
+def run_text(summary: dict) -> str:
+    """``/run`` as text: the disturbance, the reductions, stability."""
+    t_on = "never" if summary["t_on"] is None else f"{summary['t_on']:g} s"
+    lines = [
+        f"run: {summary['duration']:g} s at {summary['fs']:g} Hz, control on at {t_on}, "
+        f"disturbance {' + '.join(summary['disturbance'])}; "
+        f"{'stable' if summary['stable'] else 'UNSTABLE'}"
+        f"{' (diverged)' if summary['diverged'] else ''}, "
+        f"{summary['saturated_fraction']:.2%} of samples saturated"
+    ]
+    for sine in summary["sines"]:
+        if sine["reduction_db"] is not None:
+            lines.append(
+                f"  {sine['freq_hz']:g} Hz: amplitude {sine['amplitude_before']:.4g} V before, "
+                f"{sine['amplitude_after']:.4g} V after: reduction {sine['reduction_db']:.2f} dB"
+            )
+    if summary["rms_before"] is not None:
+        lines.append(
+            f"  RMS {summary['rms_before']:.4g} V before, {summary['rms_after']:.4g} V after"
+        )
+    if summary["mode_peak_change_db"]:
+        lines.append(
+            _table(
+                ["mode Hz", "peak change dB"],
+                [
+                    [f"{c['freq_hz']:.1f}", f"{c['change_db']:+.2f}"]
+                    for c in summary["mode_peak_change_db"]
+                ],
+            )
+        )
+    return "\n".join(lines)
+
+
+TEXTS = {"model": model_text, "measure": measure_text, "design": design_text, "run": run_text}
 
 
 def render_text(stage_file: StageFile) -> str:
