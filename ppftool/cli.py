@@ -238,47 +238,59 @@ _ANALYZER = "Analyzer"
 def measure(
     file: InputArg = "-",
     excitation: Annotated[
-        str, typer.Option(help="random (thesis), multisine or chirp.", rich_help_panel=_EXCITE)
-    ] = "random",
+        str | None,
+        typer.Option(
+            help="random (as the thesis), multisine or chirp [random].", rich_help_panel=_EXCITE
+        ),
+    ] = None,
     excitation_rms: Annotated[
-        float, typer.Option(help="Excitation RMS at the control input, V.", rich_help_panel=_EXCITE)
-    ] = 1.0,
+        float | None,
+        typer.Option(help="Excitation RMS at the control input, V [1].", rich_help_panel=_EXCITE),
+    ] = None,
     fmax: Annotated[
         float | None,
         typer.Option(help="Top of the excited band, Hz [0.4 fs].", rich_help_panel=_EXCITE),
     ] = None,
     duration: Annotated[
-        float, typer.Option(help="Record length, s.", rich_help_panel=_EXCITE)
-    ] = 400.0,
+        float | None, typer.Option(help="Record length, s [800].", rich_help_panel=_EXCITE)
+    ] = None,
     seed: Annotated[
-        int, typer.Option(help="Random seed (same seed, same numbers).", rich_help_panel=_EXCITE)
-    ] = 1993,
+        int | None,
+        typer.Option(help="Random seed: same seed, same numbers [1993].", rich_help_panel=_EXCITE),
+    ] = None,
     fs: Annotated[
-        float, typer.Option(help="Sampling rate, Hz.", rich_help_panel=_ANALYZER)
-    ] = 2500.0,
+        float | None, typer.Option(help="Sampling rate, Hz [2500].", rich_help_panel=_ANALYZER)
+    ] = None,
     nperseg: Annotated[
-        int,
+        int | None,
         typer.Option(
-            help="Welch segment, samples (the thesis used 5120: 0.4883 Hz).",
+            help="Welch segment, samples [131072: 0.019 Hz]; the thesis's 5120 (0.4883 Hz) "
+            "biases lightly damped modes.",
             rich_help_panel=_ANALYZER,
         ),
-    ] = 65536,
+    ] = None,
     overlap: Annotated[
-        float, typer.Option(help="Segment overlap fraction.", rich_help_panel=_ANALYZER)
-    ] = 0.5,
+        float | None,
+        typer.Option(help="Segment overlap fraction [0.5].", rich_help_panel=_ANALYZER),
+    ] = None,
     window: Annotated[
-        str, typer.Option(help="Welch window (scipy name).", rich_help_panel=_ANALYZER)
-    ] = "hann",
-    estimator: Annotated[str, typer.Option(help="H1 or H2.", rich_help_panel=_ANALYZER)] = "H1",
+        str | None,
+        typer.Option(help="Welch window, a scipy name [hann].", rich_help_panel=_ANALYZER),
+    ] = None,
+    estimator: Annotated[
+        str | None, typer.Option(help="H1 or H2 [H1].", rich_help_panel=_ANALYZER)
+    ] = None,
     noise: Annotated[
-        float, typer.Option(help="Sensor noise, V RMS.", rich_help_panel=_ANALYZER)
-    ] = 1e-3,
+        float | None, typer.Option(help="Sensor noise, V RMS [0.001].", rich_help_panel=_ANALYZER)
+    ] = None,
     adc_bits: Annotated[
-        int, typer.Option(help="ADC bits on the response; 0 = ideal.", rich_help_panel=_ANALYZER)
-    ] = 12,
+        int | None,
+        typer.Option(help="ADC bits on the response; 0 = ideal [12].", rich_help_panel=_ANALYZER),
+    ] = None,
     adc_range: Annotated[
-        float, typer.Option(help="ADC range +-V at the converter.", rich_help_panel=_ANALYZER)
-    ] = 10.0,
+        float | None,
+        typer.Option(help="ADC range +-V at the converter [10].", rich_help_panel=_ANALYZER),
+    ] = None,
     adc_gain: Annotated[
         float | None,
         typer.Option(
@@ -286,46 +298,44 @@ def measure(
         ),
     ] = None,
     oversample: Annotated[
-        int,
-        typer.Option(help="Internal rate of the held excitation, x fs.", rich_help_panel=_ANALYZER),
-    ] = 4,
+        int | None,
+        typer.Option(
+            help="Internal rate of the held excitation, x fs [4].", rich_help_panel=_ANALYZER
+        ),
+    ] = None,
     save_time: Annotated[
         bool, typer.Option("--save-time", help="Also store the time records.")
     ] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
     output: OutputOpt = "-",
 ):
-    """Simulate a random-excitation FRF test (loop open) and write /measure: H1 and coherence.
+    """Simulate the random-excitation FRF test (loop open) and write /measure: H1 and coherence.
 
     Example: ppftool model | ppftool measure --duration 200 -o frf.h5
     """
+    given = {
+        k: v for k, v in locals().items() if k not in ("file", "quiet", "output") and v is not None
+    }
+    from dataclasses import replace
+
     from ppftool.measure import MeasureSettings, measure_frf, measure_record
     from ppftool.model import model_from_record
 
     _check_output(output)
+    if "adc_range" in given:
+        given["adc_range_v"] = given.pop("adc_range")
+    settings = replace(MeasureSettings(), **given)
+    settings.validate()
     source = _read(file)
     plant = model_from_record(source.require("model", "measure"))
-    settings = MeasureSettings(
-        fs=fs,
-        duration=duration,
-        excitation=excitation,
-        excitation_rms=excitation_rms,
-        fmax=fmax,
-        nperseg=nperseg,
-        overlap=overlap,
-        window=window,
-        estimator=estimator,
-        noise=noise,
-        adc_bits=adc_bits,
-        adc_range_v=adc_range,
-        adc_gain=plant.parameters.adc_gain if adc_gain is None else adc_gain,
-        oversample=oversample,
-        seed=seed,
-        save_time=save_time,
-    )
-    settings.validate()
+    if adc_gain is None:
+        settings = replace(settings, adc_gain=plant.parameters.adc_gain)
     with _progress("measure", quiet) as report:
         result = measure_frf(plant.A, plant.B, plant.C, plant.D, settings, progress=report)
+    if result.clipped_fraction > 0:
+        sys.stderr.write(
+            f"measure: warning: the ADC clipped {result.clipped_fraction:.3%} of samples\n"
+        )
     _write_stage(source, "measure", measure_record(result), asdict(settings), output)
 
 

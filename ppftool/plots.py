@@ -65,6 +65,12 @@ def figure_bytes(fig: plt.Figure, fmt: str) -> bytes:
     return buffer.getvalue()
 
 
+def _phase_about_dc(h, reference):
+    """Phase in degrees wrapped to +-180 about the DC phase (0 or 180) of ``reference``."""
+    centre = 180.0 if np.real(reference[: max(1, len(reference) // 50)]).mean() < 0 else 0.0
+    return (np.degrees(np.angle(h)) - centre + 180.0) % 360.0 - 180.0 + centre
+
+
 def draw_measure(freq_hz, H, coherence, model_H=None) -> plt.Figure:
     """Measured FRF magnitude, phase and coherence (thesis Fig. 5.5), with the model's FRF
     overlaid when given (Fig. 5.7's comparison)."""
@@ -72,16 +78,16 @@ def draw_measure(freq_hz, H, coherence, model_H=None) -> plt.Figure:
         3, 1, figsize=(10, 8), sharex=True, layout="constrained", height_ratios=[3, 2, 1.3]
     )
     mag.semilogx(freq_hz, _db(H), lw=0.8, label="measured (H1)")
-    phase.semilogx(freq_hz, np.degrees(np.angle(H)), lw=0.8)
+    phase.semilogx(freq_hz, _phase_about_dc(H, H), lw=0.8)
     if model_H is not None:
         mag.semilogx(freq_hz, _db(model_H), lw=0.8, ls="--", label="analytic model")
-        phase.semilogx(freq_hz, np.degrees(np.angle(model_H)), lw=0.8, ls="--")
+        phase.semilogx(freq_hz, _phase_about_dc(model_H, H), lw=0.8, ls="--")
         mag.legend(loc="lower right")
     coh.semilogx(freq_hz, coherence, lw=0.8, color="C2")
     mag.set_ylabel("magnitude, dB (V/V)")
     phase.set_ylabel("phase, degrees")
-    phase.set_yticks(range(-180, 181, 90))
     coh.set_ylabel("coherence")
+    coh.set_xlim(max(freq_hz[0], 1.0), freq_hz[-1])
     coh.set_ylim(0, 1.05)
     coh.set_xlabel("frequency, Hz")
     for ax in (mag, phase, coh):

@@ -4,16 +4,9 @@ import json
 
 import numpy as np
 import pytest
+from helpers import assert_one_line_error
 
 COMMANDS = ["model", "show", "plot"]
-
-
-def assert_one_line_error(result, status, fragment):
-    err = result.stderr.decode()
-    assert result.returncode == status, err
-    assert err.startswith("Error: ") and err.count("\n") == 1, err
-    assert fragment in err
-    assert "Traceback" not in err
 
 
 @pytest.mark.parametrize("command", [None, *COMMANDS])
