@@ -24,6 +24,7 @@ app = typer.Typer(
     "discretize and run, passing HDF5 stage files through pipes or files.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # "[default]" in help texts is text, not markup
     add_completion=False,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
