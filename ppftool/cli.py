@@ -379,6 +379,49 @@ class _progress:
         return False
 
 
+@app.command()
+def identify(
+    file: InputArg = "-",
+    fmin: Annotated[
+        float | None, typer.Option(help="Bottom of the fitted band, Hz [first coherent line].")
+    ] = None,
+    fmax: Annotated[
+        float | None, typer.Option(help="Top of the fitted band, Hz [last coherent line].")
+    ] = None,
+    prominence_db: Annotated[
+        float | None,
+        typer.Option(help="How far a peak must stand above its local baseline, dB [1]."),
+    ] = None,
+    min_coherence: Annotated[
+        float | None, typer.Option(help="Peaks count only where coherence is at least this [0.9].")
+    ] = None,
+    max_modes: Annotated[int | None, typer.Option(help="Most pole pairs to identify [60].")] = None,
+    residual: Annotated[
+        bool, typer.Option("--residual/--no-residual", help="Allow a quasi-static residual term.")
+    ] = True,
+    refine: Annotated[
+        bool, typer.Option("--refine/--no-refine", help="Global nonlinear refinement.")
+    ] = True,
+    output: OutputOpt = "-",
+):
+    """Peel pole/zero pairs from the measured FRF, automatically, and write /identify.
+
+    Example: ppftool model | ppftool measure | ppftool identify -o id.h5
+    """
+    given = {k: v for k, v in locals().items() if k not in ("file", "output") and v is not None}
+    from dataclasses import replace
+
+    from ppftool.identify import IdentifySettings, identify_modes, identify_record
+
+    _check_output(output)
+    settings = replace(IdentifySettings(), **given)
+    settings.validate()
+    source = _read(file)
+    m = source.require("measure", "identify")
+    result = identify_modes(m["freq_hz"], m["H"], m["coherence"], settings)
+    _write_stage(source, "identify", identify_record(result), asdict(settings), output)
+
+
 _METHOD = "Method"
 _CERT = "Certificates"
 
@@ -719,6 +762,11 @@ def _figure_of(stage_file, stage: str, with_model: bool = False):
                 m["freq_hz"]
             )[:, 0]
         return plots.draw_measure(m["freq_hz"], m["H"], m["coherence"], model_H)
+    if stage == "identify":
+        m, i = groups["measure"], groups["identify"]
+        return plots.draw_identify(
+            m["freq_hz"], m["H"], i["H_fit"], i["poles"], i["zeros"], i["fmin"], i["fmax"]
+        )
     if stage == "design":
         from ppftool.design import design_figure_data
 

@@ -162,3 +162,28 @@ def draw_run(t, y, u, t_on, frf=None) -> plt.Figure:
         axes[2].grid(True, which="both", alpha=0.3)
         axes[2].legend()
     return fig
+
+
+def draw_identify(freq_hz, H, H_fit, poles, zeros, fmin, fmax) -> plt.Figure:
+    """Measured against fitted FRF with the identified poles and zeros marked (Fig. 5.6)."""
+    fig, (mag, phase) = plt.subplots(2, 1, figsize=(10, 7), sharex=True, layout="constrained")
+    band = (freq_hz >= fmin) & (freq_hz <= fmax)
+    f = freq_hz[band]
+    mag.semilogx(f, _db(H[band]), lw=0.8, label="measured")
+    mag.semilogx(f, _db(H_fit[band]), lw=0.9, ls="--", label="identified model")
+    phase.semilogx(f, _phase_about_dc(H[band], H[band]), lw=0.8)
+    phase.semilogx(f, _phase_about_dc(H_fit[band], H[band]), lw=0.9, ls="--")
+    for p in np.abs(poles) / (2 * np.pi):
+        mag.axvline(p, color="C3", lw=0.6, alpha=0.7)
+    for z in np.abs(zeros) / (2 * np.pi):
+        mag.axvline(z, color="C2", lw=0.6, ls=":", alpha=0.9)
+    mag.plot([], [], color="C3", lw=0.6, label="poles")
+    mag.plot([], [], color="C2", lw=0.6, ls=":", label="zeros")
+    mag.set_ylabel("magnitude, dB (V/V)")
+    mag.legend(loc="lower right")
+    phase.set_ylabel("phase, degrees")
+    phase.set_xlabel("frequency, Hz")
+    for ax in (mag, phase):
+        ax.grid(True, which="both", alpha=0.3)
+    mag.set_title("Identified pole/zero pairs against the measured FRF")
+    return fig

@@ -50,6 +50,29 @@ def measure_summary(group: dict) -> dict:
     }
 
 
+def identify_summary(group: dict) -> dict:
+    """``show --json`` keys of ``/identify``."""
+    m = group["modes"]
+    return {
+        "poles": _pairs(group["poles"]),
+        "zeros": _pairs(group["zeros"]),
+        "gain": float(group["gain"]),
+        "dc_gain": float(group["dc_gain"]),
+        "fit_error_db": float(group["fit_error_db"]),
+        "band_hz": [float(group["fmin"]), float(group["fmax"])],
+        "residual": float(group["residual"]),
+        "modes": [
+            {
+                "freq_hz": float(m["freq_hz"][i]),
+                "zeta": float(m["zeta"][i]),
+                "band_hz": [float(m["band_lo_hz"][i]), float(m["band_hi_hz"][i])],
+                "band_fit_error_db": float(m["band_fit_error_db"][i]),
+            }
+            for i in range(len(m["freq_hz"]))
+        ],
+    }
+
+
 def design_summary(group: dict) -> dict:
     """``show --json`` keys of ``/design``."""
     t, cl = group["filters"], group["closed_loop"]
@@ -147,6 +170,7 @@ def _finite(value) -> float | None:
 SUMMARIES = {
     "model": model_summary,
     "measure": measure_summary,
+    "identify": identify_summary,
     "design": design_summary,
     "run": run_summary,
 }
@@ -214,6 +238,53 @@ def measure_text(summary: dict) -> str:
         f"  median coherence {summary['coherence_median']:.4f}, "
         f"ADC clipped {summary['clipped_fraction']:.2%} of samples"
     )
+
+
+def identify_text(summary: dict, model: dict | None) -> str:
+    """``/identify`` as text: each identified mode beside the model's truth when the file has it."""
+    truth = model["modes"] if model else []
+    true_zeros = model["zeros"] if model else []
+
+    def nearest(items, f):
+        return min(items, key=lambda x: abs(x["freq_hz"] - f)) if items else None
+
+    rows = []
+    for pole, mode in zip(summary["poles"], summary["modes"]):
+        t = nearest(truth, pole["freq_hz"])
+        zero = nearest(summary["zeros"], pole["freq_hz"] * 1.01)
+        tz = nearest(true_zeros, zero["freq_hz"]) if zero and true_zeros else None
+        rows.append(
+            [
+                f"{pole['freq_hz']:.3f}",
+                f"{pole['zeta']:.5f}",
+                f"{t['freq_hz']:.3f}" if t else "",
+                f"{t['zeta']:.5f}" if t else "",
+                f"{100 * (pole['freq_hz'] / t['freq_hz'] - 1):+.3f}" if t else "",
+                f"{zero['freq_hz']:.3f}" if zero else "",
+                f"{tz['freq_hz']:.3f}" if tz else "",
+                f"{mode['band_fit_error_db']:.3f}",
+            ]
+        )
+    lo, hi = summary["band_hz"]
+    head = (
+        f"identify: {len(summary['poles'])} pole pairs in {lo:.3g}-{hi:.4g} Hz, "
+        f"fit error {summary['fit_error_db']:.3f} dB, DC gain {summary['dc_gain']:.5g}, "
+        f"residual {summary['residual']:.4g}"
+    )
+    table = _table(
+        [
+            "pole Hz",
+            "zeta",
+            "model Hz",
+            "model zeta",
+            "error %",
+            "zero Hz",
+            "model zero Hz",
+            "band dB",
+        ],
+        rows,
+    )
+    return f"{head}\n{table}"
 
 
 def design_text(summary: dict) -> str:
@@ -305,6 +376,8 @@ def render_text(stage_file: StageFile) -> str:
     summary = summarize(stage_file)
     parts = [f"{stage_file.name}: stages {', '.join(summary['stages']) or '(none)'}"]
     for stage in summary["stages"]:
-        if stage in TEXTS:
+        if stage == "identify":
+            parts.append(identify_text(summary[stage], summary.get("model")))
+        elif stage in TEXTS:
             parts.append(TEXTS[stage](summary[stage]))
     return "\n\n".join(parts) + "\n"

@@ -1,0 +1,85 @@
+"""Benchmark of ``identify``: the default FRF (thesis beam, default ``measure`` settings).
+
+``identify_modes`` (peeling band by band, then the global refinement) against the plain route an
+``invfreqs`` user would take without peeling: one Sanathanan-Koerner rational fit
+(:func:`ppftool.ratfit.fit_rational`, the same code the bands use) of the whole band at once, of
+the order the peeling found (2N over 2N for N modes), on the same lines with the same coherence
+weights. The baseline is given its model order, which it could not find by itself; its pole
+errors are printed beside the timing when the script runs alone.
+"""
+
+import time
+
+import numpy as np
+
+from ppftool.identify import IdentifySettings, identify_modes
+from ppftool.measure import MeasureSettings, measure_frf
+from ppftool.model import build_model
+from ppftool.ratfit import fit_rational
+from ppftool.statespace import pole_frequency_damping
+
+
+def _best_of(repeats, func):
+    best, result = np.inf, None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = func()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def _default_frf():
+    model = build_model()
+    frf = measure_frf(model.A, model.B[:, :1], model.C, model.D[:, :1], MeasureSettings())
+    return model, frf
+
+
+def _cases():
+    model, frf = _default_frf()
+    settings = IdentifySettings()
+    ours, ident = _best_of(3, lambda: identify_modes(frf.freq_hz, frf.H, frf.coherence, settings))
+    band = (frf.freq_hz >= ident.fmin) & (frf.freq_hz <= ident.fmax)
+    g2 = frf.coherence[band]
+    weights = g2 / np.maximum(1 - g2, 1e-4) / np.abs(frf.H[band]) ** 2
+    order = 2 * ident.poles.size
+
+    def global_fit():
+        return fit_rational(2 * np.pi * frf.freq_hz[band], frf.H[band], weights, order, order)
+
+    baseline, fit = _best_of(1, global_fit)
+    case = f"thesis beam, {frf.freq_hz.size} lines, {ident.poles.size} modes"
+    row = dict(
+        stage="identify",
+        case=case,
+        time_s=ours,
+        baseline=f"one global SK fit, order {order}/{order}",
+        baseline_s=baseline,
+        ratio=baseline / ours,
+    )
+    return [row], (model, ident, fit)
+
+
+def _nearest_errors(reference_hz, poles):
+    """For each reference frequency, the relative distance to the nearest pole's frequency."""
+    freq, _ = pole_frequency_damping(poles[poles.imag > 0])
+    return np.array([np.min(np.abs(freq / f - 1)) for f in reference_hz])
+
+
+def run() -> list[dict]:
+    rows, _ = _cases()
+    return rows
+
+
+if __name__ == "__main__":
+    rows, (model, ident, fit) = _cases()
+    for r in rows:
+        print(
+            f"{r['stage']}: {r['case']}: {r['time_s']:.3f} s; {r['baseline']}: "
+            f"{r['baseline_s']:.3f} s; ratio {r['ratio']:.1f}"
+        )
+    true_hz = model.freq_hz[[np.argmin(np.abs(model.freq_hz - f)) for f in ident.modes.freq_hz]]
+    ours = _nearest_errors(true_hz, ident.poles)
+    theirs = _nearest_errors(true_hz, fit.poles)
+    print(f"modes found: {np.array2string(true_hz, precision=1)} Hz")
+    print(f"identify, pole frequency errors:   {np.array2string(ours, precision=1)}")
+    print(f"global fit, pole frequency errors: {np.array2string(theirs, precision=1)}")
