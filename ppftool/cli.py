@@ -534,6 +534,88 @@ def _design_plant(source, plant: str):
     raise ParameterError("--plant", f"must be identified or model (got {plant!r})")
 
 
+_OUTPUTS = "Outputs"
+
+
+@app.command()
+def discretize(
+    file: InputArg = "-",
+    fs: Annotated[float, typer.Option(help="Loop rate, Hz.")] = 2500.0,
+    method: Annotated[str, typer.Option(help="tustin (as the thesis), zoh or matched.")] = "tustin",
+    prewarp: Annotated[
+        bool, typer.Option("--prewarp", help="Prewarp each Tustin filter at its own frequency.")
+    ] = False,
+    delay: Annotated[
+        float, typer.Option(help="Computational delay, samples (a fraction, or whole samples).")
+    ] = 0.0,
+    sweep_fs: Annotated[
+        str | None,
+        typer.Option(help="LO:HI:N: the sampled loop across N rates (chapter 3's study)."),
+    ] = None,
+    emit_c: Annotated[
+        str | None,
+        typer.Option(
+            help="Write the coefficients as a C header (Afd11 ... Dfd).", rich_help_panel=_OUTPUTS
+        ),
+    ] = None,
+    emit_mat: Annotated[
+        str | None,
+        typer.Option(
+            help="Write the matrices as a MATLAB/Octave .mat file.", rich_help_panel=_OUTPUTS
+        ),
+    ] = None,
+    allow_unstable: Annotated[
+        bool, typer.Option("--allow-unstable", help="Write an unstable sampled loop anyway.")
+    ] = False,
+    output: OutputOpt = "-",
+):
+    """Map the PPF filters to the z-plane (parallel 2x2 blocks) and predict the sampled loop.
+
+    Example: ppftool design ... | ppftool discretize --fs 2500 --emit-c ppf_filters.h -o z.h5
+    """
+    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    from ppftool import discretize as dz
+    from ppftool.design import filters_from_record
+
+    _check_output(output)
+    settings = dz.DiscretizeSettings(
+        fs=fs, method=method, prewarp=prewarp, delay=delay, allow_unstable=allow_unstable
+    )
+    sweep_spec = dz.parse_sweep(sweep_fs) if sweep_fs is not None else None
+    for path, option in ((emit_c, "--emit-c"), (emit_mat, "--emit-mat")):
+        if path is not None and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+            raise ParameterError(option, f"the folder of {path} does not exist")
+    source = _read(file)
+    d = source.require("design", "discretize")
+    identified = _abcd(source.groups["identify"]) if "identify" in source.groups else None
+    truth = _abcd(source.groups["model"]) if "model" in source.groups else None
+    filters = filters_from_record(d)
+    result = dz.discretize(filters, d["sign"], identified, truth, d["closed_loop"], settings)
+    sweep = None
+    if sweep_spec is not None:
+        lo, hi, n = sweep_spec
+        sweep = dz.sweep_fs(filters, d["sign"], identified or truth, lo, hi, n, settings=settings)
+    record = dz.discretize_record(result, sweep)
+    from ppftool.stagefile import write_atomically
+
+    if emit_c is not None:
+        provenance = f"{' '.join(_command_line())}; input {source.name} sha256 {source.sha256}"
+        write_atomically(emit_c, dz.emit_c_header(result, provenance).encode())
+    if emit_mat is not None:
+        import io
+
+        import scipy.io
+
+        buffer = io.BytesIO()
+        scipy.io.savemat(buffer, dz.mat_dict(result))
+        write_atomically(emit_mat, buffer.getvalue())
+    _write_stage(source, "discretize", record, parameters, output)
+
+
+def _abcd(group: dict) -> tuple:
+    return group["A"], group["B"], group["C"], group["D"]
+
+
 _LOOP = "Loop"
 _CONVERTERS = "Converters"
 
@@ -773,6 +855,9 @@ def _figure_of(stage_file, stage: str, with_model: bool = False):
         record = groups["design"]
         plant = _design_plant(stage_file, record["plant"])
         return plots.draw_design(design_figure_data(plant, record))
+    if stage == "discretize":
+        z = groups["discretize"]
+        return plots.draw_discretize(z[z["plant"]], z["fs"], z.get("sweep"))
     if stage == "run":
         r = groups["run"]
         frf = (r["frf"]["freq_hz"], r["frf"]["open"], r["frf"]["closed"]) if "frf" in r else None

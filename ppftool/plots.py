@@ -187,3 +187,69 @@ def draw_identify(freq_hz, H, H_fit, poles, zeros, fmin, fmax) -> plt.Figure:
         ax.grid(True, which="both", alpha=0.3)
     mag.set_title("Identified pole/zero pairs against the measured FRF")
     return fig
+
+
+def _z_plane(ax, title, open_loop=None, zeros=None, filter_poles=None, closed_loop=None):
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
+    ax.plot(circle.real, circle.imag, color="0.5", lw=0.8)
+    if open_loop is not None:
+        ax.plot(open_loop.real, open_loop.imag, "x", color="C0", ms=6, label="open-loop poles")
+    if filter_poles is not None:
+        ax.plot(filter_poles.real, filter_poles.imag, "x", color="C1", ms=6, label="filter poles")
+    if zeros is not None and len(zeros):
+        shown = zeros[np.abs(zeros) < 12]
+        ax.plot(shown.real, shown.imag, "o", mfc="none", color="C2", ms=6, label="zeros")
+    if closed_loop is not None:
+        ax.plot(closed_loop.real, closed_loop.imag, "+", color="k", ms=8, label="closed loop")
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re z")
+    ax.set_ylabel("Im z")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title, fontsize=10)
+
+
+def draw_discretize(prediction: dict, fs: float, sweep: dict | None = None) -> plt.Figure:
+    """The z-plane closed-loop poles with the unit circle; with a sweep, the pole maps at two
+    rates (Figs 3.7, 3.8) and each pole's equivalent damping and frequency against fs."""
+    if sweep is None:
+        fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
+        z = prediction["closed_loop"]["z"]
+        kinds = prediction["closed_loop"]["kind"]
+        structure, filters = z[kinds == "structure"], z[kinds == "filter"]
+        _z_plane(
+            ax,
+            f"Sampled closed loop at {fs:g} Hz (upper half plane rows)",
+            closed_loop=structure,
+            filter_poles=None,
+        )
+        ax.plot(filters.real, filters.imag, "+", color="C1", ms=9, label="closed loop (filter)")
+        ax.legend(loc="lower left", fontsize=8)
+        return fig
+    maps = [sweep["maps"][k] for k in sorted(sweep["maps"], key=lambda k: int(k[3:]))]
+    fig = plt.figure(figsize=(13, 9), layout="constrained")
+    grid = fig.add_gridspec(2, max(len(maps), 2))
+    for i, m in enumerate(maps[:2]):
+        _z_plane(
+            fig.add_subplot(grid[0, i]),
+            f"z-plane at {m['fs']:g} Hz",
+            m["open_loop"],
+            m["zeros"],
+            m["filter_poles"],
+            m["closed_loop"],
+        )
+    fig.axes[0].legend(loc="lower left", fontsize=8)
+    damping = fig.add_subplot(grid[1, :])
+    for j, kind in enumerate(sweep["kind"]):
+        style = "-" if kind == "structure" else "--"
+        damping.semilogy(
+            sweep["fs"],
+            sweep["zeta"][:, j],
+            style,
+            lw=0.9,
+            label=f"{kind} {sweep['open_loop_freq_hz'][j]:.0f} Hz",
+        )
+    damping.set_xlabel("sampling rate, Hz")
+    damping.set_ylabel("closed-loop damping ratio (z-plane)")
+    damping.grid(True, which="both", alpha=0.3)
+    damping.legend(fontsize=7, ncol=4)
+    return fig

@@ -167,11 +167,26 @@ def _finite(value) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
+def discretize_summary(group: dict) -> dict:
+    """``show --json`` keys of ``/discretize`` (computed by the stage module)."""
+    from ppftool.discretize import discretize_summary as summary_of
+
+    return summary_of(group)
+
+
+def discretize_text(summary: dict) -> str:
+    """``/discretize`` as text: Table 6.1's layout."""
+    from ppftool.discretize import discretize_text as text_of
+
+    return text_of(summary)
+
+
 SUMMARIES = {
     "model": model_summary,
     "measure": measure_summary,
     "identify": identify_summary,
     "design": design_summary,
+    "discretize": discretize_summary,
     "run": run_summary,
 }
 
@@ -368,7 +383,13 @@ def run_text(summary: dict) -> str:
     return "\n".join(lines)
 
 
-TEXTS = {"model": model_text, "measure": measure_text, "design": design_text, "run": run_text}
+TEXTS = {
+    "model": model_text,
+    "measure": measure_text,
+    "design": design_text,
+    "discretize": discretize_text,
+    "run": run_text,
+}
 
 
 def render_text(stage_file: StageFile) -> str:

@@ -1,0 +1,502 @@
+"""The discretize stage (ppftool.discretize): each filter against scipy and python-control, the
+parallel bank, the causal sampled loop against free responses simulated here sample by sample,
+sampling zeros, the computational delay, Table 6.1 on the thesis-like design, the C header
+compiled and run, the stage group and its summary, and bad input."""
+
+import shutil
+import subprocess
+
+import control
+import numpy as np
+import pytest
+import scipy.io
+from scipy.signal import cont2discrete, lsim
+
+from ppftool import discretize as dz
+from ppftool import sampled
+from ppftool.design import (
+    PpfFilter,
+    design,
+    design_record,
+    discrete_controller,
+    plant_from_state_space,
+)
+from ppftool.errors import ParameterError, UnstableError
+from ppftool.model import BeamParameters, build_model
+from ppftool.stagefile import StageFile, parse_stage_bytes, stage_file_bytes
+
+FS = 2500.0
+#: The thesis's Table 6.1 filters (two-mode controller), gains of the thesis's own plant.
+THESIS_FILTERS = (PpfFilter(73.4, 95.4, 0.18, 0.34), PpfFilter(31.7, 46.0, 0.15, 0.2362))
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_model(BeamParameters())
+
+
+@pytest.fixture(scope="module")
+def thesis_design(model):
+    """The thesis's two-filter design on the model: 1.3 and 1.45 x the mode, zeta 0.18 and 0.15,
+    top-down, at coalescence (gain margin 1.44 on this plant, the DC loop-gain limit)."""
+    plant = plant_from_state_space(model.A, model.B, model.C, model.D, disturbance_input=1)
+    return design(plant, [74.7, 33.2], ratio=[1.3, 1.45], zeta_f=[0.18, 0.15], min_gain_margin=1.4)
+
+
+@pytest.fixture(scope="module")
+def result(model, thesis_design):
+    truth = (model.A, model.B, model.C, model.D)
+    identified = (model.A, model.B[:, [0]], model.C, model.D[:, [0]])
+    return dz.discretize(
+        thesis_design.filters,
+        thesis_design.sign,
+        identified,
+        truth,
+        thesis_design.pole_rows(),
+        dz.DiscretizeSettings(fs=FS),
+    )
+
+
+def free_decay(signal, fs):
+    """Natural frequency (Hz) and damping of a sampled free response ``a r^k cos(theta k + phi)``.
+
+    Decay: the log decrement of the phase-free envelope ``e_k = s_k^2 - s_{k-1} s_{k+1}`` (which
+    is ``|a|^2 r^(2k) sin^2 theta`` for such a sequence), fitted over the record. Frequency: the
+    rate of zero crossings, each located by linear interpolation between samples.
+    """
+    s = np.asarray(signal, dtype=float)
+    envelope = s[1:-1] ** 2 - s[:-2] * s[2:]
+    k = np.arange(1, s.size - 1)
+    slope = np.polyfit(k, np.log(envelope), 1)[0]  # 2 ln r per sample
+    sigma = slope / 2 * fs
+    sign_change = np.nonzero(np.signbit(s[:-1]) != np.signbit(s[1:]))[0]
+    t = (sign_change + s[sign_change] / (s[sign_change] - s[sign_change + 1])) / fs
+    half_period = np.polyfit(np.arange(t.size), t, 1)[0]
+    omega_d = np.pi / half_period
+    omega_n = np.hypot(sigma, omega_d)
+    return omega_n / (2 * np.pi), -sigma / omega_n
+
+
+def simulate_free_response(prediction, controller, sign, row, samples):
+    """The loop of PPF_T8.C step by step, from the real part of the row's eigenvector.
+
+    The per-sample equations are written here from the causal convention (ADC read before the
+    DAC write: the feedthrough sees the control held since the previous step); only the initial
+    state comes from the loop matrix (its layout [plant, controller, held control]).
+    """
+    P, K = prediction.plant, controller
+    loop = prediction.loop
+    lam, V = np.linalg.eig(loop.matrix(1.0))
+    v = V[:, int(np.argmin(np.abs(lam - row.z)))]
+    n, nc = loop.n_plant, loop.n_controller
+    x, xc = v[:n].real.copy(), v[n : n + nc].real.copy()
+    held = v[n + nc].real if loop.A0.shape[0] > n + nc else 0.0
+    trace = np.empty((samples, n + nc))
+    for k in range(samples):
+        trace[k, :n], trace[k, n:] = x, xc
+        y = (P.C @ x)[0] + P.D[0, 0] * held
+        u = sign * ((K.C @ xc)[0] + K.D[0, 0] * y)
+        x = P.A @ x + P.B[:, 0] * u
+        xc = K.A @ xc + K.B[:, 0] * y
+        held = u
+    return trace[:, int(np.argmax(np.abs(v[: n + nc])))]
+
+
+def check_against_free_decay(result, prediction, row):
+    periods = float(np.clip(3.0 / (2 * np.pi * row.zeta), 10, 60))
+    samples = int(periods * FS / row.freq_hz)
+    trace = simulate_free_response(prediction, result.controller, result.sign, row, samples)
+    freq, zeta = free_decay(trace, FS)
+    assert freq == pytest.approx(row.freq_hz, rel=0.01)
+    assert zeta == pytest.approx(row.zeta, rel=0.01)
+
+
+def structural(prediction, open_hz):
+    rows = [p for p in prediction.poles if p.kind == "structure"]
+    return min(rows, key=lambda p: abs(p.open_loop_freq_hz - open_hz))
+
+
+# ---- the filters ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("prewarp", [False, True])
+def test_each_tustin_filter_equals_scipy_bilinear_and_python_control(prewarp):
+    settings = dz.DiscretizeSettings(fs=FS, prewarp=prewarp)
+    blocks, _ = dz.discrete_filters(THESIS_FILTERS, settings)
+    ts = 1 / FS
+    for f, block in zip(THESIS_FILTERS, blocks):
+        ours = (block.A, block.B, block.C, block.D)
+        w0 = f.omega if prewarp else None
+        ctl = control.sample_system(control.ss(*f.block()), ts, "tustin", prewarp_frequency=w0)
+        ts_map = 2 * np.tan(f.omega * ts / 2) / f.omega if prewarp else ts
+        ref = cont2discrete(f.block(), ts_map, method="bilinear")[:4]
+        for mine, scipy_m, ctl_m in zip(ours, ref, (ctl.A, ctl.B, ctl.C, ctl.D)):
+            np.testing.assert_allclose(mine, scipy_m, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(mine, ctl_m, rtol=0, atol=1e-12)
+        assert block.dt == ts
+
+
+def test_prewarped_filters_have_exactly_the_continuous_gain_at_their_own_frequency():
+    warped, _ = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS, prewarp=True))
+    plain, _ = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS))
+    for f, w, p in zip(THESIS_FILTERS, warped, plain):
+        exact = f.response(2j * np.pi * f.freq_hz)
+        at = sampled.frequency_response(w, [f.freq_hz])[0, 0, 0]
+        assert at == pytest.approx(exact, rel=1e-12)
+        off = sampled.frequency_response(p, [f.freq_hz])[0, 0, 0]
+        assert abs(off - exact) > 1e-4 * abs(exact)
+
+
+@pytest.mark.parametrize("method", dz.METHODS)
+def test_parallel_bank_response_is_the_sum_of_the_filters(method):
+    blocks, bank = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS, method=method))
+    f = np.linspace(0.5, FS / 2 - 1, 400)
+    total = sum(sampled.frequency_response(b, f)[:, 0, 0] for b in blocks)
+    np.testing.assert_allclose(
+        sampled.frequency_response(bank, f)[:, 0, 0], total, rtol=0, atol=1e-12 * abs(total).max()
+    )
+    assert bank.A.shape == (4, 4)
+    np.testing.assert_array_equal(bank.A[:2, 2:], 0.0)
+    np.testing.assert_array_equal(bank.A[2:, :2], 0.0)
+
+
+def test_tustin_bank_is_the_design_stage_controller():
+    _, bank = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS, prewarp=True))
+    ref = discrete_controller(THESIS_FILTERS, FS, prewarp=True)
+    for a, b in zip((bank.A, bank.B, bank.C, bank.D), (ref.A, ref.B, ref.C, ref.D)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_zoh_filter_equals_scipy_zoh():
+    f = THESIS_FILTERS[0]
+    block = dz.discrete_filter(f, dz.DiscretizeSettings(fs=FS, method="zoh"))
+    ref = cont2discrete(f.block(), 1 / FS, method="zoh")[:4]
+    for a, b in zip((block.A, block.B, block.C, block.D), ref):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_matched_filter_has_the_mapped_poles_of_python_control_and_the_dc_gain():
+    for f in THESIS_FILTERS:
+        block = dz.matched_filter(f, FS)
+        tf = control.tf([f.gain * f.omega**2], [1.0, 2 * f.zeta * f.omega, f.omega**2])
+        ref = control.sample_system(tf, 1 / FS, "matched")
+        np.testing.assert_allclose(
+            np.sort_complex(np.linalg.eigvals(block.A)), np.sort_complex(ref.poles()), rtol=1e-12
+        )
+        dc = sampled.frequency_response(block, [0.0])[0, 0, 0]
+        assert dc.real == pytest.approx(f.gain, rel=1e-12)
+        # both zeros at z = -1 (Franklin & Powell): no response at Nyquist
+        assert abs(sampled.frequency_response(block, [FS / 2])[0, 0, 0]) < 1e-12 * f.gain
+
+
+# ---- the plant: sampling zeros and the computational delay -------------------------------------
+
+
+def test_zoh_zeros_of_a_relative_degree_4_chain_converge_to_the_euler_frobenius_roots():
+    """A mode times a second-order actuator: the three zeros at infinity of the continuous plant
+    map, as Ts -> 0, to the roots of z^3 + 11 z^2 + 11 z + 1 (Astrom & Wittenmark)."""
+    w1, w2 = 2 * np.pi * 30.0, 2 * np.pi * 500.0
+    mode = control.ss([[0, 1], [-(w1**2), -2 * 0.01 * w1]], [[0], [w1**2]], [[1, 0]], [[0]])
+    actuator = control.ss([[0, 1], [-(w2**2), -2 * 0.5 * w2]], [[0], [w2**2]], [[1, 0]], [[0]])
+    chain = control.series(mode, actuator)
+    limit = np.array([-9.898979485566356, -1.0, -0.10102051443364379])
+    np.testing.assert_allclose(np.sort(np.roots([1, 11, 11, 1]).real), limit, rtol=1e-12)
+    errors = []
+    for fs in (1e4, 1e5, 1e6, 1e7):
+        zeros = dz.sampled_zeros(sampled.zoh(chain.A, chain.B, chain.C, chain.D, fs))
+        assert zeros.size == 3
+        assert np.max(np.abs(zeros.imag)) < 1e-9
+        errors.append(np.max(np.abs(np.sort(zeros.real) - limit) / np.abs(limit)))
+    assert all(b < a / 5 for a, b in zip(errors, errors[1:]))  # first order in Ts
+    assert errors[-1] < 2e-4
+
+
+def two_mode_plant():
+    """A collocated two-mode plant with feedthrough, inputs [control, disturbance]."""
+    w = 2 * np.pi * np.array([31.7, 73.4])
+    zeta = np.array([0.0078, 0.0141])
+    A = np.zeros((4, 4))
+    B = np.zeros((4, 2))
+    C = np.zeros((1, 4))
+    for k in range(2):
+        A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = [[0.0, 1.0], [-(w[k] ** 2), -2 * zeta[k] * w[k]]]
+        B[2 * k + 1] = [w[k] ** 2 * 0.3, w[k] ** 2 * (0.5 if k == 0 else -0.2)]
+        C[0, 2 * k] = 1.0
+    return A, B, C, np.array([[0.05, 0.02]])
+
+
+@pytest.mark.parametrize("delay", [0.5, 1.0, 2.5])
+def test_delayed_plant_samples_the_continuous_plant_driven_by_the_delayed_control(delay):
+    """lsim of the continuous plant on a half-sample grid, the control applied delay samples
+    late (ZOH), read at the sample instants just before the DAC writes."""
+    A, B, C, D = two_mode_plant()
+    rng = np.random.default_rng(6)
+    n = 200
+    u, w = rng.standard_normal(n), rng.standard_normal(n)
+    d = dz.zoh_with_delay((A, B, C, D), FS, delay)
+    x = np.zeros(d.n_states)
+    y = np.empty(n)
+    for k in range(n):
+        y[k] = (d.C @ x)[0] + (d.D @ [u[k], w[k]])[0]
+        x = d.A @ x + d.B @ np.array([u[k], w[k]])
+    half = 2 * n
+    t = np.arange(half) / (2 * FS)
+    shift = int(round(2 * delay))  # the delay in half samples
+    u_fine = np.concatenate([np.zeros(shift), np.repeat(u, 2)])[:half]
+    w_fine = np.repeat(w, 2)
+    inputs = np.column_stack([u_fine, w_fine])
+    _, _, states = lsim((A, B, C, np.zeros((1, 2))), inputs, t, interp=False)
+    # the sample at kT sees the inputs held just before kT (the DAC writes after the ADC reads)
+    before = np.vstack([[0.0, 0.0], inputs[:-1]])
+    expected = states @ C[0] + before @ D[0]
+    np.testing.assert_allclose(y, expected[::2], rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+def test_a_vanishing_delay_gives_the_undelayed_causal_loop():
+    plant = two_mode_plant()
+    f = [PpfFilter(31.7, 46.0, 0.15, 0.3)]
+    eig = {}
+    for delay in (0.0, 1e-9):
+        p = dz.predict_loop(plant, f, -1, dz.DiscretizeSettings(fs=FS, delay=delay), margin=False)
+        eig[delay] = np.sort_complex(p.eigenvalues[np.abs(p.eigenvalues) > 1e-6])
+    np.testing.assert_allclose(eig[0.0], eig[1e-9], atol=1e-7)
+
+
+# ---- the sampled closed loop ---------------------------------------------------------------
+
+
+def test_closed_loop_poles_agree_with_free_decay_simulated_sample_by_sample(result):
+    """Targeted, filter and untargeted in-band poles, on the identified and the truth plant."""
+    for prediction in (result.identified, result.truth):
+        rows = [structural(prediction, hz) for hz in (8.3, 33.2, 74.7, 132.8, 207.5, 298.8)]
+        rows += [p for p in prediction.poles if p.kind == "filter"]
+        for row in rows:
+            check_against_free_decay(result, prediction, row)
+
+
+def test_free_decay_holds_with_a_computational_delay(model, thesis_design):
+    res = dz.discretize(
+        thesis_design.filters,
+        thesis_design.sign,
+        None,
+        (model.A, model.B, model.C, model.D),
+        thesis_design.pole_rows(),
+        dz.DiscretizeSettings(fs=FS, delay=1.5),
+    )
+    assert res.identified is None
+    for hz in (33.2, 74.7, 132.8):
+        check_against_free_decay(res, res.truth, structural(res.truth, hz))
+
+
+def test_thesis_design_at_2500_hz_multiplies_targeted_damping_and_tabulates_the_rest(result):
+    """Table 6.1 on the model. Found (the z-plane values are pinned to the free-decay simulation
+    above): the targeted modes' z-plane damping is 11.4x (33 Hz) and 3.1x (75 Hz) open loop and
+    below the s-plane prediction, the filters' above it, as in the thesis. The untargeted modes'
+    s-plane damping is at or above open loop, as the thesis says, but their z-plane damping is
+    not uniformly below open loop: above it at 8.3 and 132.8 Hz (0.01282 > 0.0100, 0.01310 >
+    0.0117), slightly below at 207.5 Hz (0.00843 < 0.0085) and 298.8 Hz (0.002998 < 0.0030)."""
+    p = result.identified
+    assert p.stable and p.max_abs_z < 1
+    for hz, fold in ((33.2, 10.0), (74.7, 2.5)):
+        row = structural(p, hz)
+        assert row.zeta > fold * row.open_loop_zeta
+        assert row.zeta < row.s_plane_zeta
+    untargeted = [r for r in p.poles if r.kind == "structure" and not r.undersampled]
+    untargeted = [
+        r for r in untargeted if min(abs(r.open_loop_freq_hz - h) for h in (33.2, 74.7)) > 1
+    ]
+    assert len(untargeted) == 10
+    for r in untargeted:
+        assert np.isfinite([r.open_loop_zeta, r.s_plane_zeta, r.zeta]).all()
+        assert r.s_plane_zeta >= r.open_loop_zeta * (1 - 1e-3)
+    observed = {hz: structural(p, hz).zeta for hz in (8.3, 132.8, 207.5, 298.8)}
+    assert observed[8.3] == pytest.approx(0.01282, abs=5e-6)
+    assert observed[132.8] == pytest.approx(0.01310, abs=5e-6)
+    assert observed[207.5] == pytest.approx(0.00843, abs=5e-6)
+    assert observed[298.8] == pytest.approx(0.002998, abs=5e-7)
+    filters = [r for r in p.poles if r.kind == "filter"]
+    assert [round(r.open_loop_freq_hz, 1) for r in filters] == [48.1, 97.1]
+    assert all(np.isfinite(r.s_plane_zeta) for r in filters)
+
+
+def test_s_plane_column_is_read_from_the_design_group_as_stored(model, thesis_design, result):
+    group = design_record(thesis_design, "model")["closed_loop"]
+    p = dz.predict_loop((model.A, model.B, model.C, model.D), thesis_design.filters,
+                        thesis_design.sign, dz.DiscretizeSettings(fs=FS), design_poles=group,
+                        margin=False)  # fmt: skip
+    got = [(r.s_plane_freq_hz, r.s_plane_zeta) for r in p.poles]
+    assert got == [(r.s_plane_freq_hz, r.s_plane_zeta) for r in result.identified.poles]
+    by_origin = {round(f, 6): z for f, z in zip(group["open_loop_freq_hz"], group["zeta"])}
+    for r in p.poles:
+        assert r.s_plane_zeta == by_origin[round(r.open_loop_freq_hz, 6)]
+
+
+def test_modes_above_nyquist_keep_their_true_frequency(result):
+    rows = [r for r in result.truth.poles if r.kind == "structure"]
+    above = [r for r in rows if r.open_loop_freq_hz > FS / 2]
+    assert len(above) == 8 and all(r.undersampled for r in above)
+    assert not any(r.undersampled for r in rows if r.open_loop_freq_hz < FS / 2)
+    for r in above:
+        assert r.freq_hz == pytest.approx(r.open_loop_freq_hz, rel=1e-3)
+        alias = pytest.approx(np.abs(np.log(r.z)) * FS / (2 * np.pi), rel=1e-6)
+        assert r.freq_hz != alias  # not the principal logarithm's alias
+    top = max(above, key=lambda r: r.open_loop_freq_hz)
+    assert top.freq_hz == pytest.approx(3320.0, rel=2e-3)
+
+
+def test_gain_margin_scales_every_filter_gain_to_the_unit_circle(result):
+    p = result.truth
+    g = p.gain_margin
+    assert 1.0 < g < 2.0
+    assert p.loop.max_abs_eigenvalue(g * (1 - 1e-6)) < 1 < p.loop.max_abs_eigenvalue(g * (1 + 1e-6))
+
+
+def test_unstable_sampled_loop_is_refused_in_one_line_unless_allowed(model, thesis_design):
+    loud = [f.with_gain(2 * f.gain) for f in thesis_design.filters]
+    args = (loud, thesis_design.sign, None, (model.A, model.B, model.C, model.D), None)
+    with pytest.raises(UnstableError, match="--allow-unstable") as info:
+        dz.discretize(*args, dz.DiscretizeSettings(fs=FS))
+    assert "\n" not in str(info.value) and "truth" in str(info.value)
+    res = dz.discretize(*args, dz.DiscretizeSettings(fs=FS, allow_unstable=True))
+    assert not res.truth.stable and res.truth.max_abs_z > 1 and res.truth.gain_margin < 1
+
+
+# ---- the sampling-rate study -----------------------------------------------------------------
+
+
+def test_sweep_tabulates_every_pole_against_fs_and_maps_the_two_thesis_rates(model, result):
+    plant = (model.A, model.B, model.C, model.D)
+    sweep = dz.sweep_fs(result.filters, result.sign, plant, *dz.parse_sweep("2500:17000:3"),
+                        margins=False)  # fmt: skip
+    assert sweep.freq_hz.shape == (3, len(result.truth.poles)) == sweep.zeta.shape
+    np.testing.assert_allclose(sweep.fs, [2500.0, 9750.0, 17000.0])
+    np.testing.assert_allclose(sweep.zeta[0], [r.zeta for r in result.truth.poles], rtol=1e-9)
+    assert sweep.undersampled[0].sum() == 8 and not sweep.undersampled[-1].any()
+    assert [m.fs for m in sweep.maps] == [3000.0, 17000.0]
+    slow, fast = sweep.maps
+    # faster sampling bunches the open-loop poles near z = 1 (Figures 3.7 and 3.8): the six
+    # lowest modes (the first 12 poles, by frequency)
+    assert (
+        np.abs(fast.open_loop[:12] - 1).max() < 0.12 < 0.6 < np.abs(slow.open_loop[:12] - 1).max()
+    )
+    assert slow.closed_loop.size == result.truth.eigenvalues.size
+
+
+@pytest.mark.parametrize(
+    "spec", ["1000:2000", "a:2000:5", "2000:1000:5", "1000:2000:1", "0:1000:3", "1:2:3.5"]
+)
+def test_malformed_sweep_spec_is_a_parameter_error(spec):
+    with pytest.raises(ParameterError, match="--sweep-fs"):
+        dz.parse_sweep(spec)
+
+
+# ---- the C header, the MATLAB dictionary, the stage group ----------------------------------
+
+
+def test_emitted_header_compiles_and_reproduces_the_python_filter(result, tmp_path):
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        pytest.skip("no C compiler")
+    header = dz.emit_c_header(result, "ppftool discretize --fs 2500 (test) */ not a comment end")
+    for name in ("Afd11", "Afd12", "Afd21", "Afd22", "Afd33", "Afd44", "Bfd1", "Bfd4", "Cfd1",
+                 "Cfd4", "Dfd", "FS_HZ", "PPF_N_FILTERS 2", "PPF_SIGN (-1.0f)"):  # fmt: skip
+        assert name in header
+    (tmp_path / "ppf_filters.h").write_text(header)
+    rng = np.random.default_rng(11)
+    y = np.sin(2 * np.pi * 33.0 * np.arange(3000) / FS) + 0.3 * rng.standard_normal(3000)
+    values = ",\n".join(f"{v:.9e}f" for v in y)
+    program = f"""#include <stdio.h>
+#include "ppf_filters.h"
+static const float signal[{y.size}] = {{{values}}};
+int main(void)
+{{
+    float x[PPF_N_STATES] = {{0}};
+    for (int k = 0; k < {y.size}; ++k)
+        printf("%.9e\\n", (double)ppf_step(x, signal[k]));
+    return 0;
+}}
+"""
+    (tmp_path / "main.c").write_text(program)
+    flags = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O1"]
+    build = subprocess.run(
+        [compiler, *flags, "main.c", "-o", "main"], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run([str(tmp_path / "main")], capture_output=True, text=True, check=True)
+    u_c = np.array(run.stdout.split(), dtype=float)
+    c = result.controller
+    x = np.zeros(c.n_states)
+    u = np.empty(y.size)
+    yf = y.astype(np.float32).astype(float)
+    for k, yk in enumerate(yf):
+        u[k] = (c.C @ x)[0] + c.D[0, 0] * yk
+        x = c.A @ x + c.B[:, 0] * yk
+    np.testing.assert_allclose(u_c, u, rtol=0, atol=1e-5 * np.abs(u).max())
+
+
+def test_mat_dict_round_trips_through_savemat(result, tmp_path):
+    path = tmp_path / "z.mat"
+    scipy.io.savemat(path, dz.mat_dict(result))
+    back = scipy.io.loadmat(path)
+    np.testing.assert_array_equal(back["Ad"], result.controller.A)
+    np.testing.assert_array_equal(back["Cd"], result.controller.C)
+    assert back["fs"].item() == FS and back["sign"].item() == result.sign
+    assert str(back["method"][0]) == "tustin"
+    np.testing.assert_array_equal(back["Ap_truth"], result.truth.plant.A)
+
+
+def test_record_survives_the_stage_file_and_gives_the_published_summary(model, result):
+    plant = (model.A, model.B, model.C, model.D)
+    sweep = dz.sweep_fs(result.filters, result.sign, plant, 3000.0, 17000.0, 2, margins=False)
+    record = dz.discretize_record(result, sweep)
+    data = stage_file_bytes(StageFile("z.h5", {"discretize": record}))
+    group = parse_stage_bytes(data, "z.h5").groups["discretize"]
+    assert group["fs"] == FS and group["method"] == "tustin" and group["delay"] == 0.0
+    assert group["prewarp"] is False and group["sign"] == result.sign
+    np.testing.assert_array_equal(group["controller"]["A"], result.controller.A)
+    summary = dz.discretize_summary(group)
+    assert {"fs", "method", "closed_loop", "stable", "max_abs_z", "gain_margin", "truth"} <= set(
+        summary
+    )
+    row_keys = {"freq_hz", "zeta", "kind", "open_loop_freq_hz", "undersampled"}
+    assert all(row_keys <= set(r) for r in summary["closed_loop"] + summary["truth"]["closed_loop"])
+    assert summary["closed_loop"][1]["zeta"] == pytest.approx(result.identified.poles[1].zeta)
+    assert summary["stable"] is True and summary["truth"]["gain_margin"] > 1
+    assert group["sweep"]["zeta"].shape == (2, len(result.truth.poles))
+    assert group["sweep"]["undersampled"].dtype == bool
+    np.testing.assert_array_equal(group["sweep"]["maps"]["map1"]["closed_loop"],
+                                  sweep.maps[1].closed_loop)  # fmt: skip
+    text = dz.discretize_text(summary)
+    assert "s-plane Hz" in text and "z-plane Hz" in text and "filter 2" in text
+    assert "undersampled" in text and "truth plant" in text
+
+
+# ---- bad input -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs, option",
+    [
+        ({"method": "euler"}, "--method"),
+        ({"delay": -1.0}, "--delay"),
+        ({"delay": "abc"}, "--delay"),
+        ({"delay": float("nan")}, "--delay"),
+        ({"fs": -5.0}, "--fs"),
+        ({"method": "zoh", "prewarp": True}, "--prewarp"),
+    ],
+)
+def test_bad_settings_are_parameter_errors_naming_the_option(kwargs, option):
+    with pytest.raises(ParameterError, match=option):
+        dz.DiscretizeSettings(**kwargs)
+
+
+def test_zero_delay_is_allowed_and_numeric_strings_are_read():
+    assert dz.DiscretizeSettings(delay=0).delay == 0.0
+    assert dz.DiscretizeSettings(delay="1.5").delay == 1.5
+
+
+def test_fs_not_above_twice_the_highest_filter_names_both():
+    with pytest.raises(ParameterError, match="--fs") as info:
+        dz.discretize(THESIS_FILTERS, 1, two_mode_plant(), None, None,
+                      dz.DiscretizeSettings(fs=180.0))  # fmt: skip
+    assert "180 Hz" in str(info.value) and "95.4 Hz" in str(info.value)
