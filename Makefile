@@ -27,22 +27,49 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
 
-# A short pipeline through every stage that exists, through files and through stdin/stdout.
+# A short pipeline through every stage, through files and through stdin/stdout (under a minute).
 smoke: $(STAMP)
 	mkdir -p $(SMOKE)
 	$(PPF) model --modes 12 -o $(SMOKE)/beam.h5
-	$(PPF) show $(SMOKE)/beam.h5
-	$(PPF) model --modes 12 | $(PPF) show - --json > $(SMOKE)/beam.json
+	$(PPF) measure $(SMOKE)/beam.h5 --duration 120 --nperseg 32768 --quiet \
+	  | $(PPF) identify - \
+	  | $(PPF) design --target 33 \
+	  | $(PPF) discretize --fs 2500 --emit-c $(SMOKE)/ppf_filters.h --emit-mat $(SMOKE)/ppf_filters.mat \
+	  | $(PPF) run --disturbance sine:33.2:0.3 --duration 4 -o $(SMOKE)/run.h5
+	$(PPF) show $(SMOKE)/run.h5
+	$(PPF) show $(SMOKE)/run.h5 --json > $(SMOKE)/run.json
 	$(PPF) plot $(SMOKE)/beam.h5 -o $(SMOKE)/beam.png
+	$(PPF) plot $(SMOKE)/run.h5 -o $(SMOKE)/run.png
 	@echo "smoke: OK ($(SMOKE))"
 
-# The main job on the thesis beam; more stages join as they land.
-demo: $(STAMP)
+# The main job on the thesis beam: the three-filter controller end to end, with the Table 6.1
+# summary and the sine reductions; figures in build/demo/. The default ratio and damping
+# (1.45, 0.15) leave this plant a gain margin of 1.16 with three filters: see docs/CLI.md.
+DEMO_TARGETS := --target 33 --target 75 --target 133 --ratio 1.2 --zeta-f 0.1
+
+$(DEMO)/beam.h5: $(STAMP)
 	mkdir -p $(DEMO)
-	$(PPF) model -o $(DEMO)/beam.h5
-	$(PPF) show $(DEMO)/beam.h5
-	$(PPF) plot $(DEMO)/beam.h5 -o $(DEMO)/beam.png
-	@echo "demo: figures in $(DEMO)/"
+	$(PPF) model -o $@
+$(DEMO)/frf.h5: $(DEMO)/beam.h5
+	$(PPF) measure $< --quiet -o $@
+$(DEMO)/id.h5: $(DEMO)/frf.h5
+	$(PPF) identify $< -o $@
+$(DEMO)/design.h5: $(DEMO)/id.h5
+	$(PPF) design $< $(DEMO_TARGETS) -o $@
+$(DEMO)/z.h5: $(DEMO)/design.h5
+	$(PPF) discretize $< --fs 2500 --emit-c $(DEMO)/ppf_filters.h -o $@
+$(DEMO)/run_%.h5: $(DEMO)/z.h5
+	$(PPF) run $< --disturbance sine:$(subst _,:,$*) -o $@ 2> $@.log || (cat $@.log; false)
+
+DEMO_RUNS := $(DEMO)/run_33.2_0.3.h5 $(DEMO)/run_74.7_0.4.h5 $(DEMO)/run_132.8_0.4.h5
+
+demo: $(DEMO)/z.h5 $(DEMO_RUNS)
+	$(PPF) show $(DEMO)/id.h5 | sed -n '/^identify/,$$p'
+	$(PPF) show $(DEMO)/z.h5 | sed -n '/^design/,$$p'
+	@for r in $(DEMO_RUNS); do cat $$r.log; done
+	for f in beam frf id design z; do $(PPF) plot $(DEMO)/$$f.h5 -o $(DEMO)/$$f.png; done
+	for r in $(DEMO_RUNS); do $(PPF) plot $$r -o $${r%.h5}.png; done
+	@echo "demo: figures and stage files in $(DEMO)/"
 
 clean:
 	rm -rf build .pytest_cache .ruff_cache *.egg-info
