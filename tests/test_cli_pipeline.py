@@ -1,0 +1,179 @@
+"""identify, discretize and run from the command line, chained as a user chains them."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from helpers import assert_one_line_error
+
+from ppftool.stagefile import read_stage_file
+
+
+def ppf(*args, stdin=None):
+    return subprocess.run(
+        [sys.executable, "-m", "ppftool", *map(str, args)], input=stdin or b"", capture_output=True
+    )
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory):
+    """model -> measure -> identify -> design -> discretize, one file per stage, via pipes."""
+    folder = tmp_path_factory.mktemp("pipeline")
+    frf = folder / "frf.h5"
+    beam = ppf("model").stdout
+    assert (
+        ppf(
+            "measure", "-", "--duration", "200", "--nperseg", "65536", "-o", frf, stdin=beam
+        ).returncode
+        == 0
+    )
+    ident = ppf("identify", frf, "-o", folder / "id.h5")
+    assert ident.returncode == 0, ident.stderr
+    design = ppf("design", folder / "id.h5", "--target", "33", "-o", folder / "d.h5")
+    assert design.returncode == 0, design.stderr
+    z = ppf(
+        "discretize",
+        folder / "d.h5",
+        "--fs",
+        "2500",
+        "--emit-c",
+        folder / "ppf.h",
+        "-o",
+        folder / "z.h5",
+    )
+    assert z.returncode == 0, z.stderr
+    return folder
+
+
+def test_identify_json_keys_and_accuracy_against_the_model(pipeline):
+    data = json.loads(ppf("show", pipeline / "id.h5", "--json").stdout)
+    ident = data["identify"]
+    assert set(ident) >= {"poles", "zeros", "gain", "fit_error_db"}
+    assert set(ident["poles"][0]) == {"freq_hz", "zeta"}
+    assert ident["fit_error_db"] < 0.5
+    truth = data["model"]["modes"]
+    for pole in ident["poles"]:
+        nearest = min(truth, key=lambda m: abs(m["freq_hz"] - pole["freq_hz"]))
+        assert pole["freq_hz"] == pytest.approx(nearest["freq_hz"], rel=1e-3)
+        assert pole["zeta"] == pytest.approx(nearest["zeta"], rel=0.1)
+    text = ppf("show", pipeline / "id.h5").stdout.decode()
+    assert "model Hz" in text  # identified modes beside the model's truth
+
+
+def test_discretize_json_keys_and_table(pipeline):
+    data = json.loads(ppf("show", pipeline / "z.h5", "--json").stdout)["discretize"]
+    assert set(data) >= {
+        "fs",
+        "method",
+        "closed_loop",
+        "stable",
+        "max_abs_z",
+        "gain_margin",
+        "truth",
+    }
+    row = data["closed_loop"][0]
+    assert set(row) >= {"freq_hz", "zeta", "kind", "open_loop_freq_hz", "undersampled"}
+    assert data["stable"] and data["max_abs_z"] < 1
+    assert any(r["undersampled"] for r in data["truth"]["closed_loop"])  # modes above 1250 Hz
+    text = ppf("show", pipeline / "z.h5").stdout.decode()
+    assert "s-plane" in text and "z-plane" in text
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_emitted_header_compiles(pipeline, tmp_path):
+    source = tmp_path / "use.c"
+    source.write_text(
+        f'#include "{pipeline / "ppf.h"}"\nint main(void) {{ float x[PPF_N_STATES] = {{0}};\n'
+        "  return (int)(PPF_SIGN * ppf_step(x, 1.0f) * 0.0f); }\n"
+    )
+    result = subprocess.run(
+        ["cc", "-Wall", "-Werror", "-o", tmp_path / "use", source], capture_output=True
+    )
+    assert result.returncode == 0, result.stderr
+
+
+def test_run_reduces_the_controlled_mode_and_reports_json(pipeline, tmp_path):
+    out = tmp_path / "r.h5"
+    result = ppf("run", pipeline / "z.h5", "--disturbance", "sine:33.2:0.3", "-o", out)
+    assert result.returncode == 0, result.stderr
+    assert "reduction" in result.stderr.decode()
+    data = json.loads(ppf("show", out, "--json").stdout)["run"]
+    keys = {
+        "fs",
+        "duration",
+        "t_on",
+        "disturbance",
+        "reduction_db",
+        "amplitude_before",
+        "amplitude_after",
+        "rms_before",
+        "rms_after",
+        "mode_peak_change_db",
+        "stable",
+        "saturated_fraction",
+    }
+    assert keys <= set(data)
+    assert data["stable"] and data["reduction_db"] > 5
+    assert data["rms_before"] is None and data["mode_peak_change_db"] is None
+    group = read_stage_file(str(out)).groups["run"]
+    assert group["t"].size == group["y"].size == 8 * 2500
+    assert np.all(group["u"][group["t"] < 2.0] == 0)  # control off before --t-on
+    assert ppf("plot", out, "-o", tmp_path / "r.png").returncode == 0
+
+
+def test_unstable_run_exits_4_and_still_writes(pipeline, tmp_path):
+    z = read_stage_file(str(pipeline / "z.h5"))
+    z.groups["discretize"]["controller"]["C"] = z.groups["discretize"]["controller"]["C"] * 30
+    from ppftool.stagefile import write_stage_file
+
+    hot = tmp_path / "hot.h5"
+    write_stage_file(z, str(hot))
+    out = tmp_path / "r.h5"
+    result = ppf("run", hot, "--disturbance", "sine:33.2:0.3", "--saturation", "none", "-o", out)
+    assert result.returncode == 4, result.stderr
+    assert json.loads(ppf("show", out, "--json").stdout)["run"]["stable"] is False
+
+
+@pytest.mark.parametrize(
+    "args, status, fragment",
+    [
+        (["--disturbance", "square:3"], 2, "--disturbance"),
+        (["--disturbance", "sine:33:0.3", "--t-on", "9"], 2, "--t-on"),
+        (["--disturbance", "sine:33:0.3", "--fs", "3000"], 2, "--fs"),
+    ],
+)
+def test_bad_run_input(pipeline, tmp_path, args, status, fragment):
+    out = tmp_path / "r.h5"
+    assert_one_line_error(ppf("run", pipeline / "z.h5", *args, "-o", out), status, fragment)
+    assert not out.exists()
+
+
+def test_run_needs_discretize(pipeline):
+    result = ppf("run", pipeline / "d.h5", "--disturbance", "sine:33:0.3")
+    assert_one_line_error(result, 1, "run needs /discretize (made by 'ppftool discretize')")
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--fs", "150"], "--fs"),
+        (["--method", "euler"], "--method"),
+        (["--sweep-fs", "1:2"], "--sweep-fs"),
+    ],
+)
+def test_bad_discretize_options(pipeline, args, fragment):
+    assert_one_line_error(ppf("discretize", pipeline / "d.h5", *args), 2, fragment)
+
+
+def test_identify_errors(pipeline):
+    assert_one_line_error(
+        ppf("identify", pipeline / "frf.h5", "--fmin", "500", "--fmax", "100"), 2, "--fmin"
+    )
+    assert_one_line_error(
+        ppf("identify", pipeline / "frf.h5", "--fmin", "500", "--fmax", "520"), 1, "no resonance"
+    )
+    beam = ppf("model").stdout
+    assert_one_line_error(ppf("identify", "-", stdin=beam), 1, "identify needs /measure")
