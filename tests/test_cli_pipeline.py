@@ -159,7 +159,7 @@ def test_run_needs_discretize(pipeline):
 @pytest.mark.parametrize(
     "args, fragment",
     [
-        (["--fs", "150"], "--fs"),
+        (["--fs", "90"], "--fs"),
         (["--method", "euler"], "--method"),
         (["--sweep-fs", "1:2"], "--sweep-fs"),
     ],
