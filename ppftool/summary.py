@@ -167,18 +167,100 @@ def _finite(value) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
-def discretize_summary(group: dict) -> dict:
-    """``show --json`` keys of ``/discretize`` (computed by the stage module)."""
-    from ppftool.discretize import discretize_summary as summary_of
+def _prediction_summary(group: dict) -> dict:
+    cl = group["closed_loop"]
+    rows = [
+        {
+            "freq_hz": float(cl["freq_hz"][i]),
+            "zeta": float(cl["zeta"][i]),
+            "kind": str(cl["kind"][i]),
+            "open_loop_freq_hz": float(cl["open_loop_freq_hz"][i]),
+            "undersampled": bool(cl["undersampled"][i]),
+            "open_loop_zeta": float(cl["open_loop_zeta"][i]),
+            "s_plane_freq_hz": _finite(cl["s_plane_freq_hz"][i]),
+            "s_plane_zeta": _finite(cl["s_plane_zeta"][i]),
+        }
+        for i in range(len(cl["freq_hz"]))
+    ]
+    return {
+        "closed_loop": rows,
+        "stable": bool(group["stable"]),
+        "max_abs_z": float(group["max_abs_z"]),
+        "gain_margin": float(group["gain_margin"]),
+    }
 
-    return summary_of(group)
+
+def discretize_summary(record: dict) -> dict:
+    """``show --json`` keys of ``/discretize``.
+
+    ``fs, method, prewarp, delay, closed_loop, stable, max_abs_z, gain_margin`` for the
+    identified plant (the truth plant when there is no identified one: ``plant`` says which),
+    and ``truth`` with
+    ``closed_loop, stable, max_abs_z, gain_margin`` for the model plant when both are present.
+    Each ``closed_loop`` row: ``freq_hz, zeta, kind, open_loop_freq_hz, undersampled`` and, for
+    Table 6.1's other columns, ``open_loop_zeta, s_plane_freq_hz, s_plane_zeta`` (NaN when
+    ``/design`` has no matching pole).
+    """
+    primary = record["identified"] if "identified" in record else record["truth"]
+    out = {
+        "fs": float(record["fs"]),
+        "method": str(record["method"]),
+        "plant": "identified" if "identified" in record else "truth",
+        "prewarp": bool(record["prewarp"]),
+        "delay": float(record["delay"]),
+        **_prediction_summary(primary),
+    }
+    if "identified" in record and "truth" in record:
+        out["truth"] = _prediction_summary(record["truth"])
+    return out
+
+
+def _pole_table_text(title: str, part: dict) -> str:
+    def pair(freq, zeta):
+        if freq is None or not np.isfinite(freq):
+            return ["", ""]
+        return [f"{freq:.1f}", f"{zeta:.4f}"]
+
+    rows, structure, filt = [], 0, 0
+    for p in part["closed_loop"]:
+        if p["kind"] == "filter":
+            filt += 1
+            label = f"filter {filt}"
+        else:
+            structure += 1
+            label = f"pole {structure}"
+        rows.append(
+            [
+                label,
+                *pair(p["open_loop_freq_hz"], p["open_loop_zeta"]),
+                *pair(p["s_plane_freq_hz"], p["s_plane_zeta"]),
+                *pair(p["freq_hz"], p["zeta"]),
+                "undersampled" if p["undersampled"] else "",
+            ]
+        )
+    head = (
+        f"{title}: {'stable' if part['stable'] else 'UNSTABLE'}, max |z| "
+        f"{part['max_abs_z']:.6f}, gain margin {part['gain_margin']:.3f}"
+    )
+    table = _table(
+        ["pole", "open loop Hz", "zeta", "s-plane Hz", "zeta", "z-plane Hz", "zeta", ""], rows
+    )
+    return f"{head}\n{table}"
 
 
 def discretize_text(summary: dict) -> str:
-    """``/discretize`` as text: Table 6.1's layout."""
-    from ppftool.discretize import discretize_text as text_of
-
-    return text_of(summary)
+    """``/discretize`` as text: Table 6.1's layout (open loop, s-plane and z-plane closed loop)."""
+    head = (
+        f"discretize: fs {summary['fs']:g} Hz, {summary['method']}"
+        f"{' prewarped' if summary.get('prewarp') else ''}, "
+        f"computational delay {summary.get('delay', 0.0):g} samples"
+    )
+    identified = summary.get("plant", "identified") == "identified"
+    first = "identified plant" if identified else "truth plant (/model)"
+    parts = [head, _pole_table_text(first, summary)]
+    if "truth" in summary:
+        parts.append(_pole_table_text("truth plant (/model)", summary["truth"]))
+    return "\n\n".join(parts)
 
 
 SUMMARIES = {
@@ -201,7 +283,18 @@ def summarize(stage_file: StageFile) -> dict:
 
 
 def to_json(summary: dict) -> str:
-    return json.dumps(summary, indent=2, allow_nan=True)
+    """Strict JSON (a NaN or infinity becomes null, so every JSON reader accepts the output)."""
+    return json.dumps(_strict(summary), indent=2, allow_nan=False)
+
+
+def _strict(value):
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 
 
 def _table(headers: list[str], rows: list[list[str]]) -> str:

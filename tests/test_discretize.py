@@ -24,6 +24,7 @@ from ppftool.design import (
 from ppftool.errors import ParameterError, UnstableError
 from ppftool.model import BeamParameters, build_model
 from ppftool.stagefile import StageFile, parse_stage_bytes, stage_file_bytes
+from ppftool.summary import discretize_summary, discretize_text
 
 FS = 2500.0
 #: The thesis's Table 6.1 filters (two-mode controller), gains of the thesis's own plant.
@@ -454,7 +455,7 @@ def test_record_survives_the_stage_file_and_gives_the_published_summary(model, r
     assert group["fs"] == FS and group["method"] == "tustin" and group["delay"] == 0.0
     assert group["prewarp"] is False and group["sign"] == result.sign
     np.testing.assert_array_equal(group["controller"]["A"], result.controller.A)
-    summary = dz.discretize_summary(group)
+    summary = discretize_summary(group)
     assert {"fs", "method", "closed_loop", "stable", "max_abs_z", "gain_margin", "truth"} <= set(
         summary
     )
@@ -466,7 +467,7 @@ def test_record_survives_the_stage_file_and_gives_the_published_summary(model, r
     assert group["sweep"]["undersampled"].dtype == bool
     np.testing.assert_array_equal(group["sweep"]["maps"]["map1"]["closed_loop"],
                                   sweep.maps[1].closed_loop)  # fmt: skip
-    text = dz.discretize_text(summary)
+    text = discretize_text(summary)
     assert "s-plane Hz" in text and "z-plane Hz" in text and "filter 2" in text
     assert "undersampled" in text and "truth plant" in text
 
