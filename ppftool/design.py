@@ -707,7 +707,8 @@ def check_design(result: PpfDesign, min_gain_margin: float = DEFAULT_MIN_GAIN_MA
         raise UnstableError(
             f"the {result.method} design's gain margin {c.gain_margin:.3g} is below "
             f"--min-gain-margin {min_gain_margin:g} (dc_loop_gain {c.dc_loop_gain:.3g}); "
-            "lower the gains or --past, or pass --allow-unstable"
+            "lower the gains, --past or --ratio (filters nearer their modes, e.g. --ratio 1.2, "
+            "use less of the DC budget), or pass --allow-unstable"
         )
 
 

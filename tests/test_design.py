@@ -165,6 +165,38 @@ def test_three_filters_each_triple_their_modes_damping(three_filters):
     assert three_filters.gain_margin == pytest.approx(1 / three_filters.dc_loop_gain, rel=1e-6)
 
 
+@pytest.fixture(scope="module")
+def identified_beam(model):
+    """The thesis beam as the pipeline sees it: measured (200 s record) and identified."""
+    from ppftool.identify import identify_modes
+    from ppftool.measure import MeasureSettings, measure_frf
+
+    frf = measure_frf(
+        model.A, model.B, model.C, model.D, MeasureSettings(duration=200, nperseg=65536)
+    )
+    ident = identify_modes(frf.freq_hz, frf.H, frf.coherence)
+    return d.plant_from_state_space(ident.A, ident.B, ident.C, ident.D)
+
+
+def test_designs_on_the_identified_beam_damp_the_true_modes(identified_beam, beam):
+    one = d.design(identified_beam, [33.0])
+    three = d.design(identified_beam, THREE, ratio=1.2, zeta_f=0.1)
+    assert fold(one, 33.0) >= 8
+    assert all(fold(three, t) >= 3 for t in THREE)
+    for result in (one, three):
+        assert result.stable and result.gain_margin >= 1.5 and result.dc_loop_gain < 1
+        # the same filters on the truth plant: stable, and the targeted modes still damped
+        truth = d.certify(beam, result.filters, result.sign, (0.8, 1250.0))
+        assert truth.stable and truth.gain_margin >= 1.5
+    truth_three = d.certify(beam, three.filters, three.sign, (0.8, 1250.0))
+    for t in THREE:
+        pole = min(
+            (p for p in truth_three.poles if p.kind == "structure"),
+            key=lambda p: abs(p.open_loop_freq_hz - t),
+        )
+        assert pole.zeta / pole.open_loop_zeta >= 3
+
+
 def test_sign_follows_the_model_dc_gain(beam, model, one_filter):
     assert one_filter.sign == np.sign(model.dc_gain()[0]) == -1
 
