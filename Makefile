@@ -71,5 +71,8 @@ demo: $(DEMO)/z.h5 $(DEMO_RUNS)
 	for r in $(DEMO_RUNS); do $(PPF) plot $$r -o $${r%.h5}.png; done
 	@echo "demo: figures and stage files in $(DEMO)/"
 
+# Chapter reproductions (make chapter3 ... chapter6, make chapters) live in chapters.mk.
+-include chapters.mk
+
 clean:
 	rm -rf build .pytest_cache .ruff_cache *.egg-info
