@@ -23,7 +23,7 @@ from scipy.optimize import fsolve, minimize, minimize_scalar
 from ppftool import sampled
 from ppftool.errors import DataError, ParameterError, UnstableError
 from ppftool.rootlocus import RootLocus, closest_approach, root_locus, stability_limit
-from ppftool.statespace import frequency_response, pole_frequency_damping
+from ppftool.statespace import as_matrices, frequency_response, pole_frequency_damping
 
 METHODS = ("rule", "placement", "optimize")
 ORDERS = ("top-down", "bottom-up")
@@ -119,10 +119,7 @@ def plant_from_state_space(
     >>> round(p.dc_gain(), 12)
     1.0
     """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.atleast_2d(np.asarray(B, dtype=float))
-    C = np.atleast_2d(np.asarray(C, dtype=float))
-    D = np.atleast_2d(np.asarray(D, dtype=float))
+    A, B, C, D = as_matrices(A, B, C, D)
     n = A.shape[0]
     if A.shape != (n, n) or B.shape[0] != n or C.shape != (1, n) or D.shape != (1, B.shape[1]):
         raise DataError(

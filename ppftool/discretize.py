@@ -30,7 +30,7 @@ from ppftool import sampled
 from ppftool.design import PpfFilter, certify, plant_from_state_space, zoh_plant
 from ppftool.errors import DataError, ParameterError, UnstableError
 from ppftool.rootlocus import root_locus
-from ppftool.statespace import pole_frequency_damping, transmission_zeros
+from ppftool.statespace import as_matrices, pole_frequency_damping, transmission_zeros
 
 METHODS = ("tustin", "zoh", "matched")
 DEFAULT_FS = 2500.0
@@ -183,7 +183,7 @@ def _as_plant(plant):
     two columns, otherwise the disturbance enters with the control."""
     if hasattr(plant, "B_disturbance"):
         return plant
-    A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in plant)
+    A, B, C, D = as_matrices(*plant)
     return plant_from_state_space(A, B, C, D, disturbance_input=1 if B.shape[1] > 1 else None)
 
 

@@ -35,6 +35,7 @@ import scipy.linalg
 from numba import njit
 
 from ppftool.errors import DataError
+from ppftool.statespace import as_matrices
 
 # Above this eigenvector condition number the plant is treated as defective (repeated poles
 # without a full set of eigenvectors), which modal coordinates cannot represent accurately.
@@ -87,10 +88,7 @@ def modal_plant(A, B, C, D) -> ModalPlant:
     >>> p.lam.round(4), p.d_disturbance
     (array([-0.2+1.99j]), 0.1)
     """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.atleast_2d(np.asarray(B, dtype=float))
-    C = np.atleast_2d(np.asarray(C, dtype=float))
-    D = np.atleast_2d(np.asarray(D, dtype=float))
+    A, B, C, D = as_matrices(A, B, C, D)
     n = A.shape[0]
     if A.shape != (n, n) or B.shape != (n, 2) or C.shape != (1, n) or D.shape != (1, 2):
         raise DataError(

@@ -58,6 +58,7 @@ import scipy.linalg
 import scipy.signal
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.statespace import as_matrices
 
 EXCITATIONS = ("random", "multisine", "chirp")
 ESTIMATORS = ("H1", "H2")
@@ -404,10 +405,7 @@ def _zpk_fractions(z, p, k) -> _Fractions:
 
 def _plant_fractions(A, B, C, D) -> _Fractions:
     """Input 0 -> output 0 of the plant in partial fractions, from the eigenvectors of ``A``."""
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.atleast_2d(np.asarray(B, dtype=float))
-    C = np.atleast_2d(np.asarray(C, dtype=float))
-    D = np.atleast_2d(np.asarray(D, dtype=float))
+    A, B, C, D = as_matrices(A, B, C, D)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if A.shape != (n, n) or B.shape[0] != n or C.shape[1] != n or D.shape != (p, m) or m * p == 0:
         raise DataError(

@@ -28,6 +28,7 @@ from ppftool.loop import (
     modal_plant,
     sample_modes,
 )
+from ppftool.statespace import as_matrices
 
 # PPF_T8.C: AD_SCALE = 4096 / (20 / ADCGAIN), ADCGAIN 3.005 (board amplifier), +-10 V converter
 ADC_RANGE_V = 10.0
@@ -667,7 +668,7 @@ def _abcd(system, name: str):
         A, B, C, D = system
     except (TypeError, ValueError):
         raise TypeError(f"{name} must be (A, B, C, D) or have A, B, C, D attributes") from None
-    return tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
+    return as_matrices(A, B, C, D)
 
 
 def _check_controller(Ad, Bd, Cd, Dd):

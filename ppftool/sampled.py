@@ -32,7 +32,7 @@ import scipy.linalg
 from scipy.signal import cont2discrete
 
 from ppftool.rootlocus import discrete_stable, stability_limit
-from ppftool.statespace import pole_frequency_damping
+from ppftool.statespace import as_matrices, pole_frequency_damping
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,10 +55,6 @@ class DiscreteStateSpace:
         return self.A.shape[0]
 
 
-def _matrices(A, B, C, D):
-    return tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
-
-
 def _check_fs(fs):
     if not (np.isfinite(fs) and fs > 0):
         raise ValueError(f"{fs=} must be a positive sampling frequency in Hz")
@@ -74,7 +70,7 @@ def zoh(A, B, C, D, fs: float) -> DiscreteStateSpace:
     True
     """
     _check_fs(fs)
-    Ad, Bd, Cd, Dd, dt = cont2discrete(_matrices(A, B, C, D), 1.0 / fs, method="zoh")
+    Ad, Bd, Cd, Dd, dt = cont2discrete(as_matrices(A, B, C, D), 1.0 / fs, method="zoh")
     return DiscreteStateSpace(Ad, Bd, Cd, Dd, float(dt))
 
 
@@ -104,7 +100,7 @@ def tustin(A, B, C, D, fs: float, prewarp_hz: float | None = None) -> DiscreteSt
             )
         w0 = 2 * np.pi * prewarp_hz
         dt_map = 2 * np.tan(w0 * dt / 2) / w0
-    Ad, Bd, Cd, Dd, _ = cont2discrete(_matrices(A, B, C, D), dt_map, method="bilinear")
+    Ad, Bd, Cd, Dd, _ = cont2discrete(as_matrices(A, B, C, D), dt_map, method="bilinear")
     return DiscreteStateSpace(Ad, Bd, Cd, Dd, dt)
 
 

@@ -8,6 +8,11 @@ import numpy as np
 import scipy.linalg
 
 
+def as_matrices(*matrices) -> tuple:
+    """Each argument as a 2-D float array (scalars and vectors promoted), e.g. ``A, B, C, D``."""
+    return tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in matrices)
+
+
 def pole_frequency_damping(poles):
     """Natural frequency (Hz) and damping ratio of continuous-time poles.
 
@@ -65,10 +70,7 @@ def transmission_zeros(A, B, C, D):
     >>> np.round(z.real, 12)
     array([-3.])
     """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.atleast_2d(np.asarray(B, dtype=float))
-    C = np.atleast_2d(np.asarray(C, dtype=float))
-    D = np.atleast_2d(np.asarray(D, dtype=float))
+    A, B, C, D = as_matrices(A, B, C, D)
     n, m = A.shape[0], B.shape[1]
     if C.shape[0] != m:
         raise ValueError(
@@ -105,10 +107,7 @@ def frequency_response(A, B, C, D, freq_hz):
     -------
     ndarray of complex, shape (F, outputs, inputs)
     """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.atleast_2d(np.asarray(B, dtype=float))
-    C = np.atleast_2d(np.asarray(C, dtype=float))
-    D = np.atleast_2d(np.asarray(D, dtype=float))
+    A, B, C, D = as_matrices(A, B, C, D)
     s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
     lam, V = np.linalg.eig(A)
     if np.linalg.cond(V) < 1e8:
