@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from helpers import assert_one_line_error
 
-COMMANDS = ["model", "show", "plot"]
+COMMANDS = ["model", "measure", "identify", "design", "discretize", "run", "show", "plot"]
 
 
 @pytest.mark.parametrize("command", [None, *COMMANDS])
