@@ -651,11 +651,12 @@ def run(
         int, typer.Option(help="Disturbance points per loop step.", rich_help_panel=_LOOP)
     ] = 8,
     delay: Annotated[
-        float,
+        float | None,
         typer.Option(
-            help="Computational delay, samples (fractions allowed).", rich_help_panel=_LOOP
+            help="Computational delay, samples [the one /discretize predicted with].",
+            rich_help_panel=_LOOP,
         ),
-    ] = 0.0,
+    ] = None,
     saturation: Annotated[
         str, typer.Option(help="|u| limit, V, or 'none'.", rich_help_panel=_CONVERTERS)
     ] = "1.2",
@@ -715,13 +716,14 @@ def run(
         adc_bits=adc_bits,
         dac_bits=dac_bits,
         noise=noise,
-        delay=delay,
+        delay=float(z["delay"]) if delay is None else delay,
         oversample=oversample,
         seed=seed,
         store_fine=store_fine,
         decimate=decimate,
     )
     settings.validate()
+    parameters["delay"] = settings.delay
     c = z["controller"]
     result = loop_run.simulate(
         matrices,
