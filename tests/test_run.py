@@ -540,3 +540,38 @@ def test_t_on_never_runs_open_loop_and_decimation_keeps_every_nth_sample(plant):
     np.testing.assert_array_equal(tenth.t, full.t[::10])
     assert full.metrics.spectral_radius is None and full.metrics.stable
     assert run_summary(tenth)["t_on"] is None
+
+
+def test_thesis_beam_one_filter_rule_design_reduces_its_mode_as_predicted():
+    """Chapter 6.1: one filter on the ~33 Hz mode at 2500 Hz; the measured sine reduction is at
+    least the sampled loop's predicted |T_open / T_closed| less 1 dB; the ~75 Hz mode changes by
+    a small amount (the thesis saw slight growth there; on this model it is reduced)."""
+    from ppftool import design as ppf
+    from ppftool import sampled
+    from ppftool.model import build_model
+
+    m = build_model()
+    plant = ppf.plant_from_state_space(m.A, m.B, m.C, m.D, disturbance_input=1)
+    result = ppf.design(plant, [33.0])
+    ctrl = ppf.discrete_controller(result.filters, 2500.0, False)
+    loop = sampled.causal_loop(
+        ppf.zoh_plant(plant, 2500.0), ctrl, result.sign, control_input=0, disturbance_input=1
+    )
+    f = np.array([33.2, 74.7])
+    predicted = 20 * np.log10(
+        np.abs(loop.frequency_response(f, scale=0.0) / loop.frequency_response(f))
+    )
+    measured = []
+    for freq in f:
+        run_result = simulate(
+            m,
+            (ctrl.A, ctrl.B, ctrl.C, ctrl.D),
+            fs=2500.0,
+            sign=result.sign,
+            disturbances=[parse_disturbance(f"sine:{freq}:0.3")],
+        )
+        assert run_result.stable
+        measured.append(run_result.metrics.reduction_db)
+    assert measured[0] >= predicted[0] - 1.0
+    assert measured[0] > 6  # the controlled mode, reduced several-fold
+    assert abs(measured[1]) < 6 and abs(measured[1] - predicted[1]) < 1.0
