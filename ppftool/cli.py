@@ -500,6 +500,11 @@ def design(
     parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
     from ppftool import design as ppf
 
+    # record the defaults actually used, not None
+    parameters["ratio"] = ratio or [ppf.DEFAULT_RATIO]
+    parameters["zeta_f"] = zeta_f or [ppf.DEFAULT_ZETA_F]
+    parameters["zeta_target"] = zeta_target or [ppf.DEFAULT_ZETA_TARGET]
+
     _check_output(output)
     if not target:
         raise ParameterError("--target", "give at least one mode to control, e.g. --target 33")
