@@ -22,6 +22,7 @@ import numpy as np
 
 from ppftool import design as d
 from ppftool.model import build_model
+from ppftool.optimize import SampledObjective
 from ppftool.rootlocus import root_locus, stability_limit
 
 TARGETS = [33.0, 75.0, 133.0]
@@ -92,7 +93,7 @@ def _margin_case(plant, rule):
 
 def _objective_case(plant, rule):
     poles = d.select_targets(plant, TARGETS, d.DEFAULT_FS)
-    obj = d._SampledObjective(plant, rule.sign, poles, d.DEFAULT_FS, False)
+    obj = SampledObjective(plant, rule.sign, poles, d.DEFAULT_FS, False)
     filters = list(rule.filters)
     ours, fast = _best_of(20, lambda: obj.response(filters))
 

@@ -1,0 +1,295 @@
+"""``ppftool design --method optimize``: every filter's frequency, damping and gain chosen jointly.
+
+The objective is the largest peak of the *sampled* disturbance -> sensor response over the
+targeted modes (an H-infinity-style objective; the thesis's chapter 7 asked for "an optimizing
+routine"), on the causal loop ``discretize`` builds (ZOH plant, Tustin filters). Constraints: the
+loop stays stable with every gain doubled (continuous and sampled), and no untargeted in-band mode's
+peak rises more than ``OPTIMIZE_MAX_RISE_DB``. The search starts from the rule design (SLSQP on the
+epigraph form) and never returns a design worse than it.
+"""
+
+import numpy as np
+from scipy.optimize import minimize, minimize_scalar
+
+from ppftool import sampled
+from ppftool.design import (
+    OPTIMIZE_GAIN_MARGIN,
+    OPTIMIZE_MAX_RISE_DB,
+    OptimizeReport,
+    Plant,
+    PpfFilter,
+    _gains,
+    _reference_gain,
+    _top_down,
+    continuous_loop,
+    sampled_loop,
+    zoh_plant,
+)
+from ppftool.rootlocus import stability_limit
+from ppftool.statespace import pole_frequency_damping
+
+
+def _db(x):
+    return 20 * np.log10(np.abs(x))
+
+
+class SampledObjective:
+    """The sampled loop's disturbance -> sensor response on fixed grids, by loop algebra.
+
+    The plant's sampled responses (causal convention, :func:`ppftool.sampled.plant_response`)
+    are computed once; a Tustin filter's response on the unit circle is ``K(s)`` at
+    :func:`ppftool.sampled.tustin_s`, so one evaluation costs O(grid x filters).
+
+    Grids: each in-band mode (below Nyquist) owns the band between the geometric midpoints to its
+    neighbours. A targeted mode's whole band is sampled (relative spacing 0.2 %); an untargeted
+    mode's window is its band within +-15 %, sampled finer than a fifth of its half-power width.
+    """
+
+    def __init__(self, plant: Plant, sign: float, target_poles, fs: float, prewarp: bool):
+        self.sign, self.fs, self.prewarp = sign, fs, prewarp
+        self.plant_d = zoh_plant(plant, fs)
+        modes = plant.modes()
+        freq, zeta = pole_frequency_damping(modes)
+        inband = freq < fs / 2
+        freq, zeta, modes = freq[inband], zeta[inband], modes[inband]
+        targets = [int(np.argmin(np.abs(modes - p))) for p in target_poles]
+        edges = np.sqrt(freq[1:] * freq[:-1])
+        first = freq[0] ** 2 / edges[0] if edges.size else freq[0] / 1.5
+        last = min(fs / 2, freq[-1] ** 2 / edges[-1] if edges.size else freq[-1] * 1.5)
+        lower, upper = np.append(first, edges), np.append(edges, last)
+        grids, slices, count = [], {}, 0
+        self.window_hz = []
+        for m in range(freq.size):
+            if m in targets:
+                lo, hi, spacing = lower[m], upper[m], 0.002
+            else:
+                lo, hi = max(lower[m], freq[m] / 1.15), min(upper[m], freq[m] * 1.15)
+                spacing = min(zeta[m], 0.01) / 5
+                self.window_hz.append(float(freq[m]))
+            g = np.geomspace(lo, hi, int(np.clip(np.log(hi / lo) / spacing, 50, 2000)))
+            slices[m] = slice(count, count + g.size)
+            count += g.size
+            grids.append(g)
+        self.target_slices = [slices[m] for m in targets]
+        self.window_slices = [slices[m] for m in range(freq.size) if m not in targets]
+        self.grid = np.concatenate(grids)
+        self.Pu, self.Pw = self._plant(self.grid)
+        self.open_target_peaks, self.open_window_peaks = self.measure(None)
+
+    def _plant(self, freq_hz):
+        return sampled.plant_response(self.plant_d, freq_hz, control_input=0, disturbance_input=1)
+
+    def response(self, filters, freq_hz=None):
+        """Closed-loop response on the grid (or at ``freq_hz``); open loop for ``filters=None``."""
+        if freq_hz is None:
+            freq_hz, Pu, Pw = self.grid, self.Pu, self.Pw
+        else:
+            Pu, Pw = self._plant(freq_hz)
+        if filters is None:
+            return Pw
+        K = np.zeros(np.shape(freq_hz), dtype=complex)
+        for f in filters:
+            K += f.response(sampled.tustin_s(freq_hz, self.fs, f.freq_hz if self.prewarp else None))
+        return sampled.closed_loop_response(Pu, Pw, K, self.sign)
+
+    def peak(self, filters, sl: slice) -> float:
+        """Largest |T| in dB over a grid slice, refined between the grid maximum's neighbours."""
+        values = _db(self.response(filters)[sl] if filters is not None else self.Pw[sl])
+        grid = self.grid[sl]
+        k = int(np.argmax(values))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+        best = minimize_scalar(
+            lambda f: -float(_db(self.response(filters, np.array([f]))[0])),
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-7 * lo},
+        )
+        return max(float(values[k]), -float(best.fun))
+
+    def measure(self, filters):
+        """Peaks (dB) of each target's band, in target order, and of each untargeted window."""
+        return (
+            np.array([self.peak(filters, sl) for sl in self.target_slices]),
+            np.array([self.peak(filters, sl) for sl in self.window_slices]),
+        )
+
+
+def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewarp):
+    """Minimise the largest targeted peak of the sampled loop from ``start`` (SLSQP).
+
+    Epigraph form: minimise ``t`` subject to ``|T(f)|_dB <= t`` on the targeted bands,
+    ``|T(f)|_dB <= window_limit`` on every untargeted in-band mode's window, and stability of the
+    continuous and the sampled loop with every gain multiplied by 2 (plus ``2 dc_loop_gain < 1``,
+    necessary for any stable positive-feedback loop of stable parts). Variables:
+    ``ln(freq / target)``, ``ln zeta``, ``ln(g |G(0)|)`` per filter, and ``t``. The response
+    constraints' Jacobian is analytic; the eigenvalue constraints' by forward differences.
+    """
+    n = len(start)
+    g_ref = _reference_gain(plant)
+    target_hz = np.array([f.target_hz for f in start])
+    index = np.arange(obj.grid.size)
+    tpoints = np.concatenate([index[sl] for sl in obj.target_slices])
+    wpoints = [index[sl] for sl in obj.window_slices]
+    limits = np.concatenate(
+        [np.full(w.size, lim - 0.05) for w, lim in zip(wpoints, window_limit)] + [np.zeros(0)]
+    )
+    points = np.concatenate([tpoints, *wpoints]).astype(int)
+    nt = tpoints.size
+    freq_pts, Pu, Pw = obj.grid[points], obj.Pu[points], obj.Pw[points]
+    scale = OPTIMIZE_GAIN_MARGIN * (1 + 1e-3)
+    w_low = 2 * np.pi * float(pole_frequency_damping(plant.modes())[0].min())
+
+    def filters_of(x):
+        return [
+            PpfFilter(float(t), float(t * np.exp(u)), float(np.exp(v)), float(g_ref * np.exp(q)))
+            for t, u, v, q in zip(target_hz, x[:n], x[n : 2 * n], x[2 * n :])
+        ]
+
+    def response_db(x):
+        """dB on the constraint points and its Jacobian with respect to x."""
+        K = np.zeros(points.size, dtype=complex)
+        dK = np.zeros((points.size, 3 * n), dtype=complex)
+        for i, f in enumerate(filters_of(x)):
+            s = sampled.tustin_s(freq_pts, fs, f.freq_hz if prewarp else None)
+            w = f.omega
+            den = s**2 + 2 * f.zeta * w * s + w**2
+            Ki = f.gain * w**2 / den
+            K += Ki
+            dK[:, i] = Ki * (2 - (2 * f.zeta * w * s + 2 * w**2) / den)
+            if prewarp:  # s moves with the prewarp frequency: d s / d ln w = s (1 - wT / sin wT)
+                wt = w / fs
+                dK[:, i] -= Ki * (2 * s + 2 * f.zeta * w) / den * s * (1 - wt / np.sin(wt))
+            dK[:, n + i] = -Ki * 2 * f.zeta * w * s / den
+            dK[:, 2 * n + i] = Ki
+        return_difference = 1.0 - sign * Pu * K
+        dlnT = (sign * Pu / return_difference)[:, None] * dK
+        return _db(Pw / return_difference), (20 / np.log(10)) * dlnT.real
+
+    def stability(x):
+        filters = filters_of(x)
+        g = _gains(filters)
+        cont = -np.max(
+            np.linalg.eigvals(continuous_loop(plant, filters, sign).matrix(scale * g)).real
+        )
+        disc = 1 - sampled_loop(plant, filters, sign, fs, prewarp, obj.plant_d).max_abs_eigenvalue(
+            scale
+        )
+        return np.array([cont / w_low, 100 * disc, 1 - scale * sign * plant.dc_gain() * g.sum()])
+
+    cache = {}
+
+    def constraints(y):
+        key = y.tobytes()
+        if key not in cache:
+            x, t = y[:-1], y[-1]
+            db, jac = response_db(x)
+            base = stability(x)
+            values = np.concatenate([t - db[:nt], limits - db[nt:], base])
+            J = np.zeros((values.size, y.size))
+            J[: points.size, :-1] = -jac
+            J[:nt, -1] = 1.0
+            for k in range(x.size):
+                step = np.zeros_like(x)
+                step[k] = 1e-6
+                J[points.size :, k] = (stability(x + step) - base) / 1e-6
+            cache.clear()
+            cache[key] = (values, J)
+        return cache[key]
+
+    ratio_hi = np.log(np.minimum(2.5, 0.9 * (fs / 2) / target_hz))
+    lo = np.concatenate(
+        [np.full(n, np.log(0.5)), np.full(n, np.log(0.01)), np.full(n, np.log(1e-4))]
+    )
+    hi = np.concatenate([ratio_hi, np.zeros(n), np.zeros(n)])
+    x0 = np.clip(
+        np.log(
+            np.concatenate(
+                [
+                    [f.freq_hz / f.target_hz for f in start],
+                    [f.zeta for f in start],
+                    _gains(start) / g_ref,
+                ]
+            )
+        ),
+        lo,
+        hi,
+    )
+    y0 = np.append(x0, float(np.max(response_db(x0)[0][:nt])))
+    result = minimize(
+        lambda y: y[-1],
+        y0,
+        jac=lambda y: np.eye(y.size)[-1],
+        method="SLSQP",
+        bounds=list(zip(np.append(lo, -np.inf), np.append(hi, np.inf))),
+        constraints=[
+            {"type": "ineq", "fun": lambda y: constraints(y)[0], "jac": lambda y: constraints(y)[1]}
+        ],
+        options={"maxiter": 200, "ftol": 1e-6},
+    )
+    return filters_of(result.x[:-1]), result
+
+
+def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp):
+    """Run the optimiser from the rule design; keep its result only if feasible and better.
+
+    The untargeted windows may not rise more than 1 dB above the larger of their open-loop peak
+    and the rule design's: below every filter the loop gain is nearly its DC value, so PPF lifts
+    the sensor response there by about ``1 / (1 - dc_loop_gain)`` whatever the tuning (the mode
+    below the lowest target rises by several dB under the rule too); the optimiser must not add to
+    that, nor spill more than 1 dB onto any other mode.
+    """
+    obj = SampledObjective(plant, sign, poles, fs, prewarp)
+    rule_peaks, rule_windows = obj.measure(rule_filters)
+    reference = np.maximum(obj.open_window_peaks, rule_windows)
+    limit = reference + OPTIMIZE_MAX_RISE_DB
+
+    def margins(filters):
+        g = _gains(filters)
+        loop = continuous_loop(plant, filters, sign)
+        return (
+            stability_limit(lambda a: loop.matrix(a * g)),
+            sampled_loop(plant, filters, sign, fs, prewarp, obj.plant_d).gain_margin(),
+        )
+
+    candidate, result = _optimize(obj, plant, sign, rule_filters, limit, fs, prewarp)
+    peaks, windows = obj.measure(candidate)
+    margin, d_margin = margins(candidate)
+    feasible = min(margin, d_margin) >= OPTIMIZE_GAIN_MARGIN and bool(
+        np.all(windows <= limit + 1e-9)
+    )
+    improved = feasible and peaks.max() < rule_peaks.max()
+    notes = []
+    if improved:
+        filters = candidate
+        _, steps = _top_down(
+            plant, sign, [f.with_gain(0.0) for f in filters], poles, 0.0, [f.gain for f in filters]
+        )
+    else:
+        filters, steps, peaks, windows = rule_filters, rule_steps, rule_peaks, rule_windows
+        margin, d_margin = margins(filters)
+        notes.append(
+            "the optimiser found no feasible design better than the rule's, which is "
+            f"returned (SLSQP: {result.message})"
+        )
+    rise = windows - obj.open_window_peaks
+    report = OptimizeReport(
+        fs=float(fs),
+        objective_db=float(peaks.max()),
+        rule_objective_db=float(rule_peaks.max()),
+        open_loop_objective_db=float(obj.open_target_peaks.max()),
+        target_peaks_db=tuple(peaks.tolist()),
+        rule_target_peaks_db=tuple(rule_peaks.tolist()),
+        open_loop_target_peaks_db=tuple(obj.open_target_peaks.tolist()),
+        untargeted_hz=tuple(obj.window_hz),
+        untargeted_peaks_db=tuple(windows.tolist()),
+        rule_untargeted_peaks_db=tuple(rule_windows.tolist()),
+        open_loop_untargeted_peaks_db=tuple(obj.open_window_peaks.tolist()),
+        max_untargeted_rise_db=float(rise.max(initial=-np.inf)),
+        max_untargeted_excess_db=float((windows - reference).max(initial=-np.inf)),
+        gain_margin=float(margin),
+        sampled_gain_margin=float(d_margin),
+        improved=bool(improved),
+        iterations=int(result.nit),
+        message=str(result.message),
+    )
+    return filters, steps, report, notes
