@@ -580,6 +580,7 @@ def discretize(
     """
     parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
     from ppftool import discretize as dz
+    from ppftool import emit
     from ppftool.design import filters_from_record
 
     _check_output(output)
@@ -605,14 +606,14 @@ def discretize(
 
     if emit_c is not None:
         provenance = f"{' '.join(_command_line())}; input {source.name} sha256 {source.sha256}"
-        write_atomically(emit_c, dz.emit_c_header(result, provenance).encode())
+        write_atomically(emit_c, emit.emit_c_header(result, provenance).encode())
     if emit_mat is not None:
         import io
 
         import scipy.io
 
         buffer = io.BytesIO()
-        scipy.io.savemat(buffer, dz.mat_dict(result))
+        scipy.io.savemat(buffer, emit.mat_dict(result))
         write_atomically(emit_mat, buffer.getvalue())
     _write_stage(source, "discretize", record, parameters, output)
 

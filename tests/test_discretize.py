@@ -13,7 +13,7 @@ import scipy.io
 from scipy.signal import cont2discrete, lsim
 
 from ppftool import discretize as dz
-from ppftool import sampled
+from ppftool import emit, sampled
 from ppftool.design import (
     PpfFilter,
     design,
@@ -398,7 +398,7 @@ def test_emitted_header_compiles_and_reproduces_the_python_filter(result, tmp_pa
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         pytest.skip("no C compiler")
-    header = dz.emit_c_header(result, "ppftool discretize --fs 2500 (test) */ not a comment end")
+    header = emit.emit_c_header(result, "ppftool discretize --fs 2500 (test) */ not a comment end")
     for name in ("Afd11", "Afd12", "Afd21", "Afd22", "Afd33", "Afd44", "Bfd1", "Bfd4", "Cfd1",
                  "Cfd4", "Dfd", "FS_HZ", "PPF_N_FILTERS 2", "PPF_SIGN (-1.0f)"):  # fmt: skip
         assert name in header
@@ -437,7 +437,7 @@ int main(void)
 
 def test_mat_dict_round_trips_through_savemat(result, tmp_path):
     path = tmp_path / "z.mat"
-    scipy.io.savemat(path, dz.mat_dict(result))
+    scipy.io.savemat(path, emit.mat_dict(result))
     back = scipy.io.loadmat(path)
     np.testing.assert_array_equal(back["Ad"], result.controller.A)
     np.testing.assert_array_equal(back["Cd"], result.controller.C)
