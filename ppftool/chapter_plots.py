@@ -1,0 +1,283 @@
+"""Figures of the chapter pages that ``ppftool plot`` does not draw. Only draws.
+
+Each function takes data computed by ``ppftool.chapters`` (or read from stage files) and returns a
+matplotlib Figure; :func:`save` writes it. The standard figure of each stage stays in
+:mod:`ppftool.plots`; these are the thesis's other figures: the scalar PPF locus (Fig. 3.4), the
+z-plane maps (3.7, 3.8), a pole's path and the excess zeros' paths as the sampling rate falls (3.9,
+3.10), closed-loop damping against the rate, the mode shapes at the patch, the analytic model
+against an imperfect clamp's FRF (5.7), the sine tests of each controller (6.2, 6.4-6.6) and the
+open- against closed-loop FRF (6.7).
+"""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ppftool.plots import figure_bytes  # noqa: E402
+
+
+def save(fig: plt.Figure, path) -> None:
+    """Write ``fig`` as PNG (or the suffix's format) and release it."""
+    path = Path(path)
+    path.write_bytes(figure_bytes(fig, path.suffix.lstrip(".") or "png"))
+
+
+def _db(h):
+    return 20 * np.log10(np.abs(h))
+
+
+def _unit_circle(ax):
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
+    ax.plot(circle.real, circle.imag, color="0.5", lw=0.8)
+    ax.axhline(0, color="0.8", lw=0.5)
+    ax.axvline(0, color="0.8", lw=0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re z")
+    ax.set_ylabel("Im z")
+    ax.grid(True, alpha=0.3)
+
+
+# --------------------------------------------------------------------------------------------
+# chapter 3
+
+
+def scalar_locus(loci) -> plt.Figure:
+    """Fig. 3.4: the scalar PPF loop's root locus for 0 <= g <= g_max, the g = 1 crossing marked.
+
+    ``loci``: sequence of dicts ``{label, gains, poles (K, 4), limit}``.
+    """
+    fig, axes = plt.subplots(1, len(loci), figsize=(5 * len(loci), 4.8), layout="constrained")
+    axes = np.atleast_1d(axes)
+    for ax, locus in zip(axes, loci):
+        poles, gains = locus["poles"], locus["gains"]
+        w = locus["omega"]
+        for j in range(poles.shape[1]):
+            branch = poles[:, j] / w
+            ax.plot(branch.real, branch.imag, lw=1.2)
+            ax.plot(branch[0].real, branch[0].imag, "x", color="k", ms=7)
+        at_one = poles[np.argmin(np.abs(gains - 1.0))] / w
+        ax.plot(at_one.real, at_one.imag, "o", mfc="none", color="C3", ms=8, label="g = 1")
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_xlabel("Re s / w_s")
+        ax.set_ylabel("Im s / w_s")
+        ax.set_title(f"{locus['label']}\nstable for g < {locus['limit']:.6f}", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def pole_maps(maps, zooms) -> plt.Figure:
+    """Figs. 3.7 and 3.8: the open-loop poles and zeros and the closed loop in the z-plane at each
+    rate, the whole circle above and the neighbourhood of z = 1 below (half-width ``zooms[i]``)."""
+    fig, axes = plt.subplots(2, len(maps), figsize=(6 * len(maps), 11), layout="constrained")
+    axes = np.atleast_2d(axes).reshape(2, len(maps))
+    for i, (m, zoom) in enumerate(zip(maps, zooms)):
+        for row, ax in enumerate(axes[:, i]):
+            _unit_circle(ax)
+            ax.plot(
+                m["open_loop"].real,
+                m["open_loop"].imag,
+                "x",
+                color="C0",
+                ms=6,
+                label="open-loop poles",
+            )
+            z = m["zeros"][np.abs(m["zeros"]) < 12]
+            ax.plot(z.real, z.imag, "o", mfc="none", color="C2", ms=6, label="zeros")
+            f = m["filter_poles"]
+            ax.plot(f.real, f.imag, "x", color="C1", ms=7, label="filter poles")
+            c = m["closed_loop"]
+            ax.plot(c.real, c.imag, "+", color="k", ms=8, label="closed loop")
+            if row == 0:
+                ax.set_title(f"z-plane at {m['fs']:g} Hz", fontsize=10)
+            else:
+                ax.set_xlim(1 - 1.6 * zoom, 1 + 0.2 * zoom)
+                ax.set_ylim(-zoom, zoom)
+                ax.set_title(f"near z = 1 at {m['fs']:g} Hz", fontsize=10)
+    axes[0, 0].legend(loc="lower left", fontsize=8)
+    return fig
+
+
+def pole_path(path) -> plt.Figure:
+    """Fig. 3.9: one pole's z = exp(s / fs) as fs falls, the rates 2 f and f marked."""
+    fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
+    _unit_circle(ax)
+    z, fs = path["z"], path["fs"]
+    points = ax.scatter(z.real, z.imag, c=np.log10(fs), s=2, cmap="viridis")
+    ax.plot(z.real, z.imag, color="0.6", lw=0.4, zorder=0)
+    # marks on the same spot of the circle get their labels stacked, not overprinted
+    stacked = {}
+    for mark in path["marks"]:
+        z = mark["z"]
+        ax.plot(z.real, z.imag, "o", mfc="none", ms=10, color="C3")
+        key = round(abs(float(np.angle(z))), 1)
+        k = stacked[key] = stacked.get(key, -1) + 1
+        ax.annotate(
+            f"{mark['label']} (|z| {abs(z):.3f})",
+            (z.real, z.imag),
+            textcoords="offset points",
+            xytext=(-120 if z.real > 0.5 else 8, 8 - 12 * k),
+            fontsize=8,
+        )
+    bar = fig.colorbar(points, ax=ax, shrink=0.7)
+    bar.set_label("log10 fs (Hz)")
+    ax.set_title(
+        f"The {path['freq_hz']:.0f} Hz pole (zeta {path['zeta']:.4f}) as fs falls from "
+        f"{fs.max():.0f} to {fs.min():.0f} Hz",
+        fontsize=10,
+    )
+    return fig
+
+
+def excess_zero_paths(paths, limits, reference) -> plt.Figure:
+    """Fig. 3.10: the sampling zeros as fs falls, their Ts -> 0 limits and the thesis's values."""
+    fig, (ax, detail) = plt.subplots(1, 2, figsize=(13, 6), layout="constrained")
+    for a in (ax, detail):
+        _unit_circle(a)
+    fs = paths["fs"]
+    for j in range(paths["z"].shape[1]):
+        z = paths["z"][:, j]
+        for a in (ax, detail):
+            a.plot(z.real, z.imag, lw=1.2, color=f"C{j}")
+            a.plot(z[0].real, z[0].imag, "s", color=f"C{j}", ms=5)
+            a.plot(z[-1].real, z[-1].imag, "o", color=f"C{j}", ms=5)
+    for a in (ax, detail):
+        a.plot(np.real(limits), np.imag(limits), "*", color="k", ms=10, label="Ts -> 0 limit")
+        a.plot(reference, np.zeros(len(reference)), "x", color="C3", ms=9, label="thesis")
+    ax.set_xlim(-11, 1.5)
+    ax.set_ylim(-6, 6)
+    detail.set_xlim(-2.2, 1.2)
+    detail.set_ylim(-1.7, 1.7)
+    ax.set_title(
+        f"Excess zeros from fs = {fs[0]:.0f} Hz (squares) to {fs[-1]:.0f} Hz (dots)", fontsize=10
+    )
+    detail.set_title("near the unit circle", fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def damping_vs_rate(sweep, rows, fmax_hz: float, marks=()) -> plt.Figure:
+    """Closed-loop damping (z-plane equivalent) against the sampling rate for the poles
+    ``rows`` (indices into the sweep's pole rows), the thesis's rates marked."""
+    fig, (zeta_ax, freq_ax) = plt.subplots(2, 1, figsize=(10, 8), sharex=True, layout="constrained")
+    for j in rows:
+        kind = sweep["kind"][j]
+        style = "-" if kind == "structure" else "--"
+        label = f"{kind} {sweep['open_loop_freq_hz'][j]:.1f} Hz"
+        zeta_ax.semilogx(sweep["fs"], sweep["zeta"][:, j], style, lw=1.1, label=label)
+        freq_ax.semilogx(sweep["fs"], sweep["freq_hz"][:, j], style, lw=1.1)
+    for f in marks:
+        for a in (zeta_ax, freq_ax):
+            a.axvline(f, color="0.6", lw=0.8, ls=":")
+    zeta_ax.set_yscale("log")
+    zeta_ax.set_ylabel("closed-loop damping ratio")
+    freq_ax.set_ylabel("closed-loop frequency, Hz")
+    freq_ax.set_ylim(0, fmax_hz)
+    freq_ax.set_xlabel("sampling rate, Hz")
+    for a in (zeta_ax, freq_ax):
+        a.grid(True, which="both", alpha=0.3)
+    zeta_ax.legend(fontsize=8, ncol=3)
+    zeta_ax.set_title("The sampled closed loop against the sampling rate (dotted: thesis rates)")
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# chapter 4
+
+
+def mode_shapes(facts) -> plt.Figure:
+    """Modes 1, 2 and 6 along the beam with the control patch shaded and mode 6's node marked."""
+    fig, ax = plt.subplots(figsize=(10, 4.5), layout="constrained")
+    x_mm = facts.x * 1000
+    for shape, n in zip(facts.shapes, (1, 2, 6)):
+        ax.plot(x_mm, shape / np.max(np.abs(shape)), lw=1.2, label=f"mode {n}")
+    lo = (facts.actuator_at - facts.patch_length / 2) * 1000
+    hi = (facts.actuator_at + facts.patch_length / 2) * 1000
+    ax.axvspan(lo, hi, color="C3", alpha=0.15, label="control patch")
+    if np.isfinite(facts.mode6_node):
+        ax.axvline(facts.mode6_node * 1000, color="C2", ls=":", lw=1, label="mode 6 node")
+    ax.axhline(0, color="0.6", lw=0.6)
+    ax.set_xlabel("position from the left support, mm")
+    ax.set_ylabel("mode shape (normalised)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# chapter 5
+
+
+def model_against_measured(freq_hz, measured, coherence, analytic, labels) -> plt.Figure:
+    """Fig. 5.7: the 'measured' FRF (an imperfectly clamped beam) against the analytic model."""
+    fig, (mag, coh) = plt.subplots(
+        2, 1, figsize=(10, 7), sharex=True, layout="constrained", height_ratios=[3, 1]
+    )
+    mag.semilogx(freq_hz, _db(measured), lw=0.8, label=labels[0])
+    mag.semilogx(freq_hz, _db(analytic), lw=0.9, ls="--", label=labels[1])
+    coh.semilogx(freq_hz, coherence, lw=0.8, color="C2")
+    mag.set_ylabel("magnitude, dB (V/V)")
+    coh.set_ylabel("coherence")
+    coh.set_ylim(0, 1.05)
+    coh.set_xlabel("frequency, Hz")
+    coh.set_xlim(max(freq_hz[0], 1.0), freq_hz[-1])
+    for a in (mag, coh):
+        a.grid(True, which="both", alpha=0.3)
+    mag.legend(loc="lower right")
+    mag.set_title("Measured (imperfect clamps) against the analytic pinned model")
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# chapter 6
+
+
+def sine_tests(panels, title: str) -> plt.Figure:
+    """Figs. 6.2, 6.4-6.6: the sensor against time for each sine test, control on marked.
+
+    ``panels``: dicts ``{title, traces: [(label, t, y)], t_on}``.
+    """
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(10, 2.8 * len(panels) + 0.6), layout="constrained", squeeze=False
+    )
+    for ax, panel in zip(axes[:, 0], panels):
+        # the first trace drawn last, on top of the others; the legend in the given order
+        lines = {}
+        for k, (label, t, y) in reversed(list(enumerate(panel["traces"]))):
+            alpha = 1.0 if k == 0 else 0.55
+            (lines[k],) = ax.plot(t, y, lw=0.5, color=f"C{k}", alpha=alpha, label=label)
+        ax.legend(handles=[lines[k] for k in sorted(lines)], loc="upper right", fontsize=8)
+        if panel.get("t_on") is not None:
+            ax.axvline(panel["t_on"], color="k", ls="--", lw=0.8)
+        ax.set_ylabel("sensor, V")
+        ax.set_title(panel["title"], fontsize=9)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("time, s (dashed: control on)")
+    fig.suptitle(title)
+    return fig
+
+
+def open_closed_frf(freq_hz, open_loop, closed_loop, predicted=None, modes_hz=()) -> plt.Figure:
+    """Fig. 6.7: the disturbance -> sensor FRF before and after switch-on of a random run, with the
+    sampled loop's prediction when given."""
+    fig, ax = plt.subplots(figsize=(10, 5.5), layout="constrained")
+    band = freq_hz > 0
+    ax.semilogx(freq_hz[band], _db(open_loop[band]), lw=0.8, label="open loop (simulated)")
+    ax.semilogx(freq_hz[band], _db(closed_loop[band]), lw=0.8, label="closed loop (simulated)")
+    if predicted is not None:
+        f, h_open, h_closed = predicted
+        ax.semilogx(f, _db(h_open), lw=0.8, ls=":", color="C0", label="open loop (predicted)")
+        ax.semilogx(f, _db(h_closed), lw=0.8, ls=":", color="C1", label="closed loop (predicted)")
+    for f in modes_hz:
+        ax.axvline(f, color="0.85", lw=0.6, zorder=0)
+    ax.set_xlabel("frequency, Hz")
+    ax.set_ylabel("disturbance -> sensor, dB (V/V)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Three-filter controller: open against closed loop")
+    return fig

@@ -1,0 +1,59 @@
+"""``python -m ppftool.chapters``: build a chapter page, or print a stage's options from the thesis.
+
+```
+python -m ppftool.chapters build 6 build/chapter6 [--fast]
+python -m ppftool.chapters options design two build/chapter6/id.h5
+python -m ppftool.chapters options targets three build/chapter6/id.h5
+python -m ppftool.chapters options sine two 3 build/chapter6/beam.h5 [--thesis-frequency]
+python -m ppftool.chapters options six-mode-model build/chapter3/beam.h5
+python -m ppftool.chapters options clamp-model build/chapter5/beam.h5
+```
+"""
+
+import argparse
+import shlex
+import sys
+
+from ppftool.chapters import build, options
+from ppftool.chapters.common import load
+
+
+def _stage(path):
+    from pathlib import Path
+
+    stage = load(Path(path).parent, Path(path).name)
+    if stage is None:
+        raise SystemExit(f"Error: {path}: no such file")
+    return stage
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m ppftool.chapters")
+    sub = parser.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="write a chapter's README.md and figures")
+    b.add_argument("chapter", type=int, choices=(3, 4, 5, 6))
+    b.add_argument("directory")
+    b.add_argument("--fast", action="store_true", help="thinner computations (smoke run)")
+    o = sub.add_parser("options", help="print a stage's command-line options")
+    o.add_argument("what", choices=("design", "targets", "sine", "six-mode-model", "clamp-model"))
+    o.add_argument("args", nargs="+")
+    o.add_argument("--thesis-frequency", action="store_true")
+    a = parser.parse_args(argv)
+    if a.command == "build":
+        print(build(a.chapter, a.directory, fast=a.fast))
+        return
+    if a.what in ("design", "targets"):
+        case, path = a.args
+        words = options.design_options(case, _stage(path), targets_only=a.what == "targets")
+    elif a.what == "sine":
+        case, mode, path = a.args
+        words = options.sine_options(case, int(mode), _stage(path), a.thesis_frequency)
+    elif a.what == "six-mode-model":
+        words = options.six_mode_options(_stage(a.args[0]))
+    else:
+        words = options.clamp_options(_stage(a.args[0]))
+    sys.stdout.write(shlex.join(words) + "\n")
+
+
+if __name__ == "__main__":
+    main()

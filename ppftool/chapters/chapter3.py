@@ -1,0 +1,666 @@
+"""Chapter 3: PPF theory, analog and digital, checked on ppftool's beam.
+
+Stage files in the chapter folder (``chapters.mk``): ``beam.h5`` (the 20-mode analytic beam),
+``one.h5`` and ``two.h5`` (the thesis's one- and two-filter designs on the model plant),
+``sweep.h5`` (``two`` sampled at many rates, with the z-plane maps at 3000 and 17000 Hz),
+``z2000.h5`` (``two`` at 2000 Hz), ``beam6.h5`` / ``two6.h5`` / ``z825.h5`` (a six-mode beam whose
+top mode is at 800 Hz, two filters, sampled at 825 Hz) and ``smooth.h5`` (the beam with a
+second-order smoothing filter after the DAC: relative degree 4 once the static correction is
+left out).
+
+Computed here, because no stage does it: the scalar PPF loop's root locus and gain bound (Eqns.
+3.14-3.17), one pole's z-plane path as the rate falls (Fig. 3.9), and the excess (sampling) zeros'
+paths with their Ts -> 0 limits (Fig. 3.10). Zeros of the sampled plant come from the Rosenbrock
+pencil of its delta-operator form, ``(Ad - I) / Ts``, computed without cancellation from the
+integral of ``exp(A t)`` (Middleton & Goodwin 1990): the shift form's pencil loses the sampling
+zeros at fast rates.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+from scipy.optimize import linear_sum_assignment
+
+from ppftool import chapter_plots
+from ppftool.chapters.common import Page, Stage, cite, fixed, load, num, thesis
+from ppftool.rootlocus import root_locus, stability_limit
+from ppftool.statespace import transmission_zeros
+
+#: Filter-to-structure frequency ratios of the scalar loci besides the thesis's tuned case: the
+#: thesis's one-filter ratio (ch. 6.1) and a filter below its mode.
+SCALAR_RATIOS = ("tuned", 1.45, 0.7)
+#: omega_max * Ts at the three rates the excess zeros' Ts -> 0 limit is extrapolated from
+#: (Richardson, quadratic in Ts): fast enough for the limit's series, slow enough for the pencil.
+_LIMIT_STEPS = (0.2, 0.15, 0.1)
+#: The rate (as omega_max * Ts) where the excess-zero paths start.
+_PATH_START = 0.1
+
+
+# --------------------------------------------------------------------------------------------
+# the scalar PPF loop (Eqns. 3.14-3.17)
+
+
+def scalar_loop(omega_s, zeta_s, omega_f, zeta_f):
+    """``(A0, E)`` of q'' + 2 zs ws q' + ws^2 q = g ws^2 z, z'' + 2 zf wf z' + wf^2 z = wf^2 q,
+    state ``[q, q', z, z']``: the loop matrix is ``A0 + g E``."""
+    A0 = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0],
+            [-(omega_s**2), -2 * zeta_s * omega_s, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [omega_f**2, 0.0, -(omega_f**2), -2 * zeta_f * omega_f],
+        ]
+    )
+    E = np.zeros((4, 4))
+    E[1, 2] = omega_s**2
+    return A0, E
+
+
+def scalar_locus(zeta_s: float, zeta_f: float, freq_ratio, g_max: float = 1.2, points=241):
+    """The scalar loop's locus over ``0 <= g <= g_max`` and its stability limit (w_s = 1).
+
+    ``freq_ratio`` is w_f / w_s, or ``"tuned"``: equal damped natural frequencies (Fig. 3.4).
+    """
+    if freq_ratio == "tuned":
+        freq_ratio = np.sqrt(1 - zeta_s**2) / np.sqrt(1 - zeta_f**2)
+    A0, E = scalar_loop(1.0, zeta_s, float(freq_ratio), zeta_f)
+    locus = root_locus(A0, E, np.linspace(0.0, g_max, points))
+    limit = stability_limit(lambda g: A0 + g * E, lower=1e-3, upper=1e3, rtol=1e-12)
+    return {
+        "ratio": float(freq_ratio),
+        "gains": locus.gains,
+        "poles": locus.poles,
+        "limit": limit,
+        "omega": 1.0,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# sampling: a pole's path and the excess zeros
+
+
+def pole_path(pole: complex, fs):
+    """``z = exp(pole / fs)`` along the rates ``fs`` (Fig. 3.9)."""
+    return np.exp(pole / np.asarray(fs, dtype=float))
+
+
+def _zero_small(value: float, tol: float = 5e-5) -> float:
+    """0.0 for a value that is zero to the printed precision (no "-0.0000")."""
+    return 0.0 if abs(value) < tol else float(value)
+
+
+def _balanced(A, B, C):
+    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    return A * (1 / scale)[:, None] * scale[None, :], B / scale[:, None], C * scale[None, :]
+
+
+def sampled_plant_zeros(A, B, C, fs: float) -> np.ndarray:
+    """Zeros of the ZOH-sampled ``C (sI - A)^-1 B`` (no feedthrough) at ``fs``, via the delta
+    operator: ``Gamma = int_0^T exp(A t) dt``, ``A_delta = A Gamma / T``, ``B_delta = Gamma B / T``,
+    zeros ``gamma`` of the delta system, ``z = 1 + T gamma``."""
+    n = A.shape[0]
+    ts = 1.0 / fs
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n] = A * ts
+    block[:n, n:] = np.eye(n) * ts
+    gamma_t = scipy.linalg.expm(block)[:n, n:]
+    gam = transmission_zeros(A @ gamma_t / ts, gamma_t @ B / ts, C, np.zeros((1, 1)))
+    return 1.0 + ts * gam
+
+
+@dataclass(frozen=True, eq=False)
+class ExcessZeros:
+    """The sampling zeros of a relative-degree-r plant: paths as fs falls and Ts -> 0 limits."""
+
+    relative_degree: int
+    fs: np.ndarray  # (K,), falling
+    z: np.ndarray  # (K, r - 1) complex, each column one zero followed by continuity
+    limits: np.ndarray  # (r - 1,) Ts -> 0, extrapolated
+    limit_rates: tuple  # fs used for the extrapolation
+
+
+def _excess(A, B, C, fs, continuous_zeros, count):
+    """The ``count`` sampled zeros farthest from the images exp(z_c Ts) of the continuous zeros."""
+    z = sampled_plant_zeros(A, B, C, fs)
+    images = np.exp(continuous_zeros / fs)
+    distance = np.min(np.abs(z[:, None] - images[None, :]), axis=1) if images.size else np.abs(z)
+    return z, z[np.argsort(-distance)[:count]]
+
+
+def excess_zeros(A, B, C, fs_low: float, points: int = 400) -> ExcessZeros:
+    """Follow the excess zeros of the ZOH-sampled ``(A, B, C)`` from fast sampling down to
+    ``fs_low`` and extrapolate their Ts -> 0 limits (the roots of the Euler-Frobenius polynomial,
+    z^3 + 11 z^2 + 11 z + 1 for relative degree 4: Astrom, Hagander & Sternby 1984)."""
+    A, B, C = _balanced(np.asarray(A, float), np.asarray(B, float), np.asarray(C, float))
+    zc = transmission_zeros(A, B, C, np.zeros((1, 1)))
+    count = A.shape[0] - zc.size - 1
+    omega_max = float(np.max(np.abs(np.linalg.eigvals(A))))
+    # Ts -> 0: quadratic Richardson extrapolation in Ts, columns sorted by real part
+    rates = tuple(omega_max / step for step in _LIMIT_STEPS)
+    samples = np.array([np.sort_complex(_excess(A, B, C, f, zc, count)[1]) for f in rates])
+    ts = 1.0 / np.array(rates)
+    limits = np.linalg.solve(np.vander(ts, 3), samples)[-1]
+    # paths: geometric steps down in fs, each zero continued by the optimal assignment
+    fs = np.geomspace(omega_max / _PATH_START, fs_low, points)
+    current = np.sort_complex(_excess(A, B, C, fs[0], zc, count)[1])
+    path = [current]
+    for f in fs[1:]:
+        z = sampled_plant_zeros(A, B, C, f)
+        rows, cols = linear_sum_assignment(np.abs(current[:, None] - z[None, :]))
+        current = z[cols[np.argsort(rows)]]
+        path.append(current)
+    return ExcessZeros(count + 1, fs, np.array(path), limits, rates)
+
+
+def describe_paths(ex: ExcessZeros) -> list[str]:
+    """Where each excess zero goes as fs falls, in numbers: start, where it leaves the real axis
+    and where it enters the unit circle (if it does), where it ends."""
+    lines = []
+    for j in range(ex.z.shape[1]):
+        z = ex.z[:, j]
+        text = f"from {_fmt_z(z[0])} at {num(ex.fs[0], 3)} Hz"
+        real = np.abs(z.imag) <= 1e-6 * np.maximum(1.0, np.abs(z))
+        if real.all():
+            lo, hi = int(np.argmin(z.real)), int(np.argmax(z.real))
+            text += f": stays on the real axis, between {fixed(z[lo].real, 3)} "
+            text += f"({num(ex.fs[lo], 3)} Hz) and {fixed(z[hi].real, 3)} ({num(ex.fs[hi], 3)} Hz)"
+        else:
+            k = int(np.argmin(real))
+            text += f": leaves the real axis at {fixed(z[max(k - 1, 0)].real, 3)}"
+            text += f" ({num(ex.fs[k], 3)} Hz)"
+        inside = np.abs(z) < 1
+        if not inside[0] and inside.any():
+            k = int(np.argmax(inside))
+            text += f", enters the unit circle at {num(ex.fs[k], 3)} Hz"
+        text += f", ends at {_fmt_z(z[-1])} at {num(ex.fs[-1], 3)} Hz"
+        lines.append(f"the zero {text}")
+    return lines
+
+
+def _fmt_z(z: complex) -> str:
+    return f"{_zero_small(z.real, 5e-4):.3f}{_zero_small(z.imag, 5e-4):+.3f}j"
+
+
+def modal_part(model_group) -> tuple:
+    """``(A, B_control, C)`` of a ``/model`` with a smoothing filter, the static correction left
+    out of the sensor row: the thesis's truncated modal model with its actuator dynamics."""
+    A, B, C = model_group["A"], model_group["B"][:, :1], np.array(model_group["C"], dtype=float)
+    n_modal = 2 * len(model_group["freq_hz"])
+    C[0, n_modal:] = 0.0
+    return A, B, C
+
+
+# --------------------------------------------------------------------------------------------
+# the page
+
+
+@dataclass(frozen=True, eq=False)
+class Chapter3Files:
+    beam: Stage | None
+    one: Stage | None
+    two: Stage | None
+    sweep: Stage | None
+    sweep_low: Stage | None
+    z2000: Stage | None
+    beam6: Stage | None
+    two6: Stage | None
+    z825: Stage | None
+    smooth: Stage | None
+
+
+FILES = ("beam", "one", "two", "sweep", "sweep_low", "z2000", "beam6", "two6", "z825", "smooth")
+
+
+def read_files(directory) -> Chapter3Files:
+    return Chapter3Files(*(load(directory, f"{name}.h5") for name in FILES))
+
+
+def _scalar_section(page: Page, files: Chapter3Files, directory: Path) -> None:
+    t3 = thesis()["chapter3"]
+    bound = t3["scalar_gain_bound"]
+    page.heading("Analog PPF: the scalar loop and the g < 1 bound (Eqns. 3.14-3.17, Fig. 3.4)")
+    zeta_s = files.beam.show["model"]["modes"][1]["zeta"] if files.beam else 0.01
+    zeta_f = thesis()["chapter6"]["cases"]["one"]["filters"][0]["zeta"]
+    loci = []
+    for r in SCALAR_RATIOS:
+        locus = scalar_locus(zeta_s, zeta_f, r)
+        locus["label"] = (
+            "equal damped natural frequencies" if r == "tuned" else f"w_f / w_s = {num(r, 3)}"
+        )
+        loci.append(locus)
+    chapter_plots.save(chapter_plots.scalar_locus(loci), directory / "fig3_4_scalar_locus.png")
+    page.para(
+        f"One structural mode (zeta_s = {num(zeta_s, 3)}, the beam's mode 2) and one filter "
+        f"(zeta_f = {num(zeta_f, 3)}) in positive position feedback, Eqn. 3.16. The thesis's "
+        f"bound: {cite(bound)}. The gain where the locus leaves the left "
+        "half plane, found by bisection on the eigenvalues, whatever the filter's frequency:"
+    )
+    page.table(
+        ["case", "w_f / w_s", "stability limit g*", "thesis", "difference"],
+        [
+            [
+                lo["label"],
+                fixed(lo["ratio"], 4),
+                fixed(lo["limit"], 9),
+                num(bound["value"], 2),
+                f"{lo['limit'] - bound['value']:+.1e}",
+            ]
+            for lo in loci
+        ],
+    )
+    page.figure("fig3_4_scalar_locus.png", "Scalar PPF root loci, 0 <= g <= 1.2 (thesis Fig. 3.4)")
+    rows = []
+    for name, stage in (("one", files.one), ("two", files.two)):
+        if stage is None:
+            continue
+        d = stage.show["design"]
+        rows.append(
+            [
+                name,
+                str(len(d["filters"])),
+                fixed(d["dc_loop_gain"], 4),
+                fixed(1 / d["dc_loop_gain"], 4),
+                fixed(d["gain_margin"], 4),
+                "yes" if d["negative_imaginary"] else "no",
+            ]
+        )
+    page.para(
+        "On the beam (many modes, several filters) the bound becomes Goh & Caughey's: "
+        "Omega_s^2 - sum Phi^T G_i Phi positive definite, for one collocated sensor/actuator "
+        "pair the loop gain at s = 0 below 1 (negative-imaginary theory, Lanzon & Petersen "
+        "2008). So the gain margin (all gains scaled together, by bisection on the closed-loop "
+        "eigenvalues) must equal 1 / dc_loop_gain:"
+    )
+    page.table(
+        [
+            "design",
+            "filters",
+            "dc_loop_gain",
+            "1 / dc_loop_gain",
+            "gain margin (eigenvalues)",
+            "negative-imaginary",
+        ],
+        rows,
+    )
+
+
+def _locus_section(page: Page, files: Chapter3Files) -> None:
+    page.heading("The multi-mode root locus with one filter (Fig. 3.5)")
+    if files.one is None:
+        page.missing("one.h5")
+        return
+    step = files.one.groups["design"]["steps"]["step0"]
+    f = files.one.show["design"]["filters"][0]
+    page.para(
+        f"The thesis's one-filter design on the 20-mode model: filter {fixed(f['freq_hz'], 2)} Hz "
+        f"({fixed(f['freq_hz'] / f['target_hz'], 3)} x the {fixed(f['target_hz'], 2)} Hz mode), "
+        f"zeta {fixed(f['zeta'], 3)}. The filter pole is drawn to the structural zero and the "
+        "structural pole deep into the left half plane; the gain is taken where the two come "
+        f"closest: {num(step['coalescence_gain'])} (chosen {num(step['chosen_gain'])}), "
+        f"{fixed(step['chosen_gain'] / step['stable_gain'], 3)} of the largest stable gain "
+        f"{num(step['stable_gain'])}."
+    )
+    page.code([files.one.command()])
+    page.figure(
+        "one.png",
+        "Root locus with one filter and the open/closed-loop FRF "
+        "(ppftool plot one.h5; thesis Fig. 3.5)",
+    )
+
+
+def _maps_section(page: Page, files: Chapter3Files, directory: Path) -> None:
+    t3 = thesis()["chapter3"]
+    page.heading("z-plane pole maps at 3000 and 17000 Hz (Figs. 3.7, 3.8)")
+    if files.sweep is None:
+        page.missing("sweep.h5")
+        return
+    sweep = files.sweep.groups["discretize"]["sweep"]
+    maps = [sweep["maps"][k] for k in sorted(sweep["maps"], key=lambda k: int(k[3:]))]
+    # the neighbourhood of z = 1 shown: 1.5 x the angle of the fastest filter's pole
+    top_filter = 2 * np.pi * max(files.sweep.groups["discretize"]["filters"]["freq_hz"])
+    zooms = [1.5 * top_filter / float(m["fs"]) for m in maps]
+    chapter_plots.save(chapter_plots.pole_maps(maps, zooms), directory / "fig3_7_3_8_pole_maps.png")
+    modes = files.sweep.show["model"]["modes"]
+    rows = []
+    for m in maps:
+        fs = float(m["fs"])
+        above = [x for x in modes if x["freq_hz"] > fs / 2]
+        rows.append(
+            [
+                num(fs),
+                str(len(above)),
+                fixed(360 * modes[1]["freq_hz"] / fs, 2),
+                fixed(360 * modes[2]["freq_hz"] / fs, 2),
+                fixed(360 * modes[-1]["freq_hz"] / fs, 1),
+                fixed(np.max(np.abs(m["closed_loop"])), 6),
+            ]
+        )
+    rates = t3["pole_map_rates_hz"]
+    page.para(
+        f"The two-filter loop (`two.h5`) sampled at the thesis's two rates ({cite(rates)}). Each "
+        "open-loop pole is exp(s Ts): the angle of a mode's pole is 360 f / fs degrees, so fast "
+        "sampling bunches every controlled pole and zero into a sliver next to z = 1, and modes "
+        "above Nyquist fold back round the circle."
+    )
+    page.table(
+        [
+            "fs Hz",
+            "modes above Nyquist",
+            "mode 2 angle (deg)",
+            "mode 3 angle (deg)",
+            f"mode {modes[-1]['n']} angle (deg, unfolded)",
+            "closed-loop max |z|",
+        ],
+        rows,
+    )
+    page.figure(
+        "fig3_7_3_8_pole_maps.png",
+        "Open-loop poles and zeros, filter poles and the closed "
+        "loop at 3000 and 17000 Hz; below, the neighbourhood of z = 1 (thesis Figs. 3.7, "
+        "3.8)",
+    )
+
+
+def _pole_path_section(page: Page, files: Chapter3Files, directory: Path, fast: bool) -> None:
+    t3 = thesis()["chapter3"]
+    item = t3["pole_path_hz"]
+    page.heading("An 800 Hz pole as the sampling rate falls (Fig. 3.9)")
+    if files.beam6 is None:
+        page.missing("beam6.h5")
+        return
+    top = files.beam6.show["model"]["modes"][-1]
+    w = 2 * np.pi * top["freq_hz"]
+    zeta = top["zeta"]
+    pole = complex(-zeta * w, w * np.sqrt(1 - zeta**2))
+    # from the thesis's fastest map rate down to a tenth of the pole's frequency, evenly in Ts
+    # (so evenly in the pole's angle)
+    fastest = max(t3["pole_map_rates_hz"]["values"])
+    fs = 1 / np.linspace(1 / fastest, 10 / top["freq_hz"], 800 if fast else 4000)
+    marks = []
+    for label, f in (
+        ("fs = 4 f", 4 * top["freq_hz"]),
+        ("fs = 2 f", 2 * top["freq_hz"]),
+        ("fs = 4 f / 3", 4 * top["freq_hz"] / 3),
+        ("fs = f", top["freq_hz"]),
+        ("fs = f / 2", top["freq_hz"] / 2),
+        ("fs = f / 10", top["freq_hz"] / 10),
+    ):
+        marks.append({"label": label, "z": complex(pole_path(pole, f)), "fs": f})
+    path = {
+        "z": pole_path(pole, fs),
+        "fs": fs,
+        "freq_hz": top["freq_hz"],
+        "zeta": zeta,
+        "marks": marks,
+    }
+    chapter_plots.save(chapter_plots.pole_path(path), directory / "fig3_9_pole_path.png")
+    page.para(
+        f"The top mode of the six-mode beam (`beam6.h5`, mode {top['n']} at "
+        f"{fixed(top['freq_hz'], 2)} Hz, zeta {num(zeta, 3)}) mapped by z = exp(s Ts) from "
+        f"{num(fs[0])} Hz down to {num(fs[-1], 3)} Hz. The thesis: {cite(item)}."
+    )
+    page.table(
+        ["rate", "fs Hz", "z", "|z|", "angle (deg)", "turns about the origin"],
+        [
+            [
+                m["label"],
+                num(m["fs"]),
+                f"{_zero_small(m['z'].real):+.4f} {_zero_small(m['z'].imag):+.4f}j",
+                fixed(abs(m["z"]), 4),
+                fixed(_zero_small(np.degrees(np.angle(m["z"])), 5e-3), 2),
+                fixed(top["freq_hz"] * np.sqrt(1 - zeta**2) / m["fs"], 3),
+            ]
+            for m in marks
+        ],
+    )
+    page.para(
+        "The angle of z is 360 f_d / fs degrees (f_d the damped frequency), its radius "
+        "exp(-zeta w / fs): as fs falls the pole turns counter-clockwise, reaches the negative "
+        "real axis at fs = 2 f, the positive real axis at fs = f, and keeps circling while "
+        f"its radius shrinks; at this light damping the spiral is slow (|z| = "
+        f"{fixed(abs(marks[-1]['z']), 3)} after {fixed(top['freq_hz'] / marks[-1]['fs'], 0)} "
+        "turns)."
+    )
+    page.figure("fig3_9_pole_path.png", "The pole's path as fs falls (thesis Fig. 3.9)")
+
+
+def _excess_section(page: Page, files: Chapter3Files, directory: Path, fast: bool) -> None:
+    t3 = thesis()["chapter3"]
+    lim = t3["excess_zero_limits"]
+    paths_text = t3["excess_zero_paths"]
+    page.heading("The excess zeros as the sampling rate falls (Fig. 3.10)")
+    if files.smooth is None:
+        page.missing("smooth.h5")
+        return
+    g = files.smooth.groups["model"]
+    params = files.smooth.show["model"]["parameters"]
+    A, B, C = modal_part(g)
+    ex = excess_zeros(A, B, C, fs_low=1000.0, points=120 if fast else 600)
+    exact = np.sort_complex(np.roots(lim["polynomial"]))
+    limits = np.sort_complex(ex.limits)
+    reference = np.sort(np.array(lim["values"]))
+    fig = chapter_plots.excess_zero_paths({"fs": ex.fs, "z": ex.z}, limits, reference)
+    chapter_plots.save(fig, directory / "fig3_10_excess_zeros.png")
+    page.para(
+        f"The beam with a second-order smoothing filter after the DAC (`smooth.h5`: "
+        f"{num(params['smoothing_hz'])} Hz, zeta {num(params['smoothing_zeta'], 3)}; the thesis "
+        "names a two-pole low-pass but not its corner), the sensor row without ppftool's static "
+        "correction: the thesis's truncated modal model, whose control path then has relative "
+        f"degree {ex.relative_degree} (two from the modes, two from the filter), so the ZOH "
+        f"plant has {ex.relative_degree - 1} excess zeros. Their Ts -> 0 limits, extrapolated "
+        f"(quadratic in Ts) from {', '.join(num(f, 3) for f in ex.limit_rates)} Hz, against the "
+        f"thesis's values and the roots of its polynomial ({cite(lim)}):"
+    )
+    rows = []
+    for ours, theirs, root in zip(limits, reference, exact):
+        rows.append(
+            [
+                fixed(ours.real, 4),
+                num(theirs, 3),
+                fixed(root.real, 4),
+                f"{ours.real - root.real:+.1e}",
+            ]
+        )
+    page.table(
+        ["ppftool (Ts -> 0)", "thesis", "roots of z^3 + 11 z^2 + 11 z + 1", "ppftool - root"], rows
+    )
+    page.bullets(describe_paths(ex))
+    page.para(
+        f"The thesis's description of its paths: {paths_text['text']} ({cite(paths_text)}). "
+        "The paths depend on the plant (its modes, the actuator's corner); the limits do not."
+    )
+    page.figure(
+        "fig3_10_excess_zeros.png",
+        "Excess zeros from fast to slow sampling, their "
+        "Ts -> 0 limits (stars) and the thesis's values (crosses) (thesis Fig. 3.10)",
+    )
+    # ppftool's own model: with the static correction the relative degree is 2
+    full = (A, B, np.array(g["C"], dtype=float))
+    ex2 = excess_zeros(*full, fs_low=0.5 * ex.limit_rates[-1], points=4)
+    page.para(
+        "With ppftool's static correction kept (the truncated modes' quasi-static share, which "
+        "reaches the sensor through the smoothing filter) the control path has relative degree "
+        f"{ex2.relative_degree}: {ex2.relative_degree - 1} excess zero, whose limit is "
+        f"{fixed(np.real(ex2.limits[0]), 4)} (the root of z + 1)."
+    )
+
+
+def _claims_section(page: Page, files: Chapter3Files) -> None:
+    t3 = thesis()["chapter3"]
+    page.heading("The stability claims, checked")
+    rows = []
+    for claim, z, beam in (
+        (t3["stability_claims"][0], files.z2000, files.beam),
+        (t3["stability_claims"][1], files.z825, files.beam6),
+    ):
+        if z is None or beam is None:
+            rows.append([claim["text"], "–", "–", "–", "–", "–"])
+            continue
+        d = z.show["discretize"]
+        modes = beam.show["model"]["modes"]
+        under = sum(r["undersampled"] for r in d["closed_loop"] if r["kind"] == "structure")
+        filters = z.groups["discretize"]["filters"]
+        damped = []
+        for target in filters["target_hz"]:
+            row = min(
+                (r for r in d["closed_loop"] if r["kind"] == "structure"),
+                key=lambda r: abs(r["open_loop_freq_hz"] - target),
+            )
+            damped.append(
+                f"{fixed(row['open_loop_freq_hz'], 1)} Hz: {fixed(row['open_loop_zeta'], 4)}"
+                f" -> {fixed(row['zeta'], 4)}"
+            )
+        rows.append(
+            [
+                f"{claim['text']} ({cite(claim)})",
+                f"{len(modes)} modes, top {fixed(modes[-1]['freq_hz'], 1)} Hz, "
+                f"{len(filters['freq_hz'])} filters, fs {num(d['fs'])} Hz",
+                "stable" if d["stable"] else "UNSTABLE",
+                fixed(d["max_abs_z"], 6),
+                fixed(d["gain_margin"], 3),
+                f"{under} of {len(modes)}; " + "; ".join(damped),
+            ]
+        )
+    page.table(
+        [
+            "thesis",
+            "ppftool",
+            "result",
+            "max |z|",
+            "sampled gain margin",
+            "modes above Nyquist; controlled modes' damping open -> closed",
+        ],
+        rows,
+    )
+    made = [s.command() for s in (files.z2000, files.beam6, files.two6, files.z825) if s]
+    page.code(made)
+
+
+def merged_sweep(*stages) -> dict:
+    """The ``/discretize/sweep`` groups of several stage files as one sweep, by rising fs (pole
+    rows matched by kind and open-loop frequency)."""
+    parts = [s.groups["discretize"]["sweep"] for s in stages if s is not None]
+    first = parts[0]
+    keys = list(zip(first["kind"], np.round(first["open_loop_freq_hz"], 6)))
+    columns = {key: j for j, key in enumerate(keys)}
+    rows = {"fs": [], "zeta": [], "freq_hz": [], "max_abs_z": [], "gain_margin": []}
+    for part in parts:
+        order = [columns[k] for k in zip(part["kind"], np.round(part["open_loop_freq_hz"], 6))]
+        inverse = np.argsort(order)
+        rows["fs"].append(part["fs"])
+        rows["zeta"].append(part["zeta"][:, inverse])
+        rows["freq_hz"].append(part["freq_hz"][:, inverse])
+        rows["max_abs_z"].append(part["max_abs_z"])
+        rows["gain_margin"].append(part["gain_margin"])
+    out = {k: np.concatenate(v) for k, v in rows.items()}
+    fs, keep = np.unique(out["fs"], return_index=True)
+    out = {k: v[keep] for k, v in out.items()}
+    out["fs"] = fs
+    out["kind"], out["open_loop_freq_hz"] = first["kind"], first["open_loop_freq_hz"]
+    return out
+
+
+def _rate_section(page: Page, files: Chapter3Files, directory: Path) -> None:
+    t3 = thesis()["chapter3"]
+    page.heading("Closed-loop damping against the sampling rate")
+    if files.sweep is None:
+        page.missing("sweep.h5")
+        return
+    sweep = merged_sweep(files.sweep, files.sweep_low)
+    filters = files.sweep.groups["discretize"]["filters"]
+    targets = list(filters["target_hz"])
+    open_hz = sweep["open_loop_freq_hz"]
+    kinds = sweep["kind"]
+    shown = [j for j in range(len(kinds)) if open_hz[j] < 1.1 * max(filters["freq_hz"]) * 2.5]
+    rates_mark = [t3["pole_map_rates_hz"]["values"][0], thesis()["chapter6"]["fs"]["value"]]
+    fig = chapter_plots.damping_vs_rate(sweep, shown, 2.5 * max(filters["freq_hz"]), rates_mark)
+    chapter_plots.save(fig, directory / "fig3_damping_vs_rate.png")
+    fs = sweep["fs"]
+    # six rates spread over the sweep, and the thesis's 2500 Hz
+    wanted = [*np.geomspace(fs[-1], fs[0], 6), thesis()["chapter6"]["fs"]["value"]]
+    picks = sorted({int(np.argmin(np.abs(fs - f))) for f in wanted})
+    watched = []
+    for t in targets:
+        watched.append(
+            min(
+                (j for j in range(len(kinds)) if kinds[j] == "structure"),
+                key=lambda j: abs(open_hz[j] - t),
+            )
+        )
+    for f in filters["freq_hz"]:
+        watched.append(
+            min(
+                (j for j in range(len(kinds)) if kinds[j] == "filter"),
+                key=lambda j: abs(open_hz[j] - f),
+            )
+        )
+    rows = []
+    for k in picks:
+        rows.append(
+            [
+                num(fs[k]),
+                *[fixed(sweep["zeta"][k, j], 4) for j in watched],
+                fixed(sweep["max_abs_z"][k], 5),
+                fixed(sweep["gain_margin"][k], 3),
+            ]
+        )
+    headers = ["fs Hz"] + [f"{kinds[j]} {fixed(open_hz[j], 1)} Hz" for j in watched]
+    page.para(
+        f"`sweep.h5` and `sweep_low.h5`: the two-filter loop at {len(fs)} rates from "
+        f"{num(fs[0])} to {num(fs[-1])} Hz (filters Tustin-mapped at each rate, ZOH plant, "
+        "causal loop). The thesis: "
+        f"'{t3['damping_vs_rate']['text']}' ({cite(t3['damping_vs_rate'])})."
+    )
+    page.table(headers + ["max |z|", "gain margin"], rows)
+    hi, lo = int(np.argmax(fs)), int(np.argmin(fs))
+    verdicts = []
+    for j in watched:
+        a, b = sweep["zeta"][hi, j], sweep["zeta"][lo, j]
+        verdicts.append(
+            f"{kinds[j]} {fixed(open_hz[j], 1)} Hz: zeta {fixed(a, 4)} at {num(fs[hi])} Hz, "
+            f"{fixed(b, 4)} at {num(fs[lo])} Hz ({'more' if b > a else 'less'} damping at the "
+            "slower rate, "
+            + ("as the thesis says" if b > a else "against the thesis's claim")
+            + ")"
+        )
+    page.bullets(verdicts)
+    page.para(
+        "Near coalescence a targeted structural pole and its filter pole form a pair of nearly "
+        "equal damping, and which of the two carries the structural label can change from one "
+        "rate to the next; read the pair together."
+    )
+    page.figure(
+        "fig3_damping_vs_rate.png",
+        "Closed-loop damping and frequency of the low poles against the sampling rate",
+    )
+    page.figure("sweep.png", "The sweep as `ppftool plot sweep.h5` draws it")
+
+
+def render(files: Chapter3Files, directory: Path, fast: bool = False) -> str:
+    page = Page("Chapter 3: PPF, analog and digital")
+    page.para(
+        "The thesis's chapter 3 on ppftool's beam: the scalar bound, the multi-mode root locus, "
+        "and what sampling does (pole maps, a pole's path, the excess zeros, stability at low "
+        "rates, damping against the rate). Every number comes from the stage files in this "
+        "folder or is computed from them here; the thesis's are in `ppftool/data/thesis.json` "
+        "with their sources."
+    )
+    made = [s.command() for s in (files.beam, files.two, files.sweep, files.smooth) if s]
+    page.code(made)
+    _scalar_section(page, files, directory)
+    _locus_section(page, files)
+    _maps_section(page, files, directory)
+    _pole_path_section(page, files, directory, fast)
+    _excess_section(page, files, directory, fast)
+    _claims_section(page, files)
+    _rate_section(page, files, directory)
+    return page.markdown()
+
+
+def build(directory, fast: bool = False) -> Path:
+    directory = Path(directory)
+    readme = directory / "README.md"
+    readme.write_text(render(read_files(directory), directory, fast))
+    return readme

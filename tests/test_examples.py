@@ -1,0 +1,95 @@
+"""Every example runs (so none rots), on short records, and reports the files' own numbers."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
+PPF = f"{sys.executable} -m ppftool"
+FAST = {
+    "MEASURE_OPTS": "--duration 120 --nperseg 32768",
+    "RUN_OPTS": "--duration 4",
+    "RANDOM_OPTS": "--t-on 10 --duration 20",
+}
+REDUCTION = re.compile(r"run: ([\d.]+) Hz sine: .* reduction (-?[\d.]+) dB")
+
+
+def run_example(name: str, out: Path, **extra) -> subprocess.CompletedProcess:
+    env = {**os.environ, **FAST, **extra, "PPF": PPF, "PYTHON": sys.executable, "OUT": str(out)}
+    env.pop("PPFTOOL_DEBUG", None)
+    result = subprocess.run(
+        ["bash", str(EXAMPLES / name)], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result
+
+
+def show(path: Path) -> dict:
+    out = subprocess.run(
+        [sys.executable, "-m", "ppftool", "show", str(path), "--json"],
+        capture_output=True,
+        check=True,
+    )
+    return json.loads(out.stdout)
+
+
+def reductions(stderr: str) -> dict:
+    return {float(f): float(db) for f, db in REDUCTION.findall(stderr)}
+
+
+@pytest.mark.parametrize(
+    ("script", "sines", "filters"),
+    [
+        ("one_mode.sh", ("33.2", "74.7"), 1),
+        ("two_modes.sh", ("33.2", "74.7", "132.8"), 2),
+        ("three_modes.sh", ("33.2", "74.7", "132.8"), 3),
+    ],
+)
+def test_mode_control_example_reduces_the_controlled_mode(tmp_path, script, sines, filters):
+    result = run_example(script, tmp_path)
+    reported = reductions(result.stderr)
+    assert sorted(reported) == sorted(float(s) for s in sines)
+    run = show(tmp_path / "run_sine_33.2_0.3.h5")
+    assert len(run["design"]["filters"]) == filters
+    assert run["run"]["reduction_db"] == pytest.approx(reported[33.2], abs=0.006)
+    assert run["run"]["reduction_db"] > 3  # the targeted mode is damped
+    assert run["run"]["stable"]
+
+
+def test_sampling_rate_example_tabulates_each_rate_from_its_files(tmp_path):
+    result = run_example("sampling_rate.sh", tmp_path, RATES="300 2500", SWEEP="300:17500:4")
+    rows = [line.split() for line in result.stdout.splitlines() if re.match(r"\s+\d", line)]
+    assert [r[0] for r in rows] == ["300", "2500"]
+    for row in rows:
+        data = show(tmp_path / f"run_{row[0]}.h5")
+        assert row[1] == str(data["discretize"]["stable"])
+        assert float(row[2]) == pytest.approx(data["discretize"]["max_abs_z"], abs=1e-6)
+        assert float(row[4]) == pytest.approx(data["run"]["reduction_db"], abs=0.006)
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+
+
+def test_robustness_example_reports_the_spread_over_the_perturbed_plants(tmp_path):
+    result = run_example("robustness.sh", tmp_path, STIFFNESS="0 20", ZETAS="thesis")
+    design = show(tmp_path / "design.h5")["design"]["filters"]
+    values = []
+    for k in ("0", "20"):
+        carried = show(tmp_path / f"k{k}_zthesis_z.h5")
+        # the same controller on every plant: the nominal filters, exactly
+        for ours, nominal in zip(carried["design"]["filters"], design):
+            assert ours["freq_hz"] == pytest.approx(nominal["freq_hz"], rel=1e-8)
+            assert ours["gain"] == pytest.approx(nominal["gain"], rel=1e-8)
+        assert carried["model"]["parameters"]["support_stiffness"] == float(k)
+        values.append(show(tmp_path / f"k{k}_zthesis_mode2.h5")["run"]["reduction_db"])
+    line = next(x for x in result.stdout.splitlines() if x.startswith("mode 2:"))
+    lo, hi, spread = map(
+        float, re.findall(r"(-?[\d.]+) to (-?[\d.]+) dB \(spread ([\d.]+)", line)[0]
+    )
+    assert lo == pytest.approx(min(values), abs=0.006)
+    assert hi == pytest.approx(max(values), abs=0.006)
+    assert spread == pytest.approx(max(values) - min(values), abs=0.011)
+    assert "over 2 plants" in line
