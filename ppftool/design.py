@@ -23,7 +23,12 @@ from scipy.optimize import fsolve
 from ppftool import sampled
 from ppftool.errors import DataError, ParameterError, UnstableError
 from ppftool.rootlocus import RootLocus, closest_approach, root_locus, stability_limit
-from ppftool.statespace import as_matrices, frequency_response, pole_frequency_damping
+from ppftool.statespace import (
+    as_matrices,
+    check_state_space,
+    frequency_response,
+    pole_frequency_damping,
+)
 
 METHODS = ("rule", "placement", "optimize")
 ORDERS = ("top-down", "bottom-up")
@@ -120,14 +125,7 @@ def plant_from_state_space(
     1.0
     """
     A, B, C, D = as_matrices(A, B, C, D)
-    n = A.shape[0]
-    if A.shape != (n, n) or B.shape[0] != n or C.shape != (1, n) or D.shape != (1, B.shape[1]):
-        raise DataError(
-            f"the plant's state space is not single-output and consistent "
-            f"(A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape})"
-        )
-    if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
-        raise DataError("the plant's state space holds NaN or infinite entries")
+    check_state_space(A, B, C, D, B.shape[1], 1, "the plant's state space")
     w_col = control_input if disturbance_input is None else disturbance_input
     _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
     A = A * (1.0 / scale)[:, None] * scale[None, :]

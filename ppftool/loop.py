@@ -35,7 +35,7 @@ import scipy.linalg
 from numba import njit
 
 from ppftool.errors import DataError
-from ppftool.statespace import as_matrices
+from ppftool.statespace import as_matrices, check_state_space
 
 # Above this eigenvector condition number the plant is treated as defective (repeated poles
 # without a full set of eigenvectors), which modal coordinates cannot represent accurately.
@@ -89,14 +89,8 @@ def modal_plant(A, B, C, D) -> ModalPlant:
     (array([-0.2+1.99j]), 0.1)
     """
     A, B, C, D = as_matrices(A, B, C, D)
+    check_state_space(A, B, C, D, 2, 1, "the plant [control, disturbance] -> sensor")
     n = A.shape[0]
-    if A.shape != (n, n) or B.shape != (n, 2) or C.shape != (1, n) or D.shape != (1, 2):
-        raise DataError(
-            "the plant must have 2 inputs [control, disturbance] and 1 output, got "
-            f"A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape}"
-        )
-    if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
-        raise DataError("the plant matrices hold non-finite values")
     balanced, scale = scipy.linalg.matrix_balance(A, permute=False, separate=True)
     scale = scale[0]
     lam, V = np.linalg.eig(balanced)

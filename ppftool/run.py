@@ -28,7 +28,7 @@ from ppftool.loop import (
     modal_plant,
     sample_modes,
 )
-from ppftool.statespace import as_matrices
+from ppftool.statespace import as_matrices, check_state_space
 
 # PPF_T8.C: AD_SCALE = 4096 / (20 / ADCGAIN), ADCGAIN 3.005 (board amplifier), +-10 V converter
 ADC_RANGE_V = 10.0
@@ -672,14 +672,7 @@ def _abcd(system, name: str):
 
 
 def _check_controller(Ad, Bd, Cd, Dd):
-    nc = Ad.shape[0]
-    if Ad.shape != (nc, nc) or Bd.shape != (nc, 1) or Cd.shape != (1, nc) or Dd.shape != (1, 1):
-        raise DataError(
-            "the controller must have one input and one output, got "
-            f"Ad {Ad.shape}, Bd {Bd.shape}, Cd {Cd.shape}, Dd {Dd.shape}"
-        )
-    if not all(np.all(np.isfinite(m)) for m in (Ad, Bd, Cd, Dd)):
-        raise DataError("the controller matrices hold non-finite values")
+    check_state_space(Ad, Bd, Cd, Dd, 1, 1, "the controller")
 
 
 def switch_on_step(t_on: float | None, fs: float, n_samples: int) -> int:

@@ -13,6 +13,26 @@ def as_matrices(*matrices) -> tuple:
     return tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in matrices)
 
 
+def check_state_space(A, B, C, D, inputs: int, outputs: int, what: str) -> None:
+    """Raise ``DataError`` unless A, B, C, D are consistent with that many inputs and outputs
+    and hold only finite numbers; ``what`` names the system in the message."""
+    from ppftool.errors import DataError
+
+    n = A.shape[0]
+    if (
+        A.shape != (n, n)
+        or B.shape != (n, inputs)
+        or C.shape != (outputs, n)
+        or D.shape != (outputs, inputs)
+    ):
+        raise DataError(
+            f"{what} must have {inputs} input(s) and {outputs} output(s), got "
+            f"A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape}"
+        )
+    if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
+        raise DataError(f"{what} holds NaN or infinite entries")
+
+
 def pole_frequency_damping(poles):
     """Natural frequency (Hz) and damping ratio of continuous-time poles.
 

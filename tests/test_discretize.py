@@ -10,6 +10,7 @@ import control
 import numpy as np
 import pytest
 import scipy.io
+from helpers import two_mode_plant
 from scipy.signal import cont2discrete, lsim
 
 from ppftool import discretize as dz
@@ -210,20 +211,6 @@ def test_zoh_zeros_of_a_relative_degree_4_chain_converge_to_the_euler_frobenius_
         errors.append(np.max(np.abs(np.sort(zeros.real) - limit) / np.abs(limit)))
     assert all(b < a / 5 for a, b in zip(errors, errors[1:]))  # first order in Ts
     assert errors[-1] < 2e-4
-
-
-def two_mode_plant():
-    """A collocated two-mode plant with feedthrough, inputs [control, disturbance]."""
-    w = 2 * np.pi * np.array([31.7, 73.4])
-    zeta = np.array([0.0078, 0.0141])
-    A = np.zeros((4, 4))
-    B = np.zeros((4, 2))
-    C = np.zeros((1, 4))
-    for k in range(2):
-        A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = [[0.0, 1.0], [-(w[k] ** 2), -2 * zeta[k] * w[k]]]
-        B[2 * k + 1] = [w[k] ** 2 * 0.3, w[k] ** 2 * (0.5 if k == 0 else -0.2)]
-        C[0, 2 * k] = 1.0
-    return A, B, C, np.array([[0.05, 0.02]])
 
 
 @pytest.mark.parametrize("delay", [0.5, 1.0, 2.5])

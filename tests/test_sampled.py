@@ -4,6 +4,7 @@ and the causal loop against a step-by-step simulation written here from the per-
 import control
 import numpy as np
 import pytest
+from helpers import two_mode_plant
 from scipy.signal import cont2discrete
 
 from ppftool import sampled
@@ -26,20 +27,6 @@ def ppf_block(freq_hz, zeta, gain):
 def continuous_response(A, B, C, D, freq_hz):
     s = 2j * np.pi * np.asarray(freq_hz)
     return np.array([(C @ np.linalg.solve(si * np.eye(A.shape[0]) - A, B) + D)[0, 0] for si in s])
-
-
-def two_mode_plant(feedthrough=0.05):
-    """Collocated two-mode plant with a feedthrough, inputs [control, disturbance]."""
-    w = 2 * np.pi * np.array([31.7, 73.4])
-    zeta = np.array([0.0078, 0.0141])
-    A = np.zeros((4, 4))
-    B = np.zeros((4, 2))
-    C = np.zeros((1, 4))
-    for k in range(2):
-        A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = [[0.0, 1.0], [-(w[k] ** 2), -2 * zeta[k] * w[k]]]
-        B[2 * k + 1] = [w[k] ** 2 * 0.3, w[k] ** 2 * (0.5 if k == 0 else -0.2)]
-        C[0, 2 * k] = 1.0
-    return A, B, C, np.array([[feedthrough, 0.02]])
 
 
 @pytest.mark.parametrize("prewarp_hz", [None, 46.0])
