@@ -7,6 +7,8 @@ polynomial roots, which lose accuracy on a 40-state beam and at fast sampling.
 import numpy as np
 import scipy.linalg
 
+from ppftool.errors import DataError
+
 
 def as_matrices(*matrices) -> tuple:
     """Each argument as a 2-D float array (scalars and vectors promoted), e.g. ``A, B, C, D``."""
@@ -16,8 +18,6 @@ def as_matrices(*matrices) -> tuple:
 def check_state_space(A, B, C, D, inputs: int, outputs: int, what: str) -> None:
     """Raise ``DataError`` unless A, B, C, D are consistent with that many inputs and outputs
     and hold only finite numbers; ``what`` names the system in the message."""
-    from ppftool.errors import DataError
-
     n = A.shape[0]
     if (
         A.shape != (n, n)
