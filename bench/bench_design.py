@@ -15,10 +15,9 @@ Cases, each against a plain route timed in the same process:
   from (the ratio says what the optimiser costs).
 """
 
-import time
-
 import control
 import numpy as np
+from timing import best_of, row
 
 from ppftool import design as d
 from ppftool.model import build_model
@@ -27,26 +26,6 @@ from ppftool.rootlocus import root_locus, stability_limit
 
 TARGETS = [33.0, 75.0, 133.0]
 RULE = dict(ratio=1.2, zeta_f=0.1)
-
-
-def _best_of(repeats, func):
-    best, value = np.inf, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        value = func()
-        best = min(best, time.perf_counter() - start)
-    return best, value
-
-
-def _row(case, ours, baseline, baseline_s):
-    return dict(
-        stage="design",
-        case=case,
-        time_s=ours,
-        baseline=baseline,
-        baseline_s=baseline_s,
-        ratio=baseline_s / ours,
-    )
 
 
 def _plant():
@@ -61,57 +40,63 @@ def _locus_case(plant, rule):
     A_base = loop.matrix(np.append(d._gains(closed), 0.0))
     E = loop.derivative([0.0, 0.0, 1.0])
     gains = np.linspace(0, rule.steps[2].stable_gain, 121)
-    ours, locus = _best_of(3, lambda: root_locus(A_base, E, gains))
+    ours, locus = best_of(3, lambda: root_locus(A_base, E, gains))
     # the same loop for python-control: loop gain L = -K_unit(s) H(s), negative feedback with gain g
     # on L is positive feedback with g on sign * K_unit * H (sign folded into E above)
     H = control.ss(*loop.actuator_to_sensor(np.append(d._gains(closed), 0.0)))
     K = control.ss(*new.with_gain(1.0).block())
     L = -rule.sign * K * H
-    base, roots = _best_of(1, lambda: control.root_locus_map(L, gains).loci)
+    base, roots = best_of(1, lambda: control.root_locus_map(L, gains).loci)
     exact = np.array([np.linalg.eigvals(A_base + g * E) for g in gains[[30, 60, 90]]])
     error = 0.0
-    for row, poly in zip(exact, roots[[30, 60, 90]]):
+    for eig, poly in zip(exact, roots[[30, 60, 90]]):
         # every polynomial root's distance to the nearest eigenvalue, relative to its magnitude
-        dist = np.abs(poly[:, None] - row[None, :]).min(axis=1) / np.maximum(np.abs(row).max(), 1)
+        dist = np.abs(poly[:, None] - eig[None, :]).min(axis=1) / np.maximum(np.abs(eig).max(), 1)
         error = max(error, float(dist.max()))
-    return _row("root locus, 46 states x 121 gains", ours, "control.root_locus_map", base), error
+    return row(
+        "design", "root locus, 46 states x 121 gains", ours, "control.root_locus_map", base
+    ), error
 
 
 def _margin_case(plant, rule):
     loop = d.continuous_loop(plant, rule.filters, rule.sign)
     g = d._gains(rule.filters)
-    ours, margin = _best_of(3, lambda: stability_limit(lambda a: loop.matrix(a * g)))
+    ours, margin = best_of(3, lambda: stability_limit(lambda a: loop.matrix(a * g)))
 
     def scan():
         scales = np.linspace(0, 2 * margin, 2000)
         stable = [np.max(np.linalg.eigvals(loop.matrix(a * g)).real) < 0 for a in scales]
         return scales[int(np.argmin(stable))]
 
-    base, _ = _best_of(1, scan)
-    return _row("gain margin, 3 filters (bisection)", ours, "eigenvalue scan, 2000 scales", base)
+    base, _ = best_of(1, scan)
+    return row(
+        "design", "gain margin, 3 filters (bisection)", ours, "eigenvalue scan, 2000 scales", base
+    )
 
 
 def _objective_case(plant, rule):
     poles = d.select_targets(plant, TARGETS, d.DEFAULT_FS)
     obj = SampledObjective(plant, rule.sign, poles, d.DEFAULT_FS, False)
     filters = list(rule.filters)
-    ours, fast = _best_of(20, lambda: obj.response(filters))
+    ours, fast = best_of(20, lambda: obj.response(filters))
 
     def state_space():
         return d.sampled_loop(
             plant, filters, rule.sign, d.DEFAULT_FS, plant_d=obj.plant_d
         ).frequency_response(obj.grid)
 
-    base, slow = _best_of(1, state_space)
+    base, slow = best_of(1, state_space)
     assert np.allclose(fast, slow, rtol=1e-8)
-    return _row(f"sampled T(f), {obj.grid.size} points", ours, "state-space sampled loop", base)
+    return row(
+        "design", f"sampled T(f), {obj.grid.size} points", ours, "state-space sampled loop", base
+    )
 
 
 def _optimize_case(plant):
-    ours, result = _best_of(1, lambda: d.design(plant, TARGETS, method="optimize", **RULE))
-    base, _ = _best_of(1, lambda: d.design(plant, TARGETS, **RULE))
+    ours, result = best_of(1, lambda: d.design(plant, TARGETS, method="optimize", **RULE))
+    base, _ = best_of(1, lambda: d.design(plant, TARGETS, **RULE))
     gain = result.objective.rule_objective_db - result.objective.objective_db
-    return _row(f"optimize 3 filters (-{gain:.1f} dB)", ours, "design --method rule", base)
+    return row("design", f"optimize 3 filters (-{gain:.1f} dB)", ours, "design --method rule", base)
 
 
 def _cases():

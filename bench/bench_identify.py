@@ -8,24 +8,14 @@ weights. The baseline is given its model order, which it could not find by itsel
 errors are printed beside the timing when the script runs alone.
 """
 
-import time
-
 import numpy as np
+from timing import best_of, row
 
 from ppftool.identify import IdentifySettings, identify_modes
 from ppftool.measure import MeasureSettings, measure_frf
 from ppftool.model import build_model
 from ppftool.ratfit import fit_rational
 from ppftool.statespace import pole_frequency_damping
-
-
-def _best_of(repeats, func):
-    best, result = np.inf, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = func()
-        best = min(best, time.perf_counter() - start)
-    return best, result
 
 
 def _default_frf():
@@ -37,7 +27,7 @@ def _default_frf():
 def _cases():
     model, frf = _default_frf()
     settings = IdentifySettings()
-    ours, ident = _best_of(3, lambda: identify_modes(frf.freq_hz, frf.H, frf.coherence, settings))
+    ours, ident = best_of(3, lambda: identify_modes(frf.freq_hz, frf.H, frf.coherence, settings))
     band = (frf.freq_hz >= ident.fmin) & (frf.freq_hz <= ident.fmax)
     g2 = frf.coherence[band]
     weights = g2 / np.maximum(1 - g2, 1e-4) / np.abs(frf.H[band]) ** 2
@@ -46,17 +36,10 @@ def _cases():
     def global_fit():
         return fit_rational(2 * np.pi * frf.freq_hz[band], frf.H[band], weights, order, order)
 
-    baseline, fit = _best_of(1, global_fit)
+    baseline, fit = best_of(1, global_fit)
     case = f"thesis beam, {frf.freq_hz.size} lines, {ident.poles.size} modes"
-    row = dict(
-        stage="identify",
-        case=case,
-        time_s=ours,
-        baseline=f"one global SK fit, order {order}/{order}",
-        baseline_s=baseline,
-        ratio=baseline / ours,
-    )
-    return [row], (model, ident, fit)
+    result = row("identify", case, ours, f"one global SK fit, order {order}/{order}", baseline)
+    return [result], (model, ident, fit)
 
 
 def _nearest_errors(reference_hz, poles):

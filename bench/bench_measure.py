@@ -8,27 +8,18 @@ internal rate), so the ratio is a lower bound. Run alone (``python bench/bench_m
 also prints the peak memory traced during ``measure_frf`` against the record's size.
 """
 
-import time
 import tracemalloc
 from dataclasses import replace
 
 import control
 import numpy as np
 import scipy.signal
+from timing import best_of, row
 
 from ppftool.measure import MeasureSettings, measure_frf
 from ppftool.model import build_model
 
 SETTINGS = MeasureSettings(duration=400.0)  # 1 M samples at the default 2500 Hz
-
-
-def _best_of(repeats, func):
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        func()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def _welch_h1(x, y, s: MeasureSettings):
@@ -43,7 +34,7 @@ def _cases():
     model = build_model()
     A, B, C, D = model.A, model.B[:, :1], model.C, model.D[:, :1]
     measure_frf(A, B, C, D, SETTINGS)  # loads the compiled kernel
-    ours = _best_of(3, lambda: measure_frf(A, B, C, D, SETTINGS))
+    ours, _ = best_of(3, lambda: measure_frf(A, B, C, D, SETTINGS))
     record = measure_frf(A, B, C, D, replace(SETTINGS, save_time=True))
     x = record.x
     t = np.arange(x.size) / SETTINGS.fs
@@ -63,17 +54,8 @@ def _cases():
         ("control.forced_response + welch", with_control),
         ("scipy.signal.lsim + welch", with_lsim),
     ):
-        baseline = _best_of(1, func)
-        rows.append(
-            dict(
-                stage="measure",
-                case=case,
-                time_s=ours,
-                baseline=name,
-                baseline_s=baseline,
-                ratio=baseline / ours,
-            )
-        )
+        baseline, _ = best_of(1, func)
+        rows.append(row("measure", case, ours, name, baseline))
     return rows, (A, B, C, D), x.size
 
 

@@ -8,11 +8,10 @@ scaled per step), and the whole ``simulate`` (disturbance, precompute, loop, met
 real time. Not a test: nothing here asserts a time.
 """
 
-import time
-
 import numpy as np
 import scipy.linalg
 from scipy.signal import cont2discrete
+from timing import best_of, row
 
 from ppftool.loop import (
     disturbance_response,
@@ -63,15 +62,6 @@ def _case():
     return plant, ppf_bank(dc, FS), float(np.sign(dc))
 
 
-def _best_of(fn, repeats=3):
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def run() -> list[dict]:
     plant, controller, sign = _case()
     settings = RunSettings(duration=DURATION)
@@ -99,26 +89,26 @@ def run() -> list[dict]:
         )
 
     loop_kernel(*arguments(1000))  # compile or load from the cache
-    t_loop, _ = _best_of(lambda: loop_kernel(*arguments(K)))
-    t_base, _ = _best_of(lambda: reference_loop(*arguments(BASELINE_STEPS)), repeats=1)
+    t_loop, _ = best_of(3, lambda: loop_kernel(*arguments(K)))
+    t_base, _ = best_of(1, lambda: reference_loop(*arguments(BASELINE_STEPS)))
     t_base_full = t_base * K / BASELINE_STEPS
 
     # the whole simulation, a sine and a random disturbance
     rows = [
-        {
-            "stage": "run",
-            "case": f"loop: 20 modes + 3 filters, {K / 1e6:.2f} M steps",
-            "time_s": t_loop,
-            "baseline": f"numpy per-step loop (x{K // BASELINE_STEPS} of {BASELINE_STEPS})",
-            "baseline_s": t_base_full,
-            "ratio": t_base_full / t_loop,
-            "steps_per_s": K / t_loop,
-        }
+        row(
+            "run",
+            f"loop: 20 modes + 3 filters, {K / 1e6:.2f} M steps",
+            t_loop,
+            f"numpy per-step loop (x{K // BASELINE_STEPS} of {BASELINE_STEPS})",
+            t_base_full,
+            steps_per_s=K / t_loop,
+        )
     ]
     for spec in ("sine:33.2:0.3", "random:0.3"):
         run_settings = RunSettings(duration=DURATION)
         dist = [parse_disturbance(spec)]
-        t_sim, result = _best_of(
+        t_sim, result = best_of(
+            2,
             lambda d=dist, s=run_settings: simulate(
                 plant,
                 controller,
@@ -128,26 +118,24 @@ def run() -> list[dict]:
                 settings=s,
                 mode_freq_hz=build_model().freq_hz,
             ),
-            repeats=2,
         )
         rows.append(
-            {
-                "stage": "run",
-                "case": f"simulate {spec}, 60 s @ 17.5 kHz",
-                "time_s": t_sim,
-                "baseline": "real time (60 s)",
-                "baseline_s": DURATION,
-                "ratio": DURATION / t_sim,
-                "stable": result.stable,
-            }
+            row(
+                "run",
+                f"simulate {spec}, 60 s @ 17.5 kHz",
+                t_sim,
+                "real time (60 s)",
+                DURATION,
+                stable=result.stable,
+            )
         )
     return rows
 
 
 if __name__ == "__main__":
-    for row in run():
-        extra = f"  {row['steps_per_s'] / 1e6:.1f} M steps/s" if "steps_per_s" in row else ""
+    for result in run():
+        extra = f"  {result['steps_per_s'] / 1e6:.1f} M steps/s" if "steps_per_s" in result else ""
         print(
-            f"{row['case']:<44} {row['time_s']:8.3f} s   {row['baseline']:<36} "
-            f"{row['baseline_s']:8.3f} s   ratio {row['ratio']:7.1f}{extra}"
+            f"{result['case']:<44} {result['time_s']:8.3f} s   {result['baseline']:<36} "
+            f"{result['baseline_s']:8.3f} s   ratio {result['ratio']:7.1f}{extra}"
         )
