@@ -37,13 +37,13 @@ def _locus_case(plant, rule):
     """Last rule step: the 33 Hz filter's gain on the loop with the two higher filters closed."""
     closed, new = list(rule.filters[:2]), rule.filters[2].with_gain(0.0)
     loop = d.continuous_loop(plant, closed + [new], rule.sign)
-    A_base = loop.matrix(np.append(d._gains(closed), 0.0))
+    A_base = loop.matrix(np.append(d.filter_gains(closed), 0.0))
     E = loop.derivative([0.0, 0.0, 1.0])
     gains = np.linspace(0, rule.steps[2].stable_gain, 121)
     ours, locus = best_of(3, lambda: root_locus(A_base, E, gains))
     # the same loop for python-control: loop gain L = -K_unit(s) H(s), negative feedback with gain g
     # on L is positive feedback with g on sign * K_unit * H (sign folded into E above)
-    H = control.ss(*loop.actuator_to_sensor(np.append(d._gains(closed), 0.0)))
+    H = control.ss(*loop.actuator_to_sensor(np.append(d.filter_gains(closed), 0.0)))
     K = control.ss(*new.with_gain(1.0).block())
     L = -rule.sign * K * H
     base, roots = best_of(1, lambda: control.root_locus_map(L, gains).loci)
@@ -60,7 +60,7 @@ def _locus_case(plant, rule):
 
 def _margin_case(plant, rule):
     loop = d.continuous_loop(plant, rule.filters, rule.sign)
-    g = d._gains(rule.filters)
+    g = d.filter_gains(rule.filters)
     ours, margin = best_of(3, lambda: stability_limit(lambda a: loop.matrix(a * g)))
 
     def scan():

@@ -309,11 +309,12 @@ def continuous_loop(plant: Plant, filters, sign: float) -> ContinuousLoop:
     return ContinuousLoop(A0, bu, S, C0, float(plant.D[0, 0]), float(sign))
 
 
-def _gains(filters) -> np.ndarray:
+def filter_gains(filters) -> np.ndarray:
+    """The filters' gains as an array, in bank order."""
     return np.array([f.gain for f in filters], dtype=float)
 
 
-def _reference_gain(plant: Plant) -> float:
+def reference_gain(plant: Plant) -> float:
     """1 / |G(0)|: the largest stable gain of one filter alone on a negative-imaginary plant."""
     g0 = plant.dc_gain()
     if not np.isfinite(g0) or g0 == 0:
@@ -356,7 +357,7 @@ def _label_closed_loop(plant: Plant, filters, sign: float) -> _LabelledPoles:
     if not filters:
         return _LabelledPoles(start, start, kinds, sources)
     loop = continuous_loop(plant, filters, sign)
-    g = _gains(filters)
+    g = filter_gains(filters)
     locus = root_locus(
         loop.A0, loop.derivative(g), np.linspace(0.0, 1.0, _HOMOTOPY_POINTS), start=start
     )
@@ -501,10 +502,10 @@ def certify(plant: Plant, filters, sign: float, band_hz) -> Certificate:
     """
     filters = list(filters)
     loop = continuous_loop(plant, filters, sign)
-    g = _gains(filters)
+    g = filter_gains(filters)
     eigenvalues = np.linalg.eigvals(loop.matrix(g))
     margin = stability_limit(lambda a: loop.matrix(a * g))
-    g_ref = _reference_gain(plant)
+    g_ref = reference_gain(plant)
     fractions = []
     for f in filters:
         alone = continuous_loop(plant, [f], sign)
@@ -722,12 +723,12 @@ def _locus_step(
 ) -> DesignStep:
     filters = list(closed) + [shape]
     loop = continuous_loop(plant, filters, sign)
-    g_closed = np.append(_gains(closed), 0.0)
+    g_closed = np.append(filter_gains(closed), 0.0)
     A_base = loop.matrix(g_closed)
     unit = np.zeros(len(filters))
     unit[-1] = 1.0
     E = loop.derivative(unit)
-    g_ref = _reference_gain(plant)
+    g_ref = reference_gain(plant)
     stable_gain = g_ref * stability_limit(lambda a: A_base + a * g_ref * E)
     g_hi = stable_gain if np.isfinite(stable_gain) and stable_gain > 0 else 2 * g_ref
     if chosen_gain is not None:
@@ -771,7 +772,7 @@ def _locus_step(
     )
 
 
-def _top_down(plant, sign, shapes, target_poles, past, gains=None):
+def top_down(plant, sign, shapes, target_poles, past, gains=None):
     """Design the filters in the given order, each on the loop closed with the ones before it."""
     closed, steps = [], []
     for k, (shape, pole) in enumerate(zip(shapes, target_poles)):
@@ -851,7 +852,7 @@ def _double_pair_on_loop(plant, sign, others, start: PpfFilter, zeta_target: flo
     equations in ``w, zeta, g, W``. Returns the filter, or None when Newton fails.
     """
     loop = continuous_loop(plant, others, sign)
-    A, B, C, D = loop.actuator_to_sensor(_gains(others))
+    A, B, C, D = loop.actuator_to_sensor(filter_gains(others))
     eye = np.eye(A.shape[0])
     direction = -zeta_target + 1j * np.sqrt(1 - zeta_target**2)
 
@@ -1050,7 +1051,7 @@ def design(
             )
         _per_target(gains, count, "--gain")
     poles = select_targets(plant, targets_hz, fs)
-    _reference_gain(plant)  # a DataError when the plant has no usable static gain
+    reference_gain(plant)  # a DataError when the plant has no usable static gain
     sign = 1 if plant.dc_gain() > 0 else -1
     lowest = float(pole_frequency_damping(plant.modes())[0].min())
     band = (lowest / 10, fs / 2) if band_hz is None else tuple(band_hz)
@@ -1072,11 +1073,11 @@ def design(
 
     if method == "placement":
         filters, notes = _placement(plant, sign, poles, zeta_targets)
-        _, steps = _top_down(
+        _, steps = top_down(
             plant, sign, [f.with_gain(0.0) for f in filters], poles, 0.0, [f.gain for f in filters]
         )
     else:
-        filters, steps = _top_down(plant, sign, shapes, poles, past, gains)
+        filters, steps = top_down(plant, sign, shapes, poles, past, gains)
         if gains is not None:
             notes.append("gains given: the coalescence search was skipped")
     if method == "optimize":

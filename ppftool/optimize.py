@@ -18,11 +18,11 @@ from ppftool.design import (
     OptimizeReport,
     Plant,
     PpfFilter,
-    _gains,
-    _reference_gain,
-    _top_down,
     continuous_loop,
+    filter_gains,
+    reference_gain,
     sampled_loop,
+    top_down,
     zoh_plant,
 )
 from ppftool.rootlocus import stability_limit
@@ -125,7 +125,7 @@ def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewa
     constraints' Jacobian is analytic; the eigenvalue constraints' by forward differences.
     """
     n = len(start)
-    g_ref = _reference_gain(plant)
+    g_ref = reference_gain(plant)
     target_hz = np.array([f.target_hz for f in start])
     index = np.arange(obj.grid.size)
     tpoints = np.concatenate([index[sl] for sl in obj.target_slices])
@@ -167,7 +167,7 @@ def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewa
 
     def stability(x):
         filters = filters_of(x)
-        g = _gains(filters)
+        g = filter_gains(filters)
         cont = -np.max(
             np.linalg.eigvals(continuous_loop(plant, filters, sign).matrix(scale * g)).real
         )
@@ -207,7 +207,7 @@ def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewa
                 [
                     [f.freq_hz / f.target_hz for f in start],
                     [f.zeta for f in start],
-                    _gains(start) / g_ref,
+                    filter_gains(start) / g_ref,
                 ]
             )
         ),
@@ -244,7 +244,7 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp):
     limit = reference + OPTIMIZE_MAX_RISE_DB
 
     def margins(filters):
-        g = _gains(filters)
+        g = filter_gains(filters)
         loop = continuous_loop(plant, filters, sign)
         return (
             stability_limit(lambda a: loop.matrix(a * g)),
@@ -261,7 +261,7 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp):
     notes = []
     if improved:
         filters = candidate
-        _, steps = _top_down(
+        _, steps = top_down(
             plant, sign, [f.with_gain(0.0) for f in filters], poles, 0.0, [f.gain for f in filters]
         )
     else:

@@ -124,7 +124,7 @@ def test_locus_branches_start_at_the_open_loop_poles_and_end_at_the_design(one_f
     assert step.open_loop_freq_hz[step.structure_branch] == pytest.approx(33.2, abs=0.1)
     closed = np.linalg.eigvals(
         d.continuous_loop(beam, one_filter.filters, one_filter.sign).matrix(
-            d._gains(one_filter.filters)
+            d.filter_gains(one_filter.filters)
         )
     )
     np.testing.assert_allclose(
@@ -211,7 +211,7 @@ def test_gain_fraction_is_gain_over_the_largest_stable_gain_alone(three_filters,
 
 def test_gain_margin_scales_every_gain_to_the_stability_boundary(three_filters, beam):
     loop = d.continuous_loop(beam, three_filters.filters, three_filters.sign)
-    g = d._gains(three_filters.filters)
+    g = d.filter_gains(three_filters.filters)
     m = three_filters.gain_margin
     assert np.max(np.linalg.eigvals(loop.matrix(g * m * (1 - 1e-6))).real) < 0
     assert np.max(np.linalg.eigvals(loop.matrix(g * m * (1 + 1e-6))).real) > 0
