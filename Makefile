@@ -42,10 +42,10 @@ smoke: $(STAMP)
 	$(PPF) plot $(SMOKE)/run.h5 -o $(SMOKE)/run.png
 	@echo "smoke: OK ($(SMOKE))"
 
-# The main job on the thesis beam: the three-filter controller end to end, with the Table 6.1
-# summary and the sine reductions; figures in build/demo/. The default ratio and damping
-# (1.45, 0.15) leave this plant a gain margin of 1.16 with three filters: see docs/CLI.md.
-DEMO_TARGETS := --target 33 --target 75 --target 133 --ratio 1.2 --zeta-f 0.1
+# The main job on the thesis beam: the three-filter controller end to end with the defaults
+# (the rule steps the ratio down from the thesis's 1.45 until the gain margin reaches 1.5: see
+# docs/CLI.md), the Table 6.1 summary and the sine reductions; figures in build/demo/.
+DEMO_TARGETS := --target 33 --target 75 --target 133
 
 $(DEMO)/beam.h5: $(STAMP)
 	mkdir -p $(DEMO)

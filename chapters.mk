@@ -24,7 +24,8 @@ CHX := $(BIN)/python -m ppftool.chapters
 # sweep, LO:HI:N, in two spans so that the low rates are finely spaced too. CH_SMOOTHING_HZ:
 # the smoothing filter's corner (the thesis gives none). CH_THESIS_MARGIN: --min-gain-margin of
 # the designs at the thesis's ratios (their margins are below the default 1.5). CH_RECOMMENDED:
-# ppftool's recommended three-filter shape. CH_BUILD=--fast thins the pages' own computations.
+# options of the three-filter design with ppftool's defaults (none: the rule steps the ratio
+# down until the margin is reached). CH_BUILD=--fast thins the pages' own computations.
 CH_MEASURE ?=
 CH_RUN ?=
 CH_RANDOM ?= --t-on 100 --duration 200
@@ -33,7 +34,7 @@ CH_SWEEP ?= 1000:17500:34
 CH_SWEEP_LOW ?= 250:1000:16
 CH_SMOOTHING_HZ ?= 5000
 CH_THESIS_MARGIN ?= 1.1
-CH_RECOMMENDED ?= --ratio 1.2 --zeta-f 0.1
+CH_RECOMMENDED ?=
 CH_BUILD ?=
 
 # stage files whose options come from the thesis's numbers are remade when those change

@@ -442,7 +442,8 @@ def design(
     ratio: Annotated[
         list[float] | None,
         typer.Option(
-            help="Filter/mode frequency ratio, one or one per target [1.45].",
+            help="Filter/mode frequency ratio, one or one per target [1.45, stepped down to "
+            "1.10 until --min-gain-margin is reached].",
             rich_help_panel=_METHOD,
         ),
     ] = None,
@@ -463,7 +464,7 @@ def design(
     zeta_target: Annotated[
         list[float] | None,
         typer.Option(
-            help="Closed-loop damping to place, one or one per target [0.1].",
+            help="Closed-loop damping to place, one or one per target [0.08].",
             rich_help_panel=_METHOD,
         ),
     ] = None,
@@ -500,8 +501,7 @@ def design(
     parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
     from ppftool import design as ppf
 
-    # record the defaults actually used, not None
-    parameters["ratio"] = ratio or [ppf.DEFAULT_RATIO]
+    # record the defaults actually used, not None (the ratio once the design has chosen it)
     parameters["zeta_f"] = zeta_f or [ppf.DEFAULT_ZETA_F]
     parameters["zeta_target"] = zeta_target or [ppf.DEFAULT_ZETA_TARGET]
 
@@ -523,6 +523,9 @@ def design(
         min_gain_margin=min_gain_margin,
         allow_unstable=allow_unstable,
     )
+    parameters["ratio"] = ratio or list(dict.fromkeys(result.ratios)) or None
+    for note in result.notes:
+        sys.stderr.write(f"design: {note}\n")
     _write_stage(source, "design", ppf.design_record(result, plant), parameters, output)
 
 

@@ -35,7 +35,16 @@ ORDERS = ("top-down", "bottom-up")
 #: The thesis's filter-to-mode ratio and filter damping for its first designed mode (ch. 6.1).
 DEFAULT_RATIO = 1.45
 DEFAULT_ZETA_F = 0.15
-DEFAULT_ZETA_TARGET = 0.1
+#: Without --ratio, the rule and the optimiser's start take the first of these ratios whose
+#: design reaches --min-gain-margin. The quasi-static feedthrough of a strain-actuated,
+#: strain-sensed pair takes about half the DC loop-gain budget: on the thesis beam one filter
+#: keeps 1.45, two need 1.30 and three 1.20: in the thesis's range 1.28-1.45 three filters get
+#: either the margin of 1.5 or 3-fold damping of every mode, not both (docs/CLI.md). Every step
+#: keeps the filter above its mode.
+DEFAULT_RATIO_STEPS = (1.45, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10)
+#: Placement's closed-loop damping: 0.08 is ten times the thesis beam's mode 2 and leaves three
+#: placed filters a gain margin of 1.76 (0.1 would leave 1.45, below the default minimum).
+DEFAULT_ZETA_TARGET = 0.08
 DEFAULT_FS = 2500.0
 DEFAULT_MIN_GAIN_MARGIN = 1.5
 #: A --target must lie within this relative distance of an identified pole.
@@ -61,9 +70,11 @@ class Plant:
     A, B, C, D : ndarray
         Continuous state space, ``B`` and ``D`` one column (the control input).
     B_disturbance, D_disturbance : ndarray
-        The disturbance input's column; the control input's when the plant has no other.
+        The disturbance input's column. A plant with no other input (``/identify``'s) takes the
+        control input's ``B`` and no feedthrough: the disturbance excites the modes as the
+        actuator does, without the actuator's direct (quasi-static) strain at the sensor.
     separate_disturbance : bool
-        False when the disturbance is taken to enter with the control input.
+        False when the disturbance is the control input's, without feedthrough.
     """
 
     A: np.ndarray
@@ -116,7 +127,11 @@ def plant_from_state_space(
     control_input : int
         Column of ``B``/``D`` that the actuator drives.
     disturbance_input : int, optional
-        Column of the disturbance input; ``None`` takes the disturbance to enter with the control.
+        Column of the disturbance input. ``None``: the control input's column with ``D = 0``.
+        A disturbance (a force, or a patch away from the sensor) drives the modes, but only the
+        collocated actuator strains the gauge directly; without this the optimiser's objective
+        would be ruled by PPF's lift of that feedthrough, ``1 / (1 - dc_loop_gain)``, which
+        every tuning pays below its filters, rather than by the modes' peaks.
 
     Examples
     --------
@@ -137,7 +152,7 @@ def plant_from_state_space(
         C,
         D[:, [control_input]],
         B[:, [w_col]],
-        D[:, [w_col]],
+        D[:, [w_col]] if disturbance_input is not None else np.zeros((1, 1)),
         w_col != control_input,
     )
 
@@ -490,6 +505,13 @@ class Certificate:
     poles: tuple
 
 
+def gain_margin(plant: Plant, filters, sign: float) -> float:
+    """Factor all the filters' gains can be scaled by before a loop pole reaches Re s = 0."""
+    loop = continuous_loop(plant, filters, sign)
+    g = filter_gains(filters)
+    return float(stability_limit(lambda a: loop.matrix(a * g)))
+
+
 def certify(plant: Plant, filters, sign: float, band_hz) -> Certificate:
     """Every stability certificate of the continuous loop (see :class:`Certificate`).
 
@@ -504,7 +526,7 @@ def certify(plant: Plant, filters, sign: float, band_hz) -> Certificate:
     loop = continuous_loop(plant, filters, sign)
     g = filter_gains(filters)
     eigenvalues = np.linalg.eigvals(loop.matrix(g))
-    margin = stability_limit(lambda a: loop.matrix(a * g))
+    margin = gain_margin(plant, filters, sign)
     g_ref = reference_gain(plant)
     fractions = []
     for f in filters:
@@ -629,7 +651,9 @@ class PpfDesign:
     objective : OptimizeReport or None
         For ``optimize``.
     notes : tuple of str
-        What the user should know (the negative-imaginary check, fall-backs).
+        What the user should know (the negative-imaginary check, the ratio search, fall-backs).
+    ratios : tuple of float
+        The filter-to-mode ratios the rule used, in design order (empty for placement).
     """
 
     method: str
@@ -640,6 +664,7 @@ class PpfDesign:
     steps: tuple
     objective: OptimizeReport | None = None
     notes: tuple = field(default=())
+    ratios: tuple = field(default=())
 
     @property
     def stable(self) -> bool:
@@ -689,23 +714,43 @@ class PpfDesign:
         return min(rows, key=lambda p: abs(p.open_loop_freq_hz - target_hz))
 
 
-def check_design(result: PpfDesign, min_gain_margin: float = DEFAULT_MIN_GAIN_MARGIN) -> None:
-    """Raise a one-line :class:`UnstableError` for an unstable design or one short of margin."""
+def check_design(
+    result: PpfDesign, min_gain_margin: float = DEFAULT_MIN_GAIN_MARGIN, remedy: str = ""
+) -> None:
+    """Raise a one-line :class:`UnstableError` for an unstable design or one short of margin.
+
+    ``remedy`` is what the message suggests first (it depends on the method and the options).
+    """
     c = result.certificate
+    remedy = f"{remedy}, or pass --allow-unstable" if remedy else "pass --allow-unstable"
     if not c.stable:
         worst = c.eigenvalues[np.argmax(c.eigenvalues.real)]
         raise UnstableError(
             f"the {result.method} design is unstable (pole at {worst.real:.4g}{worst.imag:+.4g}j "
-            f"rad/s, gain margin {c.gain_margin:.3g}, dc_loop_gain {c.dc_loop_gain:.3g}); "
-            "lower the gains or pass --allow-unstable"
+            f"rad/s, gain margin {c.gain_margin:.3g}, dc_loop_gain {c.dc_loop_gain:.3g}); " + remedy
         )
     if c.gain_margin < min_gain_margin:
         raise UnstableError(
             f"the {result.method} design's gain margin {c.gain_margin:.3g} is below "
-            f"--min-gain-margin {min_gain_margin:g} (dc_loop_gain {c.dc_loop_gain:.3g}); "
-            "lower the gains, --past or --ratio (filters nearer their modes, e.g. --ratio 1.2, "
-            "use less of the DC budget), or pass --allow-unstable"
+            f"--min-gain-margin {min_gain_margin:g} (dc_loop_gain {c.dc_loop_gain:.3g}); " + remedy
         )
+
+
+def _remedy(method: str, gains_given: bool, ratio_searched: bool) -> str:
+    """What a refusal suggests: the knob that spends less of the DC loop-gain budget."""
+    if gains_given:
+        return "lower the gains"
+    if method == "placement":
+        return "ask for less damping (--zeta-target)"
+    if ratio_searched:
+        return (
+            f"no ratio from {DEFAULT_RATIO_STEPS[0]:g} down to {DEFAULT_RATIO_STEPS[-1]:g} "
+            "reaches it: target fewer modes or stop short of coalescence (e.g. --past -0.2)"
+        )
+    return (
+        "lower --ratio or --past (filters nearer their modes spend less of the DC budget), or "
+        "leave --ratio out: the rule then steps it down until the margin is reached"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -770,6 +815,49 @@ def _locus_step(
         float(stable_gain),
         tail.poles[-1],
     )
+
+
+def _rule(plant, sign, target_poles, ratios, zetas, past, gains=None):
+    """The rule's filters and steps: each filter at its ratio times its mode, then top_down."""
+    freq, _ = pole_frequency_damping(target_poles)
+    shapes = [PpfFilter(float(f), float(r * f), z, 0.0) for f, r, z in zip(freq, ratios, zetas)]
+    return top_down(plant, sign, shapes, target_poles, past, gains)
+
+
+def _rule_at_default_ratio(plant, sign, target_poles, zetas, past, min_gain_margin):
+    """The rule at the first of DEFAULT_RATIO_STEPS whose design reaches ``min_gain_margin``.
+
+    Returns the ratios, the filters, the steps and a note saying which ratio was used and why
+    (None at DEFAULT_RATIO); when no step reaches the margin, the design at DEFAULT_RATIO, which
+    check_design then refuses.
+    """
+    count = len(target_poles)
+    margins = []
+    for r in DEFAULT_RATIO_STEPS:
+        filters, steps = _rule(plant, sign, target_poles, [r] * count, zetas, past)
+        margins.append(gain_margin(plant, filters, sign))
+        if margins[-1] >= min_gain_margin:
+            break
+    else:
+        r = DEFAULT_RATIO
+        filters, steps = _rule(plant, sign, target_poles, [r] * count, zetas, past)
+        return (
+            [r] * count,
+            filters,
+            steps,
+            (
+                f"ratio {r:g}: no ratio from {DEFAULT_RATIO_STEPS[0]:g} down to "
+                f"{DEFAULT_RATIO_STEPS[-1]:g} reaches gain margin {min_gain_margin:g}"
+            ),
+        )
+    note = None
+    if r != DEFAULT_RATIO:
+        note = (
+            f"ratio {r:g}, not the default {DEFAULT_RATIO:g}: at {DEFAULT_RATIO:g} the gain "
+            f"margin is {margins[0]:.3g}, below {min_gain_margin:g}, so the rule stepped the "
+            "ratio down to the first that reaches it"
+        )
+    return [r] * count, filters, steps, note
 
 
 def top_down(plant, sign, shapes, target_poles, past, gains=None):
@@ -997,13 +1085,15 @@ def design(
     method : {"rule", "placement", "optimize"}
     ratio, zeta_f : float or sequence, optional
         Filter-to-mode frequency ratio and filter damping (one value or one per target) for the
-        rule and the optimiser's start; default 1.45 and 0.15 (thesis ch. 6.1).
+        rule and the optimiser's start. ``zeta_f`` defaults to 0.15 (thesis ch. 6.1); without
+        ``ratio`` (and ``gains``) the first of DEFAULT_RATIO_STEPS (1.45, the thesis's, down to
+        1.10) whose design reaches ``min_gain_margin`` is used, and a note says so.
     gains : sequence of float, optional
         One per target: the rule uses them instead of the coalescence search.
     past : float
         The rule takes ``coalescence gain * (1 + past)`` (negative: short of coalescence).
     zeta_target : float or sequence, optional
-        Placement's closed-loop damping, default 0.1.
+        Placement's closed-loop damping, default 0.08.
     fs : float
         Sampling frequency (Hz) of the loop the optimiser minimises, and the Nyquist bound on the
         targets.
@@ -1035,6 +1125,8 @@ def design(
         raise ParameterError("--target", "give at least one target frequency")
     count = len(targets_hz)
     ratios = _per_target(ratio, count, "--ratio", DEFAULT_RATIO)
+    # without --ratio (and --gain, which fixes the thesis's table as given) the ratio is searched
+    search_ratio = ratio is None and gains is None and method != "placement"
     zetas = _per_target(zeta_f, count, "--zeta-f", DEFAULT_ZETA_F)
     zeta_targets = _per_target(zeta_target, count, "--zeta-target", DEFAULT_ZETA_TARGET)
     if any(z >= 1 for z in zeta_targets):
@@ -1060,14 +1152,13 @@ def design(
     seq = (
         np.argsort(-freq, kind="stable") if order == "top-down" else np.argsort(freq, kind="stable")
     )
-    poles, freq = poles[seq], freq[seq]
+    poles = poles[seq]
 
     def in_design_order(values):
         return None if values is None else [values[k] for k in seq]
 
     ratios, zetas = in_design_order(ratios), in_design_order(zetas)
     zeta_targets, gains = in_design_order(zeta_targets), in_design_order(gains)
-    shapes = [PpfFilter(float(f), float(r * f), z, 0.0) for f, r, z in zip(freq, ratios, zetas)]
     notes = []
     objective = None
 
@@ -1076,8 +1167,13 @@ def design(
         _, steps = top_down(
             plant, sign, [f.with_gain(0.0) for f in filters], poles, 0.0, [f.gain for f in filters]
         )
+    elif search_ratio:
+        ratios, filters, steps, note = _rule_at_default_ratio(
+            plant, sign, poles, zetas, past, max(min_gain_margin, 1.0)
+        )
+        notes += [note] if note else []
     else:
-        filters, steps = top_down(plant, sign, shapes, poles, past, gains)
+        filters, steps = _rule(plant, sign, poles, ratios, zetas, past, gains)
         if gains is not None:
             notes.append("gains given: the coalescence search was skipped")
     if method == "optimize":
@@ -1100,9 +1196,10 @@ def design(
         tuple(steps),
         objective,
         tuple(notes),
+        () if method == "placement" else tuple(ratios),
     )
     if not allow_unstable:
-        check_design(result, min_gain_margin)
+        check_design(result, min_gain_margin, _remedy(method, gains is not None, search_ratio))
     return result
 
 

@@ -2,7 +2,9 @@
 
 The objective is the largest peak of the *sampled* disturbance -> sensor response over the
 targeted modes (an H-infinity-style objective; the thesis's chapter 7 asked for "an optimizing
-routine"), on the causal loop ``discretize`` builds (ZOH plant, Tustin filters). Constraints: the
+routine"), on the causal loop ``discretize`` builds (ZOH plant, Tustin filters). The disturbance
+is the plant's own (``/model``'s patch) or, on ``/identify``'s one-input plant, the modal part of
+the control path (see :func:`ppftool.design.plant_from_state_space`). Constraints: the
 loop stays stable with every gain doubled (continuous and sampled), and no untargeted in-band mode's
 peak rises more than ``OPTIMIZE_MAX_RISE_DB``. The search starts from the rule design (SLSQP on the
 epigraph form) and never returns a design worse than it.

@@ -100,6 +100,7 @@ def design_summary(group: dict) -> dict:
         "gain_margin": float(group["gain_margin"]),
         "dc_loop_gain": float(group["dc_loop_gain"]),
         "negative_imaginary": bool(group["negative_imaginary"]),
+        "notes": [n for n in str(group.get("notes", "")).split("\n") if n],
         "objective": None,
     }
     if "objective" in group:
@@ -440,6 +441,7 @@ def design_text(summary: dict) -> str:
             f"rule {objective['rule_objective_db']:.2f} dB, "
             f"optimized {objective['objective_db']:.2f} dB"
         )
+    head += "".join(f"\n  note: {n}" for n in summary["notes"])
     return f"{head}\n{filters}\n\n{poles}"
 
 

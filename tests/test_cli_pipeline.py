@@ -63,6 +63,34 @@ def test_identify_json_keys_and_accuracy_against_the_model(pipeline):
     assert "model Hz" in text  # identified modes beside the model's truth
 
 
+@pytest.mark.parametrize("method", ["rule", "placement", "optimize"])
+def test_three_filter_design_with_the_defaults_from_a_pipe(pipeline, tmp_path, method):
+    # the command: ... | ppftool identify | ppftool design --target 33 --target 75 ...
+    ident = ppf("identify", pipeline / "frf.h5").stdout
+    out = tmp_path / "d.h5"
+    args = ["--target", "33", "--target", "75", "--target", "133", "--method", method]
+    result = ppf("design", *args, "-o", out, stdin=ident)
+    assert result.returncode == 0, result.stderr
+    d = json.loads(ppf("show", out, "--json").stdout)["design"]
+    assert d["method"] == method and d["stable"]
+    assert d["gain_margin"] >= 1.5 and d["dc_loop_gain"] < 1
+    if method == "optimize":  # it minimises peaks, not one pole's damping: beats the rule by 3 dB
+        o = d["objective"]
+        assert o["objective_db"] <= o["rule_objective_db"] - 3 and d["gain_margin"] >= 2
+    else:
+        for target in (33.2, 74.7, 132.8):
+            pole = min(
+                (p for p in d["closed_loop"] if p["kind"] == "structure"),
+                key=lambda p: abs(p["open_loop_freq_hz"] - target),
+            )
+            assert pole["zeta"] >= 3 * pole["open_loop_zeta"], target
+    if method != "placement":  # the rule (and the optimiser's start) stepped the ratio down
+        assert d["notes"][0].startswith("ratio 1.2, not the default 1.45")
+        assert "design: ratio 1.2" in result.stderr.decode()
+    text = ppf("show", out).stdout.decode()
+    assert "gain fraction" in text and "damping x" in text  # the filter and damping tables
+
+
 def test_discretize_json_keys_and_table(pipeline):
     data = json.loads(ppf("show", pipeline / "z.h5", "--json").stdout)["discretize"]
     assert set(data) >= {

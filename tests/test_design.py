@@ -39,9 +39,8 @@ def one_filter(beam):
 
 @pytest.fixture(scope="module")
 def three_filters(beam):
-    # the model's truncated modes put half the static gain in D, which the DC loop-gain budget
-    # pays for: filters tuned closer to their modes than the thesis's 1.3-1.45 keep gain margin
-    return d.design(beam, THREE, ratio=1.2, zeta_f=0.1)
+    # no --ratio: the rule steps the ratio down from 1.45 until the gain margin reaches 1.5
+    return d.design(beam, THREE)
 
 
 def fold(result, target_hz):
@@ -156,6 +155,24 @@ def test_one_filter_on_the_33_hz_mode_multiplies_its_damping_eightfold(one_filte
     assert one_filter.filters[0].freq_hz == pytest.approx(1.45 * 33.2, rel=1e-3)
 
 
+def test_without_ratio_the_rule_takes_the_first_step_that_reaches_the_margin(beam, three_filters):
+    used = three_filters.ratios[0]
+    assert three_filters.ratios == (used,) * 3 and used < d.DEFAULT_RATIO
+    for f in three_filters.filters:
+        assert f.freq_hz == pytest.approx(used * f.target_hz, rel=1e-12)
+    # every larger step, designed explicitly, is short of the margin; the step used reaches it
+    for r in d.DEFAULT_RATIO_STEPS[: d.DEFAULT_RATIO_STEPS.index(used)]:
+        assert d.design(beam, THREE, ratio=r, allow_unstable=True).gain_margin < 1.5, r
+    same = d.design(beam, THREE, ratio=used)
+    assert d.filter_gains(same.filters) == pytest.approx(d.filter_gains(three_filters.filters))
+    assert three_filters.gain_margin >= 1.5
+    assert three_filters.notes[0].startswith(f"ratio {used:g}, not the default 1.45")
+
+
+def test_default_ratio_is_the_thesis_s_when_it_has_the_margin(one_filter):
+    assert one_filter.ratios == (1.45,) and one_filter.notes == ()
+
+
 def test_three_filters_each_triple_their_modes_damping(three_filters):
     for target in THREE:
         assert fold(three_filters, target) >= 3
@@ -180,7 +197,7 @@ def identified_beam(model):
 
 def test_designs_on_the_identified_beam_damp_the_true_modes(identified_beam, beam):
     one = d.design(identified_beam, [33.0])
-    three = d.design(identified_beam, THREE, ratio=1.2, zeta_f=0.1)
+    three = d.design(identified_beam, THREE)
     assert fold(one, 33.0) >= 8
     assert all(fold(three, t) >= 3 for t in THREE)
     for result in (one, three):
@@ -257,7 +274,7 @@ def test_controller_is_the_sum_of_the_filters_in_parallel_2x2_blocks(three_filte
 
 def test_explicit_gains_skip_the_search(beam, three_filters):
     gains = [f.gain for f in three_filters.filters][::-1]  # per target, in --target order
-    again = d.design(beam, THREE, ratio=1.2, zeta_f=0.1, gains=gains)
+    again = d.design(beam, THREE, ratio=three_filters.ratios[0], gains=gains)
     for a, b in zip(again.filters, three_filters.filters):
         assert a.gain == b.gain and a.freq_hz == b.freq_hz
     assert any("gains given" in n for n in again.notes)
@@ -292,10 +309,12 @@ def test_placement_reaches_the_requested_damping_on_a_separated_mode(beam, targe
     assert result.stable and result.gain_margin >= 1.5
 
 
-def test_placement_corrects_each_filter_for_the_others(beam):
-    result = d.design(beam, THREE, method="placement", zeta_target=0.05)
+@pytest.mark.parametrize("zeta", [0.05, None])  # None: the default, 0.08
+def test_placement_corrects_each_filter_for_the_others(beam, zeta):
+    result = d.design(beam, THREE, method="placement", zeta_target=zeta)
     for target in THREE:
-        assert result.structural_pole(target).zeta == pytest.approx(0.05, rel=0.1)
+        assert result.structural_pole(target).zeta == pytest.approx(zeta or 0.08, rel=0.1)
+    assert result.stable and result.gain_margin >= 1.5 and result.ratios == ()
 
 
 # ---- optimize ---------------------------------------------------------------------------------
@@ -326,7 +345,7 @@ def optimized_one(beam, one_filter):
 
 @pytest.fixture(scope="module")
 def optimized_three(beam, three_filters):
-    return THREE, d.design(beam, THREE, method="optimize", ratio=1.2, zeta_f=0.1), three_filters
+    return THREE, d.design(beam, THREE, method="optimize"), three_filters
 
 
 @pytest.mark.parametrize("case", ["optimized_one", "optimized_three"])
@@ -357,6 +376,38 @@ def test_optimize_beats_the_rule_by_3_db_within_its_constraints(beam, case, requ
     ):
         assert db <= max(open_db, rule_db) + 1.0 + 1e-6, hz
     assert result.stable and result.dc_loop_gain <= 0.5 * (1 + 1e-6)
+
+
+def test_identified_plant_disturbance_is_its_modal_part(identified_beam):
+    p = identified_beam
+    grid = np.array([5.0, 33.2, 100.0, 700.0])
+    both = frequency_response(
+        p.A, np.hstack([p.B, p.B_disturbance]), p.C, np.hstack([p.D, p.D_disturbance]), grid
+    )[:, 0, :]
+    assert not p.separate_disturbance and p.D[0, 0] != 0
+    np.testing.assert_allclose(both[:, 0] - both[:, 1], p.D[0, 0], rtol=1e-9)
+
+
+def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
+    identified_beam, beam
+):
+    # the chapter 6 sine test: reduction at each open-loop resonance of the *truth* plant, through
+    # the disturbance patch, by the sampled loop at 2500 Hz (|y_closed / y_open| at that frequency)
+    modes, _ = d.pole_frequency_damping(beam.modes())
+    freq = np.array([modes[np.argmin(np.abs(modes - t))] for t in THREE])
+
+    def reduction_db(result):
+        closed = d.sampled_loop(beam, result.filters, result.sign, 2500.0)
+        opened = d.sampled_loop(beam, [f.with_gain(0) for f in result.filters], result.sign, 2500.0)
+        return -20 * np.log10(
+            np.abs(closed.frequency_response(freq) / opened.frequency_response(freq))
+        )
+
+    rule = d.design(identified_beam, THREE)
+    best = d.design(identified_beam, THREE, method="optimize")
+    assert best.objective.improved
+    rule_db, best_db = reduction_db(rule), reduction_db(best)
+    assert np.all(best_db >= rule_db + 0.5), (best_db, rule_db)
 
 
 def test_optimize_checks_every_untargeted_mode_below_nyquist(beam, optimized_one):
@@ -405,8 +456,12 @@ def test_target_error_lists_the_identified_poles(beam):
 
 
 def test_low_margin_design_is_refused_unless_allowed(beam):
-    with pytest.raises(UnstableError, match="gain margin .* below --min-gain-margin 1.5"):
-        d.design(beam, THREE)  # the thesis's single-mode tuning on all three: margin ~1.2
+    with pytest.raises(UnstableError, match="gain margin .* below --min-gain-margin 1.5.*--ratio"):
+        d.design(beam, THREE, ratio=1.45)  # the thesis's single-mode tuning on all three: ~1.2
+    with pytest.raises(UnstableError, match="no ratio from 1.45 down to 1.1 reaches it"):
+        d.design(beam, [33.0], min_gain_margin=50)
+    with pytest.raises(UnstableError, match="--zeta-target"):
+        d.design(beam, THREE, method="placement", zeta_target=0.1)  # margin 1.46
     unstable_gain = 1.2 / abs(beam.dc_gain())
     with pytest.raises(UnstableError, match="unstable"):
         d.design(beam, [33.0], gains=[unstable_gain])

@@ -6,8 +6,8 @@ The stage files, in the chapter folder (``chapters.mk`` builds them):
   the controllers are designed on (as the thesis designed on its identified poles);
 - ``{case}_{method}.h5`` for case ``one``, ``two``, ``three`` and method ``rule`` (the thesis's
   top-down root-locus rule at the thesis's frequency ratios and damping) or ``optimize`` (the
-  same start, ``--method optimize``), and ``three_ppftool.h5`` (ppftool's recommended ratio and
-  damping for three filters);
+  same start, ``--method optimize``), and ``three_ppftool.h5`` (the three targets with ppftool's
+  defaults: the rule steps the ratio down until the gain margin reaches 1.5);
 - ``{design}_z.h5``: each design sampled at the thesis's 2500 Hz (Table 6.1 from ``two_rule_z``);
 - ``{design}_mode{m}.h5``: the sine test of beam mode ``m`` on the truth plant, control on at 2 s,
   at ppftool's mode frequency; ``{case}_rule_thesis{m}.h5`` the same at the thesis's literal
@@ -207,9 +207,10 @@ def _design_section(page: Page, files: Chapter6Files, modes) -> None:
         if rec is not None:
             p = rec.parameters("design")
             text += (
-                f" ppftool's recommended three-filter design (`{RECOMMENDED}`: ratio "
-                f"{num(p['ratio'][0], 3)}, zeta {num(p['zeta_f'][0], 3)}, filters nearer their "
-                f"modes) has a gain margin of {fixed(rec.show['design']['gain_margin'], 3)}."
+                f" With ppftool's defaults (`{RECOMMENDED}`: no --ratio, so the rule stepped "
+                f"the ratio down from 1.45 to {num(p['ratio'][0], 3)}, filters nearer their "
+                f"modes; zeta {num(p['zeta_f'][0], 3)}) the three-filter design has a gain "
+                f"margin of {fixed(rec.show['design']['gain_margin'], 3)}."
             )
         page.para(text)
 
@@ -420,7 +421,7 @@ def _runs_section(page: Page, files: Chapter6Files) -> None:
             "rule dB",
             "rule - thesis",
             "optimize dB",
-            "ppftool recommended dB",
+            "ppftool defaults dB",
             "rule at thesis's Hz",
         ],
         rows,
@@ -434,8 +435,9 @@ def _optimize_section(page: Page, files: Chapter6Files) -> None:
     page.heading("What the optimiser adds")
     page.para(
         "`--method optimize` starts from the rule design and minimises the largest targeted "
-        "peak of the sampled disturbance -> sensor response at the design's rate (on the "
-        "identified plant the disturbance enters with the control), keeping a gain margin of "
+        "peak of the sampled disturbance -> sensor response at the design's rate (the "
+        "identified plant has no disturbance path: the disturbance drives its modes as the "
+        "control does, without the control patch's direct feedthrough), keeping a gain margin of "
         f"at least {num(OPTIMIZE_GAIN_MARGIN, 2)} and every untargeted peak within "
         f"{num(OPTIMIZE_MAX_RISE_DB, 2)} dB of open loop or the rule; it never "
         "returns something worse than the rule design. Peaks in dB (V/V)."
@@ -462,25 +464,37 @@ def _optimize_section(page: Page, files: Chapter6Files) -> None:
                 filt,
             ]
         )
-    diffs = []
+    diffs = {True: [], False: []}  # optimized minus rule, tests of targeted / untargeted modes
     for case in CASES:
         for test in tests_of(case):
             a = files.runs.get((f"{case}_rule", test["mode"], "mode"))
             b = files.runs.get((f"{case}_optimize", test["mode"], "mode"))
             if a is not None and b is not None:
-                diffs.append(b.show["run"]["reduction_db"] - a.show["run"]["reduction_db"])
-    if diffs:
-        mean = float(np.mean(diffs))
+                freq, _ = _sine(a)
+                targeted = any(
+                    abs(f["target_hz"] - freq) < 0.05 * freq for f in a.show["design"]["filters"]
+                )
+                diffs[targeted].append(
+                    b.show["run"]["reduction_db"] - a.show["run"]["reduction_db"]
+                )
+    text = []
+    for targeted, what in ((True, "targeted modes"), (False, "untargeted modes (spillover)")):
+        d = diffs[targeted]
+        if d:
+            mean = float(np.mean(d))
+            text.append(
+                f"On the {len(d)} sine tests of {what} the optimized designs reduce the "
+                f"response {abs(mean):.1f} dB {'less' if mean < 0 else 'more'} than the rule "
+                f"designs on average (optimized minus rule from {min(d):+.1f} to "
+                f"{max(d):+.1f} dB)."
+            )
+    if text:
         page.para(
-            f"On the {len(diffs)} sine tests the optimized designs reduce the response "
-            f"{abs(mean):.1f} dB {'less' if mean < 0 else 'more'} than the rule designs on "
-            f"average (optimized minus rule from {min(diffs):+.1f} to {max(diffs):+.1f} dB). "
-            "The two measure different things: the "
-            "optimiser's objective is the identified plant's response to a disturbance entering "
-            "with the control (the identified model has no disturbance path), at its closed-loop "
-            "peak; a sine test measures the truth plant's response through the disturbance patch "
-            "at the open-loop resonance. Broad, low filters lower the first and can give up some "
-            "of the second."
+            " ".join(text)
+            + " The optimiser lowers the targeted peaks and holds every untargeted one within "
+            f"{num(OPTIMIZE_MAX_RISE_DB, 2)} dB of open loop or the rule; it does not try to "
+            "reduce untargeted modes, "
+            "which the rule's broader filters reduce by chance."
         )
     page.table(
         [
