@@ -41,7 +41,7 @@ DEFAULT_ZETA_F = 0.15
 #: keeps 1.45, two need 1.30 and three 1.20: in the thesis's range 1.28-1.45 three filters get
 #: either the margin of 1.5 or 3-fold damping of every mode, not both (docs/CLI.md). Every step
 #: keeps the filter above its mode.
-DEFAULT_RATIO_STEPS = (1.45, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10)
+DEFAULT_RATIO_STEPS = (DEFAULT_RATIO, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10)
 #: Placement's closed-loop damping: 0.08 is ten times the thesis beam's mode 2 and leaves three
 #: placed filters a gain margin of 1.76 (0.1 would leave 1.45, below the default minimum).
 DEFAULT_ZETA_TARGET = 0.08
@@ -832,29 +832,24 @@ def _rule_at_default_ratio(plant, sign, target_poles, zetas, past, min_gain_marg
     check_design then refuses.
     """
     count = len(target_poles)
-    margins = []
+    tried = []  # (ratio, filters, steps, gain margin)
     for r in DEFAULT_RATIO_STEPS:
         filters, steps = _rule(plant, sign, target_poles, [r] * count, zetas, past)
-        margins.append(gain_margin(plant, filters, sign))
-        if margins[-1] >= min_gain_margin:
+        tried.append((r, filters, steps, gain_margin(plant, filters, sign)))
+        if tried[-1][3] >= min_gain_margin:
             break
     else:
-        r = DEFAULT_RATIO
-        filters, steps = _rule(plant, sign, target_poles, [r] * count, zetas, past)
-        return (
-            [r] * count,
-            filters,
-            steps,
-            (
-                f"ratio {r:g}: no ratio from {DEFAULT_RATIO_STEPS[0]:g} down to "
-                f"{DEFAULT_RATIO_STEPS[-1]:g} reaches gain margin {min_gain_margin:g}"
-            ),
+        r, filters, steps, _ = tried[0]
+        note = (
+            f"ratio {r:g}: no ratio from {r:g} down to {DEFAULT_RATIO_STEPS[-1]:g} reaches gain "
+            f"margin {min_gain_margin:g}"
         )
+        return [r] * count, filters, steps, note
     note = None
-    if r != DEFAULT_RATIO:
+    if len(tried) > 1:
         note = (
             f"ratio {r:g}, not the default {DEFAULT_RATIO:g}: at {DEFAULT_RATIO:g} the gain "
-            f"margin is {margins[0]:.3g}, below {min_gain_margin:g}, so the rule stepped the "
+            f"margin is {tried[0][3]:.3g}, below {min_gain_margin:g}, so the rule stepped the "
             "ratio down to the first that reaches it"
         )
     return [r] * count, filters, steps, note
@@ -1295,6 +1290,7 @@ class DesignFigureData:
     freq_hz: np.ndarray
     open_loop: np.ndarray  # disturbance -> sensor
     closed_loop: np.ndarray
+    disturbance: str  # what the disturbance is, for the axis label
 
 
 def design_figure_data(plant: Plant, record: dict, points: int = 3000) -> DesignFigureData:
@@ -1312,4 +1308,7 @@ def design_figure_data(plant: Plant, record: dict, points: int = 3000) -> Design
     K = sum(f.response(s) for f in filters)
     closed = both[:, 1] / (1 - record["sign"] * both[:, 0] * K)
     steps = tuple(record["steps"][k] for k in sorted(record["steps"], key=lambda k: int(k[4:])))
-    return DesignFigureData(steps, grid, both[:, 1], closed)
+    disturbance = (
+        "disturbance" if plant.separate_disturbance else "disturbance (control path's modal part)"
+    )
+    return DesignFigureData(steps, grid, both[:, 1], closed, disturbance)

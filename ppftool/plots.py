@@ -131,7 +131,7 @@ def draw_design(data) -> plt.Figure:
     frf.semilogx(data.freq_hz, _db(data.open_loop), lw=0.9, label="open loop")
     frf.semilogx(data.freq_hz, _db(data.closed_loop), lw=0.9, label="closed loop (predicted)")
     frf.set_xlabel("frequency, Hz")
-    frf.set_ylabel("disturbance -> sensor, dB (V/V)")
+    frf.set_ylabel(f"{data.disturbance} -> sensor, dB (V/V)")
     frf.grid(True, which="both", alpha=0.3)
     frf.legend()
     return fig

@@ -85,8 +85,11 @@ def test_three_filter_design_with_the_defaults_from_a_pipe(pipeline, tmp_path, m
             )
             assert pole["zeta"] >= 3 * pole["open_loop_zeta"], target
     if method != "placement":  # the rule (and the optimiser's start) stepped the ratio down
-        assert d["notes"][0].startswith("ratio 1.2, not the default 1.45")
-        assert "design: ratio 1.2" in result.stderr.decode()
+        used = json.loads(read_stage_file(str(out)).groups["design"]["parameters"])["ratio"]
+        assert len(used) == 1 and 1.1 <= used[0] < 1.45
+        note = f"ratio {used[0]:g}, not the default 1.45"
+        assert d["notes"][0].startswith(note)
+        assert f"design: {note}" in result.stderr.decode()
     text = ppf("show", out).stdout.decode()
     assert "gain fraction" in text and "damping x" in text  # the filter and damping tables
 

@@ -406,6 +406,8 @@ def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
     rule = d.design(identified_beam, THREE)
     best = d.design(identified_beam, THREE, method="optimize")
     assert best.objective.improved
+    assert best.objective.objective_db <= best.objective.rule_objective_db - 3
+    assert best.gain_margin >= 2 * (1 - 1e-9)
     rule_db, best_db = reduction_db(rule), reduction_db(best)
     assert np.all(best_db >= rule_db + 0.5), (best_db, rule_db)
 
