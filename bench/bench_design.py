@@ -20,6 +20,7 @@ import numpy as np
 from timing import best_of, row
 
 from ppftool import design as d
+from ppftool import ppfloop
 from ppftool.model import build_model
 from ppftool.optimize import SampledObjective
 from ppftool.rootlocus import root_locus, stability_limit
@@ -30,20 +31,20 @@ RULE = dict(ratio=1.2, zeta_f=0.1)
 
 def _plant():
     m = build_model()
-    return d.plant_from_state_space(m.A, m.B, m.C, m.D, control_input=0, disturbance_input=1)
+    return ppfloop.plant_from_state_space(m.A, m.B, m.C, m.D, control_input=0, disturbance_input=1)
 
 
 def _locus_case(plant, rule):
     """Last rule step: the 33 Hz filter's gain on the loop with the two higher filters closed."""
     closed, new = list(rule.filters[:2]), rule.filters[2].with_gain(0.0)
-    loop = d.continuous_loop(plant, closed + [new], rule.sign)
-    A_base = loop.matrix(np.append(d.filter_gains(closed), 0.0))
+    loop = ppfloop.continuous_loop(plant, closed + [new], rule.sign)
+    A_base = loop.matrix(np.append(ppfloop.filter_gains(closed), 0.0))
     E = loop.derivative([0.0, 0.0, 1.0])
     gains = np.linspace(0, rule.steps[2].stable_gain, 121)
     ours, locus = best_of(3, lambda: root_locus(A_base, E, gains))
     # the same loop for python-control: loop gain L = -K_unit(s) H(s), negative feedback with gain g
     # on L is positive feedback with g on sign * K_unit * H (sign folded into E above)
-    H = control.ss(*loop.actuator_to_sensor(np.append(d.filter_gains(closed), 0.0)))
+    H = control.ss(*loop.actuator_to_sensor(np.append(ppfloop.filter_gains(closed), 0.0)))
     K = control.ss(*new.with_gain(1.0).block())
     L = -rule.sign * K * H
     base, roots = best_of(1, lambda: control.root_locus_map(L, gains).loci)
@@ -59,8 +60,8 @@ def _locus_case(plant, rule):
 
 
 def _margin_case(plant, rule):
-    loop = d.continuous_loop(plant, rule.filters, rule.sign)
-    g = d.filter_gains(rule.filters)
+    loop = ppfloop.continuous_loop(plant, rule.filters, rule.sign)
+    g = ppfloop.filter_gains(rule.filters)
     ours, margin = best_of(3, lambda: stability_limit(lambda a: loop.matrix(a * g)))
 
     def scan():
@@ -81,7 +82,7 @@ def _objective_case(plant, rule):
     ours, fast = best_of(20, lambda: obj.response(filters))
 
     def state_space():
-        return d.sampled_loop(
+        return ppfloop.sampled_loop(
             plant, filters, rule.sign, d.DEFAULT_FS, plant_d=obj.plant_d
         ).frequency_response(obj.grid)
 

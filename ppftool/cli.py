@@ -531,7 +531,7 @@ def design(
 
 def _design_plant(source, plant: str):
     """The control -> sensor plant the design works on: the identified one or the model."""
-    from ppftool.design import plant_from_state_space
+    from ppftool.ppfloop import plant_from_state_space
 
     if plant == "model":
         m = source.require("model", "design --plant model")

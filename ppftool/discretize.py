@@ -27,8 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppftool import sampled
-from ppftool.design import PpfFilter, certify, plant_from_state_space, zoh_plant
 from ppftool.errors import DataError, ParameterError, UnstableError
+from ppftool.ppfloop import PpfFilter, certify, plant_from_state_space, zoh_plant
 from ppftool.rootlocus import root_locus
 from ppftool.statespace import as_matrices, pole_frequency_damping, transmission_zeros
 
@@ -179,7 +179,7 @@ def discrete_filters(filters, settings: DiscretizeSettings, fs: float | None = N
 
 
 def _as_plant(plant):
-    """A :class:`ppftool.design.Plant` from (A, B, C, D): inputs [control, disturbance] when B has
+    """A :class:`ppftool.ppfloop.Plant` from (A, B, C, D): inputs [control, disturbance] when B has
     two columns, otherwise the disturbance enters with the control."""
     if hasattr(plant, "B_disturbance"):
         return plant
@@ -190,7 +190,7 @@ def _as_plant(plant):
 def zoh_with_delay(plant, fs: float, delay: float = 0.0) -> sampled.DiscreteStateSpace:
     """The ZOH plant, inputs ``[control, disturbance]``, with a computational delay on the control.
 
-    With ``delay = 0`` this is :func:`ppftool.design.zoh_plant` (feedthrough ``D`` kept: the
+    With ``delay = 0`` this is :func:`ppftool.ppfloop.zoh_plant` (feedthrough ``D`` kept: the
     causal loop holds the inputs it needs). With ``delay = m + f > 0`` the control reaches the
     plant as in ``ppftool run``: over step k it holds ``u_{k-m-1}`` until ``kT + fT`` and
     ``u_{k-m}`` after, so::
@@ -206,7 +206,7 @@ def zoh_with_delay(plant, fs: float, delay: float = 0.0) -> sampled.DiscreteStat
 
     Parameters
     ----------
-    plant : ppftool.design.Plant or (A, B, C, D)
+    plant : ppftool.ppfloop.Plant or (A, B, C, D)
     fs : float
         Hz.
     delay : float
@@ -287,7 +287,7 @@ class SampledPole:
     kind : str
         ``"structure"`` (from a plant pole) or ``"filter"``.
     source : int
-        Index of the plant pole in :meth:`ppftool.design.Plant.poles` or of the filter.
+        Index of the plant pole in :meth:`ppftool.ppfloop.Plant.poles` or of the filter.
     open_loop_freq_hz, open_loop_zeta : float
         The continuous open-loop pole: the plant's, or the filter's own ``freq_hz``, ``zeta``.
     s_plane_freq_hz, s_plane_zeta : float
@@ -456,7 +456,7 @@ def predict_loop(
 
     Parameters
     ----------
-    plant : ppftool.design.Plant or (A, B, C, D)
+    plant : ppftool.ppfloop.Plant or (A, B, C, D)
         Continuous plant, inputs [control, disturbance] or [control].
     filters : sequence of PpfFilter
     sign : float
@@ -466,7 +466,7 @@ def predict_loop(
         Overrides ``settings.fs`` (the sweep).
     design_poles : optional
         The s-plane table to match (``/design``'s ``closed_loop``); computed from the continuous
-        loop (:func:`ppftool.design.certify`) when None.
+        loop (:func:`ppftool.ppfloop.certify`) when None.
     margin : bool
         Compute the gain margin (NaN otherwise).
 
@@ -765,7 +765,7 @@ def sweep_fs(
     ----------
     filters : sequence of PpfFilter
     sign : float
-    plant : ppftool.design.Plant or (A, B, C, D)
+    plant : ppftool.ppfloop.Plant or (A, B, C, D)
     lo, hi : float
         Hz, evenly spaced (``numpy.linspace``); ``lo`` must be above twice the highest filter
         frequency.

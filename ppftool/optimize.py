@@ -4,7 +4,7 @@ The objective is the largest peak of the *sampled* disturbance -> sensor respons
 targeted modes (an H-infinity-style objective; the thesis's chapter 7 asked for "an optimizing
 routine"), on the causal loop ``discretize`` builds (ZOH plant, Tustin filters). The disturbance
 is the plant's own (``/model``'s patch) or, on ``/identify``'s one-input plant, the modal part of
-the control path (see :func:`ppftool.design.plant_from_state_space`). Constraints: the
+the control path (see :func:`ppftool.ppfloop.plant_from_state_space`). Constraints: the
 loop stays stable with every gain doubled (continuous and sampled), and no untargeted in-band mode's
 peak rises more than ``OPTIMIZE_MAX_RISE_DB``. The search starts from the rule design (SLSQP on the
 epigraph form) and never returns a design worse than it.
@@ -14,17 +14,14 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from ppftool import sampled
-from ppftool.design import (
-    OPTIMIZE_GAIN_MARGIN,
-    OPTIMIZE_MAX_RISE_DB,
-    OptimizeReport,
+from ppftool.design import OPTIMIZE_GAIN_MARGIN, OPTIMIZE_MAX_RISE_DB, OptimizeReport, top_down
+from ppftool.ppfloop import (
     Plant,
     PpfFilter,
     continuous_loop,
     filter_gains,
     reference_gain,
     sampled_loop,
-    top_down,
     zoh_plant,
 )
 from ppftool.rootlocus import stability_limit

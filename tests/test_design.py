@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from ppftool import design as d
+from ppftool import placement, ppfloop
 from ppftool.errors import DataError, ParameterError, UnstableError
 from ppftool.model import BeamParameters, build_model
 from ppftool.rootlocus import root_locus
@@ -16,7 +17,7 @@ THREE = [33.0, 75.0, 133.0]
 def single_mode_plant(freq_hz=10.0, zeta=0.01, static_gain=1.0):
     """Chapter 3's normalised mode: static_gain * w^2 / (s^2 + 2 zeta w s + w^2)."""
     w = 2 * np.pi * freq_hz
-    return d.plant_from_state_space(
+    return ppfloop.plant_from_state_space(
         [[0.0, 1.0], [-(w**2), -2 * zeta * w]], [[0.0], [w**2]], [[static_gain, 0.0]], [[0.0]]
     )
 
@@ -24,7 +25,7 @@ def single_mode_plant(freq_hz=10.0, zeta=0.01, static_gain=1.0):
 @pytest.fixture(scope="module")
 def beam():
     m = build_model(BeamParameters())
-    return d.plant_from_state_space(m.A, m.B, m.C, m.D, control_input=0, disturbance_input=1)
+    return ppfloop.plant_from_state_space(m.A, m.B, m.C, m.D, control_input=0, disturbance_input=1)
 
 
 @pytest.fixture(scope="module")
@@ -56,15 +57,15 @@ def test_scalar_ppf_loop_is_stable_exactly_below_unit_gain(seed):
     rng = np.random.default_rng(seed)
     fs, zs = rng.uniform(5, 200), rng.uniform(0.001, 0.05)
     plant = single_mode_plant(fs, zs, static_gain=1.0)
-    shape = d.PpfFilter(fs, fs * rng.uniform(0.5, 2.0), rng.uniform(0.05, 0.5), 0.0)
+    shape = ppfloop.PpfFilter(fs, fs * rng.uniform(0.5, 2.0), rng.uniform(0.05, 0.5), 0.0)
     band = (fs / 10, 10 * fs)
-    below = d.certify(plant, [shape.with_gain(1 - 1e-6)], 1.0, band)
-    above = d.certify(plant, [shape.with_gain(1 + 1e-6)], 1.0, band)
+    below = ppfloop.certify(plant, [shape.with_gain(1 - 1e-6)], 1.0, band)
+    above = ppfloop.certify(plant, [shape.with_gain(1 + 1e-6)], 1.0, band)
     assert below.stable and not above.stable
     assert below.dc_loop_gain == pytest.approx(1 - 1e-6, rel=1e-12)
     assert below.negative_imaginary.negative_imaginary
     # gain margin = 1 / g, and the largest stable gain of the filter alone is 1
-    half = d.certify(plant, [shape.with_gain(0.5)], 1.0, band)
+    half = ppfloop.certify(plant, [shape.with_gain(0.5)], 1.0, band)
     assert half.gain_margin == pytest.approx(2.0, rel=1e-8)
     assert half.gain_fractions[0] == pytest.approx(0.5, rel=1e-8)
 
@@ -122,8 +123,8 @@ def test_locus_branches_start_at_the_open_loop_poles_and_end_at_the_design(one_f
     assert step.kinds[step.filter_branch] == "filter"
     assert step.open_loop_freq_hz[step.structure_branch] == pytest.approx(33.2, abs=0.1)
     closed = np.linalg.eigvals(
-        d.continuous_loop(beam, one_filter.filters, one_filter.sign).matrix(
-            d.filter_gains(one_filter.filters)
+        ppfloop.continuous_loop(beam, one_filter.filters, one_filter.sign).matrix(
+            ppfloop.filter_gains(one_filter.filters)
         )
     )
     np.testing.assert_allclose(
@@ -164,7 +165,9 @@ def test_without_ratio_the_rule_takes_the_first_step_that_reaches_the_margin(bea
     for r in d.DEFAULT_RATIO_STEPS[: d.DEFAULT_RATIO_STEPS.index(used)]:
         assert d.design(beam, THREE, ratio=r, allow_unstable=True).gain_margin < 1.5, r
     same = d.design(beam, THREE, ratio=used)
-    assert d.filter_gains(same.filters) == pytest.approx(d.filter_gains(three_filters.filters))
+    assert ppfloop.filter_gains(same.filters) == pytest.approx(
+        ppfloop.filter_gains(three_filters.filters)
+    )
     assert three_filters.gain_margin >= 1.5
     assert three_filters.notes[0].startswith(f"ratio {used:g}, not the default 1.45")
 
@@ -192,7 +195,7 @@ def identified_beam(model):
         model.A, model.B, model.C, model.D, MeasureSettings(duration=200, nperseg=65536)
     )
     ident = identify_modes(frf.freq_hz, frf.H, frf.coherence)
-    return d.plant_from_state_space(ident.A, ident.B, ident.C, ident.D)
+    return ppfloop.plant_from_state_space(ident.A, ident.B, ident.C, ident.D)
 
 
 def test_designs_on_the_identified_beam_damp_the_true_modes(identified_beam, beam):
@@ -203,9 +206,9 @@ def test_designs_on_the_identified_beam_damp_the_true_modes(identified_beam, bea
     for result in (one, three):
         assert result.stable and result.gain_margin >= 1.5 and result.dc_loop_gain < 1
         # the same filters on the truth plant: stable, and the targeted modes still damped
-        truth = d.certify(beam, result.filters, result.sign, (0.8, 1250.0))
+        truth = ppfloop.certify(beam, result.filters, result.sign, (0.8, 1250.0))
         assert truth.stable and truth.gain_margin >= 1.5
-    truth_three = d.certify(beam, three.filters, three.sign, (0.8, 1250.0))
+    truth_three = ppfloop.certify(beam, three.filters, three.sign, (0.8, 1250.0))
     for t in THREE:
         pole = min(
             (p for p in truth_three.poles if p.kind == "structure"),
@@ -220,15 +223,15 @@ def test_sign_follows_the_model_dc_gain(beam, model, one_filter):
 
 def test_gain_fraction_is_gain_over_the_largest_stable_gain_alone(three_filters, beam):
     for f, fraction in zip(three_filters.filters, three_filters.certificate.gain_fractions):
-        alone = d.continuous_loop(beam, [f], three_filters.sign)
+        alone = ppfloop.continuous_loop(beam, [f], three_filters.sign)
         limit = f.gain / fraction
         assert np.max(np.linalg.eigvals(alone.matrix([limit * (1 - 1e-6)])).real) < 0
         assert np.max(np.linalg.eigvals(alone.matrix([limit * (1 + 1e-6)])).real) > 0
 
 
 def test_gain_margin_scales_every_gain_to_the_stability_boundary(three_filters, beam):
-    loop = d.continuous_loop(beam, three_filters.filters, three_filters.sign)
-    g = d.filter_gains(three_filters.filters)
+    loop = ppfloop.continuous_loop(beam, three_filters.filters, three_filters.sign)
+    g = ppfloop.filter_gains(three_filters.filters)
     m = three_filters.gain_margin
     assert np.max(np.linalg.eigvals(loop.matrix(g * m * (1 - 1e-6))).real) < 0
     assert np.max(np.linalg.eigvals(loop.matrix(g * m * (1 + 1e-6))).real) > 0
@@ -283,7 +286,7 @@ def test_explicit_gains_skip_the_search(beam, three_filters):
 def test_non_negative_imaginary_plant_is_reported(model):
     # the DAC smoothing filter adds phase lag: the plant is no longer negative-imaginary
     m = build_model(BeamParameters(smoothing_hz=400.0))
-    plant = d.plant_from_state_space(m.A, m.B, m.C, m.D, disturbance_input=1)
+    plant = ppfloop.plant_from_state_space(m.A, m.B, m.C, m.D, disturbance_input=1)
     result = d.design(plant, [33.0], allow_unstable=True)
     ni = result.certificate.negative_imaginary
     assert not ni.negative_imaginary and ni.open_loop_stable and ni.worst_ratio > 0
@@ -294,7 +297,7 @@ def test_non_negative_imaginary_plant_is_reported(model):
 
 
 def test_single_mode_placement_closed_form_gives_a_double_pole_pair():
-    r, zf, g, W = d.single_mode_placement(0.01, 0.12)
+    r, zf, g, W = placement.single_mode_placement(0.01, 0.12)
     poly = np.polymul([1, 2 * 0.01, 1], [1, 2 * zf * r, r**2])
     poly[-1] -= g * r**2
     roots = np.roots(poly)
@@ -334,7 +337,7 @@ def targeted_grid(plant, targets):
 
 def sampled_peak_db(plant, filters, sign, grid, fs=2500.0):
     """Largest |disturbance -> sensor| of the state-space sampled loop on a grid, dB."""
-    loop = d.sampled_loop(plant, filters, sign, fs)
+    loop = ppfloop.sampled_loop(plant, filters, sign, fs)
     return 20 * np.log10(np.abs(loop.frequency_response(grid)).max())
 
 
@@ -364,7 +367,7 @@ def test_optimize_beats_the_rule_by_3_db_within_its_constraints(beam, case, requ
     assert report.objective_db <= report.rule_objective_db - 3.0
     # the constraints: gain margin 2 (continuous and sampled), no untargeted peak up > 1 dB
     assert result.gain_margin >= 2.0 * (1 - 1e-9)
-    assert d.sampled_loop(beam, result.filters, result.sign, 2500.0).gain_margin() >= 2.0 * (
+    assert ppfloop.sampled_loop(beam, result.filters, result.sign, 2500.0).gain_margin() >= 2.0 * (
         1 - 1e-9
     )
     assert report.max_untargeted_excess_db <= 1.0
@@ -397,8 +400,10 @@ def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
     freq = np.array([modes[np.argmin(np.abs(modes - t))] for t in THREE])
 
     def reduction_db(result):
-        closed = d.sampled_loop(beam, result.filters, result.sign, 2500.0)
-        opened = d.sampled_loop(beam, [f.with_gain(0) for f in result.filters], result.sign, 2500.0)
+        closed = ppfloop.sampled_loop(beam, result.filters, result.sign, 2500.0)
+        opened = ppfloop.sampled_loop(
+            beam, [f.with_gain(0) for f in result.filters], result.sign, 2500.0
+        )
         return -20 * np.log10(
             np.abs(closed.frequency_response(freq) / opened.frequency_response(freq))
         )
@@ -473,12 +478,14 @@ def test_low_margin_design_is_refused_unless_allowed(beam):
 
 def test_plant_without_static_gain_is_a_data_error():
     A = [[0.0, 1.0], [-100.0, -1.0]]
-    plant = d.plant_from_state_space(A, [[0.0], [100.0]], [[0.0, 1.0]], [[0.0]])  # velocity out
+    plant = ppfloop.plant_from_state_space(
+        A, [[0.0], [100.0]], [[0.0, 1.0]], [[0.0]]
+    )  # velocity out
     with pytest.raises(DataError, match="DC gain"):
         d.design(plant, [1.59])
     A = np.zeros((3, 3))  # a rigid-body pole at s = 0 beside the mode
     A[:2, :2] = [[0.0, 1.0], [-100.0, -1.0]]
-    plant = d.plant_from_state_space(A, [[0.0], [100.0], [1.0]], [[1.0, 0.0, 1.0]], [[0.0]])
+    plant = ppfloop.plant_from_state_space(A, [[0.0], [100.0], [1.0]], [[1.0, 0.0, 1.0]], [[0.0]])
     with pytest.raises(DataError, match="DC gain"):
         d.design(plant, [1.59])
 

@@ -15,15 +15,10 @@ from scipy.signal import cont2discrete, lsim
 
 from ppftool import discretize as dz
 from ppftool import emit, sampled
-from ppftool.design import (
-    PpfFilter,
-    design,
-    design_record,
-    discrete_controller,
-    plant_from_state_space,
-)
+from ppftool.design import design, design_record
 from ppftool.errors import ParameterError, UnstableError
 from ppftool.model import BeamParameters, build_model
+from ppftool.ppfloop import PpfFilter, discrete_controller, plant_from_state_space
 from ppftool.stagefile import StageFile, parse_stage_bytes, stage_file_bytes
 from ppftool.summary import discretize_summary, discretize_text
 

@@ -547,15 +547,15 @@ def test_thesis_beam_one_filter_rule_design_reduces_its_mode_as_predicted():
     least the sampled loop's predicted |T_open / T_closed| less 1 dB; the ~75 Hz mode changes by
     a small amount (the thesis saw slight growth there; on this model it is reduced)."""
     from ppftool import design as ppf
-    from ppftool import sampled
+    from ppftool import ppfloop, sampled
     from ppftool.model import build_model
 
     m = build_model()
-    plant = ppf.plant_from_state_space(m.A, m.B, m.C, m.D, disturbance_input=1)
+    plant = ppfloop.plant_from_state_space(m.A, m.B, m.C, m.D, disturbance_input=1)
     result = ppf.design(plant, [33.0])
-    ctrl = ppf.discrete_controller(result.filters, 2500.0, False)
+    ctrl = ppfloop.discrete_controller(result.filters, 2500.0, False)
     loop = sampled.causal_loop(
-        ppf.zoh_plant(plant, 2500.0), ctrl, result.sign, control_input=0, disturbance_input=1
+        ppfloop.zoh_plant(plant, 2500.0), ctrl, result.sign, control_input=0, disturbance_input=1
     )
     f = np.array([33.2, 74.7])
     predicted = 20 * np.log10(
