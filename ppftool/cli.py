@@ -523,7 +523,8 @@ def design(
         min_gain_margin=min_gain_margin,
         allow_unstable=allow_unstable,
     )
-    parameters["ratio"] = ratio or list(dict.fromkeys(result.ratios)) or None
+    # the searched ratio is one value for every filter; placement uses none
+    parameters["ratio"] = ratio or list(result.ratios[:1]) or None
     for note in result.notes:
         sys.stderr.write(f"design: {note}\n")
     _write_stage(source, "design", ppf.design_record(result, plant), parameters, output)
@@ -714,8 +715,13 @@ def run(
         matrices = (model["A"], model["B"], model["C"], model["D"])
     elif plant == "identified":
         i = source.require("identify", "run --plant identified")
-        # the identified model has no disturbance path: the disturbance enters with the control
-        matrices = (i["A"], np.hstack([i["B"], i["B"]]), i["C"], np.hstack([i["D"], i["D"]]))
+        # no disturbance path identified: as in design, the control path's modal part (no D)
+        matrices = (
+            i["A"],
+            np.hstack([i["B"], i["B"]]),
+            i["C"],
+            np.hstack([i["D"], np.zeros_like(i["D"])]),
+        )
     else:
         raise ParameterError("--plant", f"must be truth or identified (got {plant!r})")
     settings = loop_run.RunSettings(

@@ -259,7 +259,7 @@ def _remedy(method: str, gains_given: bool, ratio_searched: bool) -> str:
     if ratio_searched:
         return (
             f"no ratio from {DEFAULT_RATIO_STEPS[0]:g} down to {DEFAULT_RATIO_STEPS[-1]:g} "
-            "reaches it: target fewer modes or stop short of coalescence (e.g. --past -0.2)"
+            "reaches the margin: target fewer modes or stop short of coalescence (e.g. --past -0.2)"
         )
     return (
         "lower --ratio or --past (filters nearer their modes spend less of the DC budget), or "
@@ -342,8 +342,8 @@ def _rule_at_default_ratio(plant, sign, target_poles, zetas, past, min_gain_marg
     """The rule at the first of DEFAULT_RATIO_STEPS whose design reaches ``min_gain_margin``.
 
     Returns the ratios, the filters, the steps and a note saying which ratio was used and why
-    (None at DEFAULT_RATIO); when no step reaches the margin, the design at DEFAULT_RATIO, which
-    check_design then refuses.
+    (None at DEFAULT_RATIO); when no step reaches the margin, the step with the largest margin
+    (which check_design then refuses unless unstable designs are allowed).
     """
     count = len(target_poles)
     tried = []  # (ratio, filters, steps, gain margin)
@@ -353,10 +353,11 @@ def _rule_at_default_ratio(plant, sign, target_poles, zetas, past, min_gain_marg
         if tried[-1][3] >= min_gain_margin:
             break
     else:
-        r, filters, steps, _ = tried[0]
+        r, filters, steps, margin = max(tried, key=lambda t: t[3])
         note = (
-            f"ratio {r:g}: no ratio from {r:g} down to {DEFAULT_RATIO_STEPS[-1]:g} reaches gain "
-            f"margin {min_gain_margin:g}"
+            f"ratio {r:g}, the largest gain margin ({margin:.3g}) of the ratios from "
+            f"{DEFAULT_RATIO:g} down to {DEFAULT_RATIO_STEPS[-1]:g}, none of which reaches "
+            f"{min_gain_margin:g}"
         )
         return [r] * count, filters, steps, note
     note = None
@@ -460,7 +461,7 @@ def design(
     Parameters
     ----------
     plant : Plant
-        From :func:`plant_from_state_space`.
+        From :func:`ppftool.ppfloop.plant_from_state_space`.
     targets_hz : sequence of float
         ``--target``: the identified pole nearest each value is targeted.
     method : {"rule", "placement", "optimize"}
@@ -549,6 +550,7 @@ def design(
             plant, sign, [f.with_gain(0.0) for f in filters], poles, 0.0, [f.gain for f in filters]
         )
     elif search_ratio:
+        # a margin below 1 would accept unstable loops: the search asks at least for stability
         ratios, filters, steps, note = _rule_at_default_ratio(
             plant, sign, poles, zetas, past, max(min_gain_margin, 1.0)
         )

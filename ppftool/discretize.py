@@ -180,7 +180,7 @@ def discrete_filters(filters, settings: DiscretizeSettings, fs: float | None = N
 
 def _as_plant(plant):
     """A :class:`ppftool.ppfloop.Plant` from (A, B, C, D): inputs [control, disturbance] when B has
-    two columns, otherwise the disturbance enters with the control."""
+    two columns, otherwise the disturbance is the control path's modal part (no feedthrough)."""
     if hasattr(plant, "B_disturbance"):
         return plant
     A, B, C, D = as_matrices(*plant)
@@ -595,8 +595,8 @@ def discretize(
     sign : float
         ``/design``'s sign.
     identified_plant : (A, B, C, D) or None
-        The identified control -> sensor plant (one input: the disturbance is taken to enter
-        with the control).
+        The identified control -> sensor plant (one input: the disturbance is its modal part,
+        the control's B without the feedthrough D).
     truth_plant : (A, B, C, D) or None
         ``/model``'s plant, inputs [control, disturbance].
     design_poles : optional

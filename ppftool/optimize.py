@@ -20,11 +20,11 @@ from ppftool.ppfloop import (
     PpfFilter,
     continuous_loop,
     filter_gains,
+    gain_margin,
     reference_gain,
     sampled_loop,
     zoh_plant,
 )
-from ppftool.rootlocus import stability_limit
 from ppftool.statespace import pole_frequency_damping
 
 
@@ -243,10 +243,8 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp):
     limit = reference + OPTIMIZE_MAX_RISE_DB
 
     def margins(filters):
-        g = filter_gains(filters)
-        loop = continuous_loop(plant, filters, sign)
         return (
-            stability_limit(lambda a: loop.matrix(a * g)),
+            gain_margin(plant, filters, sign),
             sampled_loop(plant, filters, sign, fs, prewarp, obj.plant_d).gain_margin(),
         )
 

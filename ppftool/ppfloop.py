@@ -99,7 +99,8 @@ def plant_from_state_space(
     control_input : int
         Column of ``B``/``D`` that the actuator drives.
     disturbance_input : int, optional
-        Column of the disturbance input. ``None``: the control input's column with ``D = 0``.
+        Column of the disturbance input. ``None`` (or the control's column): the control
+        input's column with ``D = 0``.
         A disturbance (a force, or a patch away from the sensor) drives the modes, but only the
         collocated actuator strains the gauge directly; without this the optimiser's objective
         would be ruled by PPF's lift of that feedthrough, ``1 / (1 - dc_loop_gain)``, which
@@ -124,7 +125,7 @@ def plant_from_state_space(
         C,
         D[:, [control_input]],
         B[:, [w_col]],
-        D[:, [w_col]] if disturbance_input is not None else np.zeros((1, 1)),
+        D[:, [w_col]] if w_col != control_input else np.zeros((1, 1)),
         w_col != control_input,
     )
 

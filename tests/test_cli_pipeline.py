@@ -155,6 +155,19 @@ def test_run_reduces_the_controlled_mode_and_reports_json(pipeline, tmp_path):
     assert ppf("plot", out, "-o", tmp_path / "r.png").returncode == 0
 
 
+def test_run_on_the_identified_plant_predicts_the_truth_s_reduction(pipeline, tmp_path):
+    reductions = {}
+    for plant in ("truth", "identified"):
+        out = tmp_path / f"{plant}.h5"
+        args = ["--disturbance", "sine:33.2:0.3", "--plant", plant, "-o", out]
+        result = ppf("run", pipeline / "z.h5", *args)
+        assert result.returncode == 0, result.stderr
+        reductions[plant] = json.loads(ppf("show", out, "--json").stdout)["run"]["reduction_db"]
+    # one sensor: the reduction at a frequency is |1 / (1 - G K)|, whatever the disturbance path
+    assert reductions["identified"] == pytest.approx(reductions["truth"], abs=0.5)
+    assert reductions["truth"] > 5
+
+
 def test_unstable_run_exits_4_and_still_writes(pipeline, tmp_path):
     z = read_stage_file(str(pipeline / "z.h5"))
     z.groups["discretize"]["controller"]["C"] = z.groups["discretize"]["controller"]["C"] * 30

@@ -9,7 +9,7 @@ from ppftool import placement, ppfloop
 from ppftool.errors import DataError, ParameterError, UnstableError
 from ppftool.model import BeamParameters, build_model
 from ppftool.rootlocus import root_locus
-from ppftool.statespace import frequency_response
+from ppftool.statespace import frequency_response, pole_frequency_damping
 
 THREE = [33.0, 75.0, 133.0]
 
@@ -241,7 +241,7 @@ def test_pole_table_matches_every_open_loop_mode_and_filter(three_filters, beam)
     rows = three_filters.poles
     structure = [p for p in rows if p.kind == "structure"]
     filters = [p for p in rows if p.kind == "filter"]
-    open_hz, _ = d.pole_frequency_damping(beam.modes())
+    open_hz, _ = pole_frequency_damping(beam.modes())
     assert sorted(p.open_loop_freq_hz for p in structure) == pytest.approx(
         sorted(open_hz), rel=1e-9
     )
@@ -325,7 +325,7 @@ def test_placement_corrects_each_filter_for_the_others(beam, zeta):
 
 def targeted_grid(plant, targets):
     """Each targeted mode's band: between the geometric midpoints to its neighbouring modes."""
-    modes, _ = d.pole_frequency_damping(plant.modes())
+    modes, _ = pole_frequency_damping(plant.modes())
     grids = []
     for t in targets:
         k = int(np.argmin(np.abs(modes - t)))
@@ -391,12 +391,22 @@ def test_identified_plant_disturbance_is_its_modal_part(identified_beam):
     np.testing.assert_allclose(both[:, 0] - both[:, 1], p.D[0, 0], rtol=1e-9)
 
 
+def test_design_figure_says_which_disturbance_it_draws(beam, identified_beam, one_filter):
+    model_fig = d.design_figure_data(beam, d.design_record(one_filter, "model"), points=50)
+    assert model_fig.disturbance == "disturbance"
+    ident = d.design(identified_beam, [33.0])
+    fig = d.design_figure_data(identified_beam, d.design_record(ident, "identified"), points=50)
+    assert "modal part" in fig.disturbance
+    expected = identified_beam.response(fig.freq_hz) - identified_beam.D[0, 0]
+    np.testing.assert_allclose(fig.open_loop, expected, rtol=1e-9)
+
+
 def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
     identified_beam, beam
 ):
     # the chapter 6 sine test: reduction at each open-loop resonance of the *truth* plant, through
     # the disturbance patch, by the sampled loop at 2500 Hz (|y_closed / y_open| at that frequency)
-    modes, _ = d.pole_frequency_damping(beam.modes())
+    modes, _ = pole_frequency_damping(beam.modes())
     freq = np.array([modes[np.argmin(np.abs(modes - t))] for t in THREE])
 
     def reduction_db(result):
@@ -419,7 +429,7 @@ def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
 
 def test_optimize_checks_every_untargeted_mode_below_nyquist(beam, optimized_one):
     report = optimized_one[1].objective
-    modes, _ = d.pole_frequency_damping(beam.modes())
+    modes, _ = pole_frequency_damping(beam.modes())
     expected = [f for f in modes if f < 1250.0 and abs(f - 33.2) > 1]
     assert report.untargeted_hz == pytest.approx(expected)
     # below every filter PPF lifts the sensor by about 1 / (1 - dc_loop_gain): mode 1 rises under
@@ -465,8 +475,17 @@ def test_target_error_lists_the_identified_poles(beam):
 def test_low_margin_design_is_refused_unless_allowed(beam):
     with pytest.raises(UnstableError, match="gain margin .* below --min-gain-margin 1.5.*--ratio"):
         d.design(beam, THREE, ratio=1.45)  # the thesis's single-mode tuning on all three: ~1.2
-    with pytest.raises(UnstableError, match="no ratio from 1.45 down to 1.1 reaches it"):
+    with pytest.raises(UnstableError, match="no ratio from 1.45 down to 1.1 reaches the margin"):
         d.design(beam, [33.0], min_gain_margin=50)
+    # allowed, the search returns the step with the largest margin
+    best = d.design(beam, [33.0], min_gain_margin=50, allow_unstable=True)
+    margins = {
+        r: d.design(beam, [33.0], ratio=r, allow_unstable=True).gain_margin
+        for r in d.DEFAULT_RATIO_STEPS
+    }
+    assert best.ratios == (max(margins, key=margins.get),)
+    assert best.gain_margin == pytest.approx(max(margins.values()))
+    assert "none of which reaches 50" in best.notes[0]
     with pytest.raises(UnstableError, match="--zeta-target"):
         d.design(beam, THREE, method="placement", zeta_target=0.1)  # margin 1.46
     unstable_gain = 1.2 / abs(beam.dc_gain())

@@ -205,12 +205,11 @@ def _design_section(page: Page, files: Chapter6Files, modes) -> None:
             f"with it lowered to {num(rule3.parameters('design').get('min_gain_margin'), 3)}."
         )
         if rec is not None:
-            p = rec.parameters("design")
+            p, d = rec.parameters("design"), rec.show["design"]
             text += (
-                f" With ppftool's defaults (`{RECOMMENDED}`: no --ratio, so the rule stepped "
-                f"the ratio down from 1.45 to {num(p['ratio'][0], 3)}, filters nearer their "
-                f"modes; zeta {num(p['zeta_f'][0], 3)}) the three-filter design has a gain "
-                f"margin of {fixed(rec.show['design']['gain_margin'], 3)}."
+                f" `{RECOMMENDED}` (ratio {num(p['ratio'][0], 3)}, zeta "
+                f"{num(p['zeta_f'][0], 3)}) has a gain margin of "
+                f"{fixed(d['gain_margin'], 3)}" + "".join(f"; {n}" for n in d["notes"]) + "."
             )
         page.para(text)
 
@@ -471,6 +470,8 @@ def _optimize_section(page: Page, files: Chapter6Files) -> None:
             b = files.runs.get((f"{case}_optimize", test["mode"], "mode"))
             if a is not None and b is not None:
                 freq, _ = _sine(a)
+                if freq is None:
+                    continue
                 targeted = any(
                     abs(f["target_hz"] - freq) < 0.05 * freq for f in a.show["design"]["filters"]
                 )
