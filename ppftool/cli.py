@@ -474,6 +474,13 @@ def design(
             help="Sampling rate of the loop (optimize; Nyquist check), Hz.", rich_help_panel=_METHOD
         ),
     ] = 2500.0,
+    frequency_tolerance: Annotated[
+        float,
+        typer.Option(
+            help="optimize: the objective also covers every plant frequency scaled by 1 -+ this.",
+            rich_help_panel=_METHOD,
+        ),
+    ] = 0.03,
     plant: Annotated[
         str,
         typer.Option(
@@ -520,6 +527,7 @@ def design(
         past=past,
         zeta_target=zeta_target,
         fs=fs,
+        frequency_tolerance=frequency_tolerance,
         min_gain_margin=min_gain_margin,
         allow_unstable=allow_unstable,
     )

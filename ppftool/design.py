@@ -54,6 +54,10 @@ TARGET_TOLERANCE = 0.05
 #: The optimiser's constraints: gain margin and the rise allowed on untargeted in-band modes.
 OPTIMIZE_GAIN_MARGIN = 2.0
 OPTIMIZE_MAX_RISE_DB = 1.0
+#: The optimiser's objective covers the plant with its frequencies 3 % low and high too: tuned
+#: for the nominal plant alone it puts filters onto their modes with little damping, and a 3 %
+#: shift of the thesis beam then costs its 133 Hz filter about 3 dB (docs/CLI.md).
+DEFAULT_FREQUENCY_TOLERANCE = 0.03
 
 _LOCUS_POINTS = 121
 
@@ -104,6 +108,8 @@ class OptimizeReport:
 
     Peaks are ``20 log10 |T|`` of the disturbance -> sensor response (sensor volts per
     disturbance volt), the largest over each targeted mode's band or untargeted mode's window.
+    Targeted peaks are the worst over the plant and its frequency-scaled copies (``1 -+
+    frequency_tolerance``); untargeted peaks are the nominal plant's.
 
     Attributes
     ----------
@@ -124,6 +130,8 @@ class OptimizeReport:
     iterations : int
     message : str
         SLSQP's.
+    frequency_tolerance : float
+        The relative frequency shift the objective covers (0: the nominal plant only).
     """
 
     fs: float
@@ -144,6 +152,7 @@ class OptimizeReport:
     improved: bool
     iterations: int
     message: str
+    frequency_tolerance: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -451,6 +460,7 @@ def design(
     zeta_target=None,
     fs: float = DEFAULT_FS,
     prewarp: bool = False,
+    frequency_tolerance: float = DEFAULT_FREQUENCY_TOLERANCE,
     min_gain_margin: float = DEFAULT_MIN_GAIN_MARGIN,
     allow_unstable: bool = False,
     order: str = "top-down",
@@ -481,6 +491,9 @@ def design(
         targets.
     prewarp : bool
         Prewarp each Tustin filter at its own frequency in the sampled loop.
+    frequency_tolerance : float
+        ``optimize``: the objective also covers the plant with every natural frequency scaled by
+        ``1 -+ frequency_tolerance`` (0: the nominal plant only).
     min_gain_margin : float
         A design with less gain margin is refused (:class:`UnstableError`) unless allow_unstable.
     order : {"top-down", "bottom-up"}
@@ -500,6 +513,11 @@ def design(
         raise ParameterError("--fs", f"must be a positive sampling frequency in Hz (got {fs:g})")
     if not (np.isfinite(min_gain_margin) and min_gain_margin > 0):
         raise ParameterError("--min-gain-margin", f"must be positive (got {min_gain_margin:g})")
+    if not (np.isfinite(frequency_tolerance) and 0 <= frequency_tolerance < 0.2):
+        raise ParameterError(
+            "--frequency-tolerance",
+            f"must be a fraction in [0, 0.2) (got {frequency_tolerance:g})",
+        )
     if not (np.isfinite(past) and past > -1):
         raise ParameterError("--past", f"must be a fraction above -1 (got {past:g})")
     targets_hz = [float(t) for t in np.atleast_1d(targets_hz)]
@@ -563,7 +581,7 @@ def design(
         from ppftool.optimize import optimized_design  # it builds on this module
 
         filters, steps, objective, extra = optimized_design(
-            plant, sign, filters, steps, poles, fs, prewarp
+            plant, sign, filters, steps, poles, fs, prewarp, frequency_tolerance
         )
         notes += extra
 
@@ -626,6 +644,7 @@ def design_record(result: PpfDesign, plant_source: str) -> dict:
         o = result.objective
         record["objective"] = {
             "fs": o.fs,
+            "frequency_tolerance": o.frequency_tolerance,
             "objective_db": o.objective_db,
             "rule_objective_db": o.rule_objective_db,
             "open_loop_objective_db": o.open_loop_objective_db,

@@ -4,10 +4,13 @@ The objective is the largest peak of the *sampled* disturbance -> sensor respons
 targeted modes (an H-infinity-style objective; the thesis's chapter 7 asked for "an optimizing
 routine"), on the causal loop ``discretize`` builds (ZOH plant, Tustin filters). The disturbance
 is the plant's own (``/model``'s patch) or, on ``/identify``'s one-input plant, the modal part of
-the control path (see :func:`ppftool.ppfloop.plant_from_state_space`). Constraints: the
-loop stays stable with every gain doubled (continuous and sampled), and no untargeted in-band mode's
-peak rises more than ``OPTIMIZE_MAX_RISE_DB``. The search starts from the rule design (SLSQP on the
-epigraph form) and never returns a design worse than it.
+the control path (see :func:`ppftool.ppfloop.plant_from_state_space`). With a frequency
+tolerance the objective is the worst peak over the plant and the plant with every natural frequency
+scaled by ``1 -+ tolerance`` (:meth:`ppftool.ppfloop.Plant.frequency_scaled`): a filter tuned onto
+its mode must keep working when the structure drifts or was identified a little off.
+Constraints: the loop stays stable with every gain doubled (continuous and sampled), and no
+untargeted in-band mode's peak rises more than ``OPTIMIZE_MAX_RISE_DB``. The search starts from
+the rule design (SLSQP on the epigraph form) and never returns a design worse than it.
 """
 
 import numpy as np
@@ -113,28 +116,45 @@ class SampledObjective:
         )
 
 
-def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewarp):
+def _constraint_points(obj: SampledObjective, window_limit):
+    """One objective's grid indices: the targeted bands', and the windows' with their limits."""
+    index = np.arange(obj.grid.size)
+    targeted = np.concatenate([index[sl] for sl in obj.target_slices])
+    windows = [index[sl] for sl in obj.window_slices]
+    limits = [np.full(w.size, lim - 0.05) for w, lim in zip(windows, window_limit)]
+    return targeted, np.concatenate(windows + [np.zeros(0, int)]), np.concatenate(limits + [[]])
+
+
+def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
     """Minimise the largest targeted peak of the sampled loop from ``start`` (SLSQP).
 
-    Epigraph form: minimise ``t`` subject to ``|T(f)|_dB <= t`` on the targeted bands,
+    ``objs`` are the nominal plant's :class:`SampledObjective` first, then those of its
+    frequency-scaled copies; ``window_limits`` one array per objective. Epigraph form: minimise
+    ``t`` subject to ``|T(f)|_dB <= t`` on every objective's targeted bands,
     ``|T(f)|_dB <= window_limit`` on every untargeted in-band mode's window, and stability of the
     continuous and the sampled loop with every gain multiplied by 2 (plus ``2 dc_loop_gain < 1``,
     necessary for any stable positive-feedback loop of stable parts). Variables:
     ``ln(freq / target)``, ``ln zeta``, ``ln(g |G(0)|)`` per filter, and ``t``. The response
     constraints' Jacobian is analytic; the eigenvalue constraints' by forward differences.
+    Stability is required of the nominal plant: for a negative-imaginary plant it does not
+    depend on the frequency scale (the DC gain does not move).
     """
     n = len(start)
     g_ref = reference_gain(plant)
     target_hz = np.array([f.target_hz for f in start])
-    index = np.arange(obj.grid.size)
-    tpoints = np.concatenate([index[sl] for sl in obj.target_slices])
-    wpoints = [index[sl] for sl in obj.window_slices]
-    limits = np.concatenate(
-        [np.full(w.size, lim - 0.05) for w, lim in zip(wpoints, window_limit)] + [np.zeros(0)]
-    )
-    points = np.concatenate([tpoints, *wpoints]).astype(int)
-    nt = tpoints.size
-    freq_pts, Pu, Pw = obj.grid[points], obj.Pu[points], obj.Pw[points]
+    parts = [_constraint_points(o, lim) for o, lim in zip(objs, window_limits)]
+    # every objective's targeted points first, then every window point: all loop algebra is
+    # pointwise, so the plants' grids simply stack
+    order = [(o, t) for o, (t, _, _) in zip(objs, parts)] + [
+        (o, w) for o, (_, w, _) in zip(objs, parts)
+    ]
+    freq_pts = np.concatenate([o.grid[i] for o, i in order])
+    Pu = np.concatenate([o.Pu[i] for o, i in order])
+    Pw = np.concatenate([o.Pw[i] for o, i in order])
+    limits = np.concatenate([lim for _, _, lim in parts])
+    nt = sum(t.size for t, _, _ in parts)
+    n_points = freq_pts.size
+    nominal_d = objs[0].plant_d
     scale = OPTIMIZE_GAIN_MARGIN * (1 + 1e-3)
     w_low = 2 * np.pi * float(pole_frequency_damping(plant.modes())[0].min())
 
@@ -146,8 +166,8 @@ def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewa
 
     def response_db(x):
         """dB on the constraint points and its Jacobian with respect to x."""
-        K = np.zeros(points.size, dtype=complex)
-        dK = np.zeros((points.size, 3 * n), dtype=complex)
+        K = np.zeros(n_points, dtype=complex)
+        dK = np.zeros((n_points, 3 * n), dtype=complex)
         for i, f in enumerate(filters_of(x)):
             s = sampled.tustin_s(freq_pts, fs, f.freq_hz if prewarp else None)
             w = f.omega
@@ -170,7 +190,7 @@ def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewa
         cont = -np.max(
             np.linalg.eigvals(continuous_loop(plant, filters, sign).matrix(scale * g)).real
         )
-        disc = 1 - sampled_loop(plant, filters, sign, fs, prewarp, obj.plant_d).max_abs_eigenvalue(
+        disc = 1 - sampled_loop(plant, filters, sign, fs, prewarp, nominal_d).max_abs_eigenvalue(
             scale
         )
         return np.array([cont / w_low, 100 * disc, 1 - scale * sign * plant.dc_gain() * g.sum()])
@@ -185,12 +205,12 @@ def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewa
             base = stability(x)
             values = np.concatenate([t - db[:nt], limits - db[nt:], base])
             J = np.zeros((values.size, y.size))
-            J[: points.size, :-1] = -jac
+            J[:n_points, :-1] = -jac
             J[:nt, -1] = 1.0
             for k in range(x.size):
                 step = np.zeros_like(x)
                 step[k] = 1e-6
-                J[points.size :, k] = (stability(x + step) - base) / 1e-6
+                J[n_points:, k] = (stability(x + step) - base) / 1e-6
             cache.clear()
             cache[key] = (values, J)
         return cache[key]
@@ -228,31 +248,45 @@ def _optimize(obj: SampledObjective, plant, sign, start, window_limit, fs, prewa
     return filters_of(result.x[:-1]), result
 
 
-def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp):
+def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, tolerance=0.0):
     """Run the optimiser from the rule design; keep its result only if feasible and better.
 
     The untargeted windows may not rise more than 1 dB above the larger of their open-loop peak
     and the rule design's: below every filter the loop gain is nearly its DC value, so PPF lifts
     the sensor response there by about ``1 / (1 - dc_loop_gain)`` whatever the tuning (the mode
     below the lowest target rises by several dB under the rule too); the optimiser must not add to
-    that, nor spill more than 1 dB onto any other mode.
+    that, nor spill more than 1 dB onto any other mode. With ``tolerance`` > 0 the objective and
+    the window constraints cover the plant with its frequencies scaled by ``1 -+ tolerance`` too;
+    the report's targeted peaks are then the worst over the three plants, its untargeted peaks
+    the nominal plant's.
     """
-    obj = SampledObjective(plant, sign, poles, fs, prewarp)
-    rule_peaks, rule_windows = obj.measure(rule_filters)
-    reference = np.maximum(obj.open_window_peaks, rule_windows)
-    limit = reference + OPTIMIZE_MAX_RISE_DB
+    scales = (1.0,) if tolerance == 0 else (1.0, 1.0 - tolerance, 1.0 + tolerance)
+    objs = [
+        SampledObjective(plant.frequency_scaled(k), sign, np.asarray(poles) * k, fs, prewarp)
+        for k in scales
+    ]
+    nominal = objs[0]
+
+    def measure(filters):
+        """Worst targeted peaks over the plants, and each plant's untargeted windows."""
+        each = [o.measure(filters) for o in objs]
+        return np.max([p for p, _ in each], axis=0), [w for _, w in each]
+
+    rule_peaks, rule_windows = measure(rule_filters)
+    references = [np.maximum(o.open_window_peaks, w) for o, w in zip(objs, rule_windows)]
+    limits = [r + OPTIMIZE_MAX_RISE_DB for r in references]
 
     def margins(filters):
         return (
             gain_margin(plant, filters, sign),
-            sampled_loop(plant, filters, sign, fs, prewarp, obj.plant_d).gain_margin(),
+            sampled_loop(plant, filters, sign, fs, prewarp, nominal.plant_d).gain_margin(),
         )
 
-    candidate, result = _optimize(obj, plant, sign, rule_filters, limit, fs, prewarp)
-    peaks, windows = obj.measure(candidate)
+    candidate, result = _optimize(objs, plant, sign, rule_filters, limits, fs, prewarp)
+    peaks, windows = measure(candidate)
     margin, d_margin = margins(candidate)
-    feasible = min(margin, d_margin) >= OPTIMIZE_GAIN_MARGIN and bool(
-        np.all(windows <= limit + 1e-9)
+    feasible = min(margin, d_margin) >= OPTIMIZE_GAIN_MARGIN and all(
+        bool(np.all(w <= lim + 1e-9)) for w, lim in zip(windows, limits)
     )
     improved = feasible and peaks.max() < rule_peaks.max()
     notes = []
@@ -268,25 +302,29 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp):
             "the optimiser found no feasible design better than the rule's, which is "
             f"returned (SLSQP: {result.message})"
         )
-    rise = windows - obj.open_window_peaks
+    open_peaks = np.max([o.open_target_peaks for o in objs], axis=0)
+    rise = windows[0] - nominal.open_window_peaks
     report = OptimizeReport(
         fs=float(fs),
         objective_db=float(peaks.max()),
         rule_objective_db=float(rule_peaks.max()),
-        open_loop_objective_db=float(obj.open_target_peaks.max()),
+        open_loop_objective_db=float(open_peaks.max()),
         target_peaks_db=tuple(peaks.tolist()),
         rule_target_peaks_db=tuple(rule_peaks.tolist()),
-        open_loop_target_peaks_db=tuple(obj.open_target_peaks.tolist()),
-        untargeted_hz=tuple(obj.window_hz),
-        untargeted_peaks_db=tuple(windows.tolist()),
-        rule_untargeted_peaks_db=tuple(rule_windows.tolist()),
-        open_loop_untargeted_peaks_db=tuple(obj.open_window_peaks.tolist()),
+        open_loop_target_peaks_db=tuple(open_peaks.tolist()),
+        untargeted_hz=tuple(nominal.window_hz),
+        untargeted_peaks_db=tuple(windows[0].tolist()),
+        rule_untargeted_peaks_db=tuple(rule_windows[0].tolist()),
+        open_loop_untargeted_peaks_db=tuple(nominal.open_window_peaks.tolist()),
         max_untargeted_rise_db=float(rise.max(initial=-np.inf)),
-        max_untargeted_excess_db=float((windows - reference).max(initial=-np.inf)),
+        max_untargeted_excess_db=float(
+            max((w - r).max(initial=-np.inf) for w, r in zip(windows, references))
+        ),
         gain_margin=float(margin),
         sampled_gain_margin=float(d_margin),
         improved=bool(improved),
         iterations=int(result.nit),
         message=str(result.message),
+        frequency_tolerance=float(tolerance),
     )
     return filters, steps, report, notes

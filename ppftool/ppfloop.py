@@ -10,7 +10,7 @@ its largest stable gain, and the closed-loop poles labelled by the open-loop pol
 :mod:`ppftool.design` tunes the filters on it; :mod:`ppftool.discretize` samples it.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
@@ -81,6 +81,22 @@ class Plant:
         """Open-loop oscillatory poles (Im > 0), sorted by natural frequency."""
         p = self.poles()
         return p[p.imag > 0]
+
+    def frequency_scaled(self, factor: float) -> "Plant":
+        """The plant with every natural frequency times ``factor``: ``G(s / factor)``.
+
+        ``(A, B) -> factor (A, B)``: the poles scale, damping ratios and static gains stay.
+
+        Examples
+        --------
+        >>> p = plant_from_state_space([[0, 1], [-4.0, -0.4]], [[0], [4.0]], [[1.0, 0]], [[0.0]])
+        >>> q = p.frequency_scaled(1.5)
+        >>> bool(np.allclose(q.poles(), 1.5 * p.poles())), round(q.dc_gain(), 12)
+        (True, 1.0)
+        """
+        return replace(
+            self, A=factor * self.A, B=factor * self.B, B_disturbance=factor * self.B_disturbance
+        )
 
 
 def plant_from_state_space(

@@ -111,6 +111,7 @@ def design_summary(group: dict) -> dict:
             "rule_objective_db": float(o["rule_objective_db"]),
             "open_loop_objective_db": float(o["open_loop_objective_db"]),
             "improved": bool(o["improved"]),
+            "frequency_tolerance": float(o.get("frequency_tolerance", 0.0)),
         }
     return out
 
@@ -436,7 +437,13 @@ def design_text(summary: dict) -> str:
     objective = summary["objective"]
     if objective:
         head += (
-            f"\n  largest targeted peak at fs {objective['fs']:g} Hz: open loop "
+            f"\n  largest targeted peak at fs {objective['fs']:g} Hz"
+            + (
+                f" (plant frequencies +-{objective['frequency_tolerance']:.0%})"
+                if objective["frequency_tolerance"]
+                else ""
+            )
+            + ": open loop "
             f"{objective['open_loop_objective_db']:.2f} dB, "
             f"rule {objective['rule_objective_db']:.2f} dB, "
             f"optimized {objective['objective_db']:.2f} dB"

@@ -351,18 +351,39 @@ def optimized_three(beam, three_filters):
     return THREE, d.design(beam, THREE, method="optimize"), three_filters
 
 
-@pytest.mark.parametrize("case", ["optimized_one", "optimized_three"])
+@pytest.fixture(scope="module")
+def optimized_three_nominal(beam, three_filters):
+    """The issue's literal objective: the nominal plant only."""
+    return THREE, d.design(beam, THREE, method="optimize", frequency_tolerance=0), three_filters
+
+
+def worst_peak_db(plant, filters, sign, targets, tolerance):
+    """The objective recomputed: worst over the nominal and frequency-scaled plants' bands."""
+    scales = [1.0] if tolerance == 0 else [1.0, 1 - tolerance, 1 + tolerance]
+    return max(
+        sampled_peak_db(
+            plant.frequency_scaled(k),
+            filters,
+            sign,
+            targeted_grid(plant.frequency_scaled(k), [k * t for t in targets]),
+        )
+        for k in scales
+    )
+
+
+@pytest.mark.parametrize("case", ["optimized_one", "optimized_three", "optimized_three_nominal"])
 def test_optimize_beats_the_rule_by_3_db_within_its_constraints(beam, case, request):
     targets, result, rule = request.getfixturevalue(case)
     report = result.objective
-    grid = targeted_grid(beam, targets)
+    tolerance = report.frequency_tolerance
+    assert tolerance == (0.0 if case.endswith("nominal") else d.DEFAULT_FREQUENCY_TOLERANCE)
     # both objectives, recomputed independently on the state-space sampled loop
     assert report.improved
     assert report.rule_objective_db == pytest.approx(
-        sampled_peak_db(beam, rule.filters, rule.sign, grid), abs=0.02
+        worst_peak_db(beam, rule.filters, rule.sign, targets, tolerance), abs=0.02
     )
     assert report.objective_db == pytest.approx(
-        sampled_peak_db(beam, result.filters, result.sign, grid), abs=0.02
+        worst_peak_db(beam, result.filters, result.sign, targets, tolerance), abs=0.02
     )
     assert report.objective_db <= report.rule_objective_db - 3.0
     # the constraints: gain margin 2 (continuous and sampled), no untargeted peak up > 1 dB
@@ -405,26 +426,36 @@ def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
     identified_beam, beam
 ):
     # the chapter 6 sine test: reduction at each open-loop resonance of the *truth* plant, through
-    # the disturbance patch, by the sampled loop at 2500 Hz (|y_closed / y_open| at that frequency)
-    modes, _ = pole_frequency_damping(beam.modes())
-    freq = np.array([modes[np.argmin(np.abs(modes - t))] for t in THREE])
-
-    def reduction_db(result):
-        closed = ppfloop.sampled_loop(beam, result.filters, result.sign, 2500.0)
+    # the disturbance patch, by the sampled loop at 2500 Hz (|y_closed / y_open| at that
+    # frequency); the truth beam also 3 % softer and stiffer (Young's modulus), as a drifting
+    # structure would be
+    def reduction_db(result, shift):
+        m = build_model(BeamParameters(youngs=70e9 * (1 + shift) ** 2))
+        truth = ppfloop.plant_from_state_space(m.A, m.B, m.C, m.D, disturbance_input=1)
+        modes, _ = pole_frequency_damping(truth.modes())
+        freq = np.array([modes[np.argmin(np.abs(modes - t * (1 + shift)))] for t in THREE])
+        closed = ppfloop.sampled_loop(truth, result.filters, result.sign, 2500.0)
         opened = ppfloop.sampled_loop(
-            beam, [f.with_gain(0) for f in result.filters], result.sign, 2500.0
+            truth, [f.with_gain(0) for f in result.filters], result.sign, 2500.0
         )
         return -20 * np.log10(
             np.abs(closed.frequency_response(freq) / opened.frequency_response(freq))
         )
 
     rule = d.design(identified_beam, THREE)
-    best = d.design(identified_beam, THREE, method="optimize")
+    best = d.design(identified_beam, THREE, method="optimize")  # frequency tolerance 3 %
+    nominal_only = d.design(identified_beam, THREE, method="optimize", frequency_tolerance=0)
     assert best.objective.improved
     assert best.objective.objective_db <= best.objective.rule_objective_db - 3
     assert best.gain_margin >= 2 * (1 - 1e-9)
-    rule_db, best_db = reduction_db(rule), reduction_db(best)
-    assert np.all(best_db >= rule_db + 0.5), (best_db, rule_db)
+    gain = {r: [] for r in ("best", "nominal_only")}
+    for shift in (-0.03, 0.0, 0.03):
+        rule_db = reduction_db(rule, shift)
+        for name, result in (("best", best), ("nominal_only", nominal_only)):
+            gain[name].append(reduction_db(result, shift) - rule_db)
+    assert np.all(gain["best"][1] >= 0.5), gain  # nominal truth: better at every target
+    assert np.min(gain["best"]) >= -0.5, gain  # 3 % off: never more than 0.5 dB behind
+    assert np.min(gain["nominal_only"]) <= -1.0, gain  # why the tolerance: without it, > 1 dB
 
 
 def test_optimize_checks_every_untargeted_mode_below_nyquist(beam, optimized_one):
