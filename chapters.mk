@@ -39,7 +39,7 @@ CH_BUILD ?=
 
 # stage files whose options come from the thesis's numbers are remade when those change
 CH_OPTS := ppftool/chapters/options.py ppftool/data/thesis.json
-CH_CODE := ppftool/chapters/__init__.py ppftool/chapters/common.py ppftool/chapter_plots.py \
+CH_CODE := ppftool/chapters/__init__.py ppftool/chapters/common.py ppftool/chapters/figures.py \
   ppftool/data/thesis.json
 # `ppftool run` exits 4 when the loop is unstable but still writes the run: the page says so
 CH_RUN_OK = 2> $@.log || [ $$? -eq 4 ] || (cat $@.log; false)
@@ -91,7 +91,7 @@ $(CH3)/z825.h5: $(CH3)/two6.h5
 	$(PPF) discretize $< --fs 825 -o $@
 $(CH3)/%.png: $(CH3)/%.h5
 	$(PPF) plot $< -o $@
-$(CH3)/README.md: $(CH3_FILES) ppftool/chapters/chapter3.py $(CH_CODE)
+$(CH3)/README.md: $(CH3_FILES) $(wildcard ppftool/chapters/chapter3*.py) $(CH_CODE)
 	$(CHX) build 3 $(CH3) $(CH_BUILD)
 
 # ---------------------------------------------------------------------------------------------
@@ -182,5 +182,5 @@ CH6_FILES := $(addprefix $(CH6)/,beam.h5 frf.h5 id.h5 three_rule_random.h5 one_r
   two_rule.png three_rule.png) $(foreach d,$(CH6_DESIGNS),$(CH6)/$(d).h5 $(CH6)/$(d)_z.h5) \
   $(CH6_RUNS)
 
-$(CH6)/README.md: $(CH6_FILES) ppftool/chapters/chapter6.py $(CH_CODE)
+$(CH6)/README.md: $(CH6_FILES) $(wildcard ppftool/chapters/chapter6*.py) $(CH_CODE)
 	$(CHX) build 6 $(CH6) $(CH_BUILD)

@@ -20,10 +20,11 @@ import numpy as np
 from timing import best_of, row
 
 from ppftool import design as d
-from ppftool import ppfloop
+from ppftool.design_optimize import SampledObjective
 from ppftool.model import build_model
-from ppftool.optimize import SampledObjective
-from ppftool.rootlocus import root_locus, stability_limit
+from ppftool.numerics import continuous_loop, discrete_loop
+from ppftool.numerics.plant import plant_from_state_space
+from ppftool.numerics.rootlocus import root_locus, stability_limit
 
 TARGETS = [33.0, 75.0, 133.0]
 RULE = dict(ratio=1.2, zeta_f=0.1)
@@ -31,21 +32,21 @@ RULE = dict(ratio=1.2, zeta_f=0.1)
 
 def _plant():
     m = build_model()
-    return ppfloop.plant_from_state_space(m.A, m.B, m.C, m.D, control_input=0, disturbance_input=1)
+    return plant_from_state_space((m.A, m.B, m.C, m.D), disturbance_input=1)
 
 
 def _locus_case(plant, rule):
     """Last rule step: the 33 Hz filter's gain on the loop with the two higher filters closed."""
     closed, new = list(rule.filters[:2]), rule.filters[2].with_gain(0.0)
-    loop = ppfloop.continuous_loop(plant, closed + [new], rule.sign)
-    A_base = loop.matrix(np.append(ppfloop.filter_gains(closed), 0.0))
+    loop = continuous_loop.continuous_loop(plant, closed + [new], rule.sign)
+    A_base = loop.matrix(np.append(continuous_loop.filter_gains(closed), 0.0))
     E = loop.derivative([0.0, 0.0, 1.0])
     gains = np.linspace(0, rule.steps[2].stable_gain, 121)
     ours, locus = best_of(3, lambda: root_locus(A_base, E, gains))
     # the same loop for python-control: loop gain L = -K_unit(s) H(s), negative feedback with gain g
     # on L is positive feedback with g on sign * K_unit * H (sign folded into E above)
-    H = control.ss(*loop.actuator_to_sensor(np.append(ppfloop.filter_gains(closed), 0.0)))
-    K = control.ss(*new.with_gain(1.0).block())
+    H = loop.actuator_to_sensor(np.append(continuous_loop.filter_gains(closed), 0.0)).to_control()
+    K = new.with_gain(1.0).block().to_control()
     L = -rule.sign * K * H
     base, roots = best_of(1, lambda: control.root_locus_map(L, gains).loci)
     exact = np.array([np.linalg.eigvals(A_base + g * E) for g in gains[[30, 60, 90]]])
@@ -60,8 +61,8 @@ def _locus_case(plant, rule):
 
 
 def _margin_case(plant, rule):
-    loop = ppfloop.continuous_loop(plant, rule.filters, rule.sign)
-    g = ppfloop.filter_gains(rule.filters)
+    loop = continuous_loop.continuous_loop(plant, rule.filters, rule.sign)
+    g = continuous_loop.filter_gains(rule.filters)
     ours, margin = best_of(3, lambda: stability_limit(lambda a: loop.matrix(a * g)))
 
     def scan():
@@ -82,7 +83,7 @@ def _objective_case(plant, rule):
     ours, fast = best_of(20, lambda: obj.response(filters))
 
     def state_space():
-        return ppfloop.sampled_loop(
+        return discrete_loop.sampled_loop(
             plant, filters, rule.sign, d.DEFAULT_FS, plant_d=obj.plant_d
         ).frequency_response(obj.grid)
 
@@ -94,15 +95,15 @@ def _objective_case(plant, rule):
 
 
 def _optimize_case(plant):
-    ours, result = best_of(1, lambda: d.design(plant, TARGETS, method="optimize", **RULE))
-    base, _ = best_of(1, lambda: d.design(plant, TARGETS, **RULE))
+    ours, result = best_of(1, lambda: d.design_filters(plant, TARGETS, method="optimize", **RULE))
+    base, _ = best_of(1, lambda: d.design_filters(plant, TARGETS, **RULE))
     gain = result.objective.rule_objective_db - result.objective.objective_db
     return row("design", f"optimize 3 filters (-{gain:.1f} dB)", ours, "design --method rule", base)
 
 
 def _cases():
     plant = _plant()
-    rule = d.design(plant, TARGETS, **RULE)
+    rule = d.design_filters(plant, TARGETS, **RULE)
     locus_row, locus_error = _locus_case(plant, rule)
     rows = [
         locus_row,

@@ -2,10 +2,10 @@
 
 ``identify_modes`` (peeling band by band, then the global refinement) against the plain route an
 ``invfreqs`` user would take without peeling: one Sanathanan-Koerner rational fit
-(:func:`ppftool.ratfit.fit_rational`, the same code the bands use) of the whole band at once, of
-the order the peeling found (2N over 2N for N modes), on the same lines with the same coherence
-weights. The baseline is given its model order, which it could not find by itself; its pole
-errors are printed beside the timing when the script runs alone.
+(:func:`ppftool.numerics.ratfit.fit_rational`, the same code the bands use) of the whole band at
+once, of the order the peeling found (2N over 2N for N modes), on the same lines with the same
+coherence weights. The baseline is given its model order, which it could not find by itself;
+its pole errors are printed beside the timing when the script runs alone.
 """
 
 import numpy as np
@@ -14,13 +14,13 @@ from timing import best_of, row
 from ppftool.identify import IdentifySettings, identify_modes
 from ppftool.measure import MeasureSettings, measure_frf
 from ppftool.model import build_model
-from ppftool.ratfit import fit_rational
-from ppftool.statespace import pole_frequency_damping
+from ppftool.numerics.ratfit import fit_rational
+from ppftool.numerics.statespace import pole_frequency_damping
 
 
 def _default_frf():
     model = build_model()
-    frf = measure_frf(model.A, model.B[:, :1], model.C, model.D[:, :1], MeasureSettings())
+    frf = measure_frf(model.system.select(inputs=["control"]), MeasureSettings())
     return model, frf
 
 

@@ -33,9 +33,9 @@ def _welch_h1(x, y, s: MeasureSettings):
 def _cases():
     model = build_model()
     A, B, C, D = model.A, model.B[:, :1], model.C, model.D[:, :1]
-    measure_frf(A, B, C, D, SETTINGS)  # loads the compiled kernel
-    ours, _ = best_of(3, lambda: measure_frf(A, B, C, D, SETTINGS))
-    record = measure_frf(A, B, C, D, replace(SETTINGS, save_time=True))
+    measure_frf((A, B, C, D), SETTINGS)  # loads the compiled kernel
+    ours, _ = best_of(3, lambda: measure_frf((A, B, C, D), SETTINGS))
+    record = measure_frf((A, B, C, D), replace(SETTINGS, save_time=True))
     x = record.x
     t = np.arange(x.size) / SETTINGS.fs
     plant = control.ss(A, B, C, D)
@@ -71,7 +71,7 @@ def main() -> None:
             f"{r['baseline_s']:.2f} s; ratio {r['ratio']:.1f}x"
         )
     tracemalloc.start()
-    measure_frf(*plant, SETTINGS)
+    measure_frf(plant, SETTINGS)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     print(

@@ -13,16 +13,11 @@ import scipy.linalg
 from scipy.signal import cont2discrete
 from timing import best_of, row
 
-from ppftool.loop import (
-    disturbance_response,
-    kernel_arguments,
-    loop_kernel,
-    modal_plant,
-    reference_loop,
-    sample_modes,
-)
 from ppftool.model import build_model
-from ppftool.run import RunSettings, disturbance_signal, parse_disturbance, simulate
+from ppftool.numerics.modal_sampling import disturbance_response, modal_plant, sample_modes
+from ppftool.numerics.simulation import loop_input, loop_kernel, reference_loop
+from ppftool.run import RunSettings, simulate
+from ppftool.run_disturbances import disturbance_signal, parse_disturbance
 
 FS = 17500.0
 DURATION = 60.0
@@ -69,28 +64,29 @@ def run() -> list[dict]:
     disturbances = [parse_disturbance("sine:33.2:0.3")]
 
     # the loop alone, on the precomputed disturbance response
-    modal = modal_plant(*plant)
+    modal = modal_plant(plant)
     modes = sample_modes(modal, FS, settings.delay)
     w = disturbance_signal(disturbances, fs=FS, oversample=settings.oversample, n_samples=K)
     yd = disturbance_response(modal, w, FS, settings.oversample, K)
     k_on = int(round(settings.t_on * FS))
 
     def arguments(n):
-        return kernel_arguments(
+        return loop_input(
             modal,
             modes,
-            *controller,
-            sign,
-            yd[:n],
-            np.zeros(0),
-            settings.converters(),
-            min(k_on, n),
-            settings.divergence_bound,
+            controller,
+            sign=sign,
+            disturbance_response=yd[:n],
+            noise=np.zeros(0),
+            converters=settings.converters(),
+            switch_on_step=min(k_on, n),
+            divergence_bound=settings.divergence_bound,
         )
 
-    loop_kernel(*arguments(1000))  # compile or load from the cache
-    t_loop, _ = best_of(3, lambda: loop_kernel(*arguments(K)))
-    t_base, _ = best_of(1, lambda: reference_loop(*arguments(BASELINE_STEPS)))
+    loop_kernel(arguments(1000))  # compile or load from the cache
+    full, short = arguments(K), arguments(BASELINE_STEPS)
+    t_loop, _ = best_of(3, lambda: loop_kernel(full))
+    t_base, _ = best_of(1, lambda: reference_loop(short))
     t_base_full = t_base * K / BASELINE_STEPS
 
     # the whole simulation, a sine and a random disturbance

@@ -1,158 +1,82 @@
 """The ``design`` stage: tune the PPF filters on one collocated pair (thesis chapters 3 and 6).
 
-Three methods tune the filters of :mod:`ppftool.ppfloop`: ``rule`` (the thesis's top-down
-root-locus coalescence rule, or given gains; without ``--ratio`` the ratio steps down from the
-thesis's 1.45 until the gain margin is reached), ``placement`` (closed-form double pole pair from
-the single-mode characteristic equation, corrected on the full loop) and ``optimize``
-(:mod:`ppftool.optimize`, starting from the rule). Every design carries the certificate of
-:func:`ppftool.ppfloop.certify` and the root locus of each design step, and is refused below
-``--min-gain-margin``. Also the ``/design`` group's record and the design figure's data.
+Three methods tune the filters of :mod:`ppftool.numerics.continuous_loop` on a
+:class:`~ppftool.numerics.plant.Plant`: ``rule`` (:mod:`ppftool.design_rule`, the thesis's
+top-down root-locus coalescence rule, or given gains; without ``ratio`` the ratio steps down from
+the thesis's 1.45 until the gain margin is reached), ``placement``
+(:mod:`ppftool.design_placement`, closed-form double pole pair from the single-mode
+characteristic equation, corrected on the full loop) and ``optimize``
+(:mod:`ppftool.design_optimize`, starting from the rule). This module owns the stage function
+(:func:`design_filters`: the options' checks, the targets, the method's dispatch), its result
+(:class:`PpfDesign`, with the certificate of :func:`ppftool.numerics.continuous_loop.certify` and
+the root locus of each design step) and its refusal below ``min_gain_margin``, the ``/design``
+group's record and the design figure's data.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ppftool.design_optimize import DEFAULT_FREQUENCY_TOLERANCE, OptimizeReport, optimized_design
+from ppftool.design_placement import placement_filters
+from ppftool.design_rule import (
+    DEFAULT_RATIO,
+    DEFAULT_RATIO_STEPS,
+    DEFAULT_ZETA_F,
+    DesignStep,
+    rule_design,
+    rule_with_ratio_search,
+    top_down,
+)
 from ppftool.errors import DataError, ParameterError, UnstableError
-from ppftool.placement import placement_filters
-from ppftool.ppfloop import (
+from ppftool.numerics.continuous_loop import (
     Certificate,
     ClosedLoopPole,
-    Controller,
-    Plant,
     PpfFilter,
     certify,
-    continuous_loop,
     controller_state_space,
-    filter_gains,
-    gain_margin,
-    label_closed_loop,
     reference_gain,
 )
-from ppftool.rootlocus import RootLocus, closest_approach, root_locus, stability_limit
-from ppftool.statespace import frequency_response, pole_frequency_damping
+from ppftool.numerics.plant import plant_from_state_space
+from ppftool.numerics.statespace import pole_frequency_damping
+from ppftool.numerics.system import System
+
+__all__ = [
+    "DEFAULT_FREQUENCY_TOLERANCE",
+    "DEFAULT_FS",
+    "DEFAULT_MIN_GAIN_MARGIN",
+    "DEFAULT_RATIO",
+    "DEFAULT_RATIO_STEPS",
+    "DEFAULT_ZETA_F",
+    "DEFAULT_ZETA_TARGET",
+    "METHODS",
+    "ORDERS",
+    "TARGET_TOLERANCE",
+    "DesignFigureData",
+    "DesignStep",
+    "OptimizeReport",
+    "PpfDesign",
+    "check_design",
+    "design_figure_data",
+    "design_filters",
+    "design_record",
+    "filters_from_record",
+    "select_targets",
+]
 
 METHODS = ("rule", "placement", "optimize")
 ORDERS = ("top-down", "bottom-up")
-#: The thesis's filter-to-mode ratio and filter damping for its first designed mode (ch. 6.1).
-DEFAULT_RATIO = 1.45
-DEFAULT_ZETA_F = 0.15
-#: Without --ratio, the rule and the optimiser's start take the first of these ratios whose
-#: design reaches --min-gain-margin. The quasi-static feedthrough of a strain-actuated,
-#: strain-sensed pair takes about half the DC loop-gain budget: on the thesis beam one filter
-#: keeps 1.45, two need 1.30 and three 1.20: in the thesis's range 1.28-1.45 three filters get
-#: either the margin of 1.5 or 3-fold damping of every mode, not both (docs/CLI.md). Every step
-#: keeps the filter above its mode.
-DEFAULT_RATIO_STEPS = (DEFAULT_RATIO, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10)
 #: Placement's closed-loop damping: 0.08 is ten times the thesis beam's mode 2 and leaves three
 #: placed filters a gain margin of 1.76 (0.1 would leave 1.45, below the default minimum).
 DEFAULT_ZETA_TARGET = 0.08
 DEFAULT_FS = 2500.0
 DEFAULT_MIN_GAIN_MARGIN = 1.5
-#: A --target must lie within this relative distance of an identified pole.
+#: A target must lie within this relative distance of an identified pole.
 TARGET_TOLERANCE = 0.05
-#: The optimiser's constraints: gain margin and the rise allowed on untargeted in-band modes.
-OPTIMIZE_GAIN_MARGIN = 2.0
-OPTIMIZE_MAX_RISE_DB = 1.0
-#: The optimiser's objective covers the plant with its frequencies 3 % low and high too: tuned
-#: for the nominal plant alone it puts filters onto their modes with little damping, and a 3 %
-#: shift of the thesis beam then costs its 133 Hz filter about 3 dB (docs/CLI.md).
-DEFAULT_FREQUENCY_TOLERANCE = 0.03
-
-_LOCUS_POINTS = 121
 
 
 # --------------------------------------------------------------------------------------------
 # the result
-
-
-@dataclass(frozen=True, eq=False)
-class DesignStep:
-    """One step of a top-down design: the root locus of the loop so far against one filter's gain.
-
-    Attributes
-    ----------
-    filter : PpfFilter
-        The filter this step tuned, with its chosen gain.
-    locus : RootLocus
-        Branches of the loop (plant, earlier filters closed, this filter) against its gain.
-    kinds : tuple of str
-        Per branch, ``"structure"`` or ``"filter"``.
-    open_loop_freq_hz : ndarray
-        Per branch, the natural frequency of the *open-loop* pole it descends from.
-    structure_branch, filter_branch : int
-        The targeted structural branch and this filter's branch (upper half plane).
-    coalescence_gain : float
-        Where those two branches come closest; ``chosen_gain`` is the design's.
-    stable_gain : float
-        Largest gain of this filter keeping this step's loop stable.
-    chosen_poles : ndarray of complex
-        Every branch at ``chosen_gain`` (the points marked on the thesis's figures).
-    """
-
-    filter: PpfFilter
-    locus: RootLocus
-    kinds: tuple
-    open_loop_freq_hz: np.ndarray
-    structure_branch: int
-    filter_branch: int
-    coalescence_gain: float
-    chosen_gain: float
-    stable_gain: float
-    chosen_poles: np.ndarray
-
-
-@dataclass(frozen=True)
-class OptimizeReport:
-    """What ``--method optimize`` achieved, on the sampled loop at ``fs`` (causal, ZOH, Tustin).
-
-    Peaks are ``20 log10 |T|`` of the disturbance -> sensor response (sensor volts per
-    disturbance volt), the largest over each targeted mode's band or untargeted mode's window.
-    Targeted peaks are the worst over the plant and its frequency-scaled copies (``1 -+
-    frequency_tolerance``); untargeted peaks are the nominal plant's.
-
-    Attributes
-    ----------
-    objective_db, rule_objective_db, open_loop_objective_db : float
-        The largest targeted peak of the returned design, of the rule design, of the open loop.
-    target_peaks_db, rule_target_peaks_db, open_loop_target_peaks_db : tuple of float
-        Per target, in design order.
-    untargeted_hz : tuple of float
-        The untargeted in-band (below Nyquist) modes; ``*_untargeted_peaks_db`` their peaks.
-    max_untargeted_rise_db : float
-        Largest rise of an untargeted peak over open loop (returned design).
-    max_untargeted_excess_db : float
-        Largest rise over the constraint's reference, max(open loop, rule): at most 1 dB.
-    gain_margin, sampled_gain_margin : float
-        Of the returned design, continuous and sampled: at least 2 when ``improved``.
-    improved : bool
-        False when the rule design was returned (nothing feasible beat it).
-    iterations : int
-    message : str
-        SLSQP's.
-    frequency_tolerance : float
-        The relative frequency shift the objective covers (0: the nominal plant only).
-    """
-
-    fs: float
-    objective_db: float
-    rule_objective_db: float
-    open_loop_objective_db: float
-    target_peaks_db: tuple
-    rule_target_peaks_db: tuple
-    open_loop_target_peaks_db: tuple
-    untargeted_hz: tuple
-    untargeted_peaks_db: tuple
-    rule_untargeted_peaks_db: tuple
-    open_loop_untargeted_peaks_db: tuple
-    max_untargeted_rise_db: float
-    max_untargeted_excess_db: float
-    gain_margin: float
-    sampled_gain_margin: float
-    improved: bool
-    iterations: int
-    message: str
-    frequency_tolerance: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,7 +91,10 @@ class PpfDesign:
         Applied to the controller's output: ``u = sign * K y`` (the sign of the plant's DC gain).
     filters : tuple of PpfFilter
         In design order (top-down: highest target first).
-    controller : Controller
+    controller : System
+        The filter bank, continuous
+        (:func:`ppftool.numerics.continuous_loop.controller_state_space`): sensor in, the
+        filters' sum out, the sign not applied.
     certificate : Certificate
     steps : tuple of DesignStep
         The root locus of each design step, in design order.
@@ -182,7 +109,7 @@ class PpfDesign:
     method: str
     sign: int
     filters: tuple
-    controller: Controller
+    controller: System
     certificate: Certificate
     steps: tuple
     objective: OptimizeReport | None = None
@@ -191,18 +118,22 @@ class PpfDesign:
 
     @property
     def stable(self) -> bool:
+        """The continuous closed loop is stable."""
         return self.certificate.stable
 
     @property
     def gain_margin(self) -> float:
+        """Factor every gain can be multiplied by before the continuous loop loses stability."""
         return self.certificate.gain_margin
 
     @property
     def dc_loop_gain(self) -> float:
+        """``sign G(0) sum_i g_i``: below 1 for a stable loop on a negative-imaginary plant."""
         return self.certificate.dc_loop_gain
 
     @property
     def poles(self) -> tuple:
+        """The closed-loop pole table (:class:`ppftool.numerics.continuous_loop.ClosedLoopPole`)."""
         return self.certificate.poles
 
     def filter_rows(self) -> list[dict]:
@@ -277,125 +208,11 @@ def _remedy(method: str, gains_given: bool, ratio_searched: bool) -> str:
 
 
 # --------------------------------------------------------------------------------------------
-# the rule: one filter at a time on the root locus of the loop so far
-
-
-def _locus_step(
-    plant: Plant,
-    sign: float,
-    closed,
-    shape: PpfFilter,
-    target_pole: complex,
-    past: float,
-    chosen_gain: float | None,
-) -> DesignStep:
-    filters = list(closed) + [shape]
-    loop = continuous_loop(plant, filters, sign)
-    g_closed = np.append(filter_gains(closed), 0.0)
-    A_base = loop.matrix(g_closed)
-    unit = np.zeros(len(filters))
-    unit[-1] = 1.0
-    E = loop.derivative(unit)
-    g_ref = reference_gain(plant)
-    stable_gain = g_ref * stability_limit(lambda a: A_base + a * g_ref * E)
-    g_hi = stable_gain if np.isfinite(stable_gain) and stable_gain > 0 else 2 * g_ref
-    if chosen_gain is not None:
-        g_hi = max(g_hi, 1.1 * chosen_gain)
-
-    # labels of this step's open loop: the loop so far, followed from the plant, and the filter
-    so_far = label_closed_loop(plant, closed, sign)
-    fpoles = np.roots([1.0, 2 * shape.zeta * shape.omega, shape.omega**2]).astype(complex)
-    start = np.concatenate([so_far.poles, fpoles])
-    kinds = tuple(so_far.kinds) + ("filter", "filter")
-    origin = np.concatenate([so_far.start, fpoles])
-    locus = root_locus(A_base, E, np.linspace(0.0, g_hi, _LOCUS_POINTS), start=start)
-
-    structural = np.array([k == "structure" for k in kinds])
-    structure_branch = int(np.argmin(np.where(structural, np.abs(origin - target_pole), np.inf)))
-    filter_branch = len(so_far.kinds) + int(np.argmax(fpoles.imag))
-    coalescence, _, locus = closest_approach(
-        A_base,
-        E,
-        locus,
-        structure_branch,
-        filter_branch,
-        max_gain=stable_gain if stable_gain > 0 else np.inf,
-    )
-    gain = coalescence * (1.0 + past) if chosen_gain is None else float(chosen_gain)
-    below = int(np.searchsorted(locus.gains, gain, side="right")) - 1
-    tail = root_locus(A_base, E, [locus.gains[below], gain], start=locus.poles[below])
-    locus = locus.merged(tail)
-    f0, _ = pole_frequency_damping(origin)
-    return DesignStep(
-        shape.with_gain(gain),
-        locus,
-        kinds,
-        f0,
-        structure_branch,
-        filter_branch,
-        float(coalescence),
-        gain,
-        float(stable_gain),
-        tail.poles[-1],
-    )
-
-
-def _rule(plant, sign, target_poles, ratios, zetas, past, gains=None):
-    """The rule's filters and steps: each filter at its ratio times its mode, then top_down."""
-    freq, _ = pole_frequency_damping(target_poles)
-    shapes = [PpfFilter(float(f), float(r * f), z, 0.0) for f, r, z in zip(freq, ratios, zetas)]
-    return top_down(plant, sign, shapes, target_poles, past, gains)
-
-
-def _rule_at_default_ratio(plant, sign, target_poles, zetas, past, min_gain_margin):
-    """The rule at the first of DEFAULT_RATIO_STEPS whose design reaches ``min_gain_margin``.
-
-    Returns the ratios, the filters, the steps and a note saying which ratio was used and why
-    (None at DEFAULT_RATIO); when no step reaches the margin, the step with the largest margin
-    (which check_design then refuses unless unstable designs are allowed).
-    """
-    count = len(target_poles)
-    tried = []  # (ratio, filters, steps, gain margin)
-    for r in DEFAULT_RATIO_STEPS:
-        filters, steps = _rule(plant, sign, target_poles, [r] * count, zetas, past)
-        tried.append((r, filters, steps, gain_margin(plant, filters, sign)))
-        if tried[-1][3] >= min_gain_margin:
-            break
-    else:
-        r, filters, steps, margin = max(tried, key=lambda t: t[3])
-        note = (
-            f"ratio {r:g}, the largest gain margin ({margin:.3g}) of the ratios from "
-            f"{DEFAULT_RATIO:g} down to {DEFAULT_RATIO_STEPS[-1]:g}, none of which reaches "
-            f"{min_gain_margin:g}"
-        )
-        return [r] * count, filters, steps, note
-    note = None
-    if len(tried) > 1:
-        note = (
-            f"ratio {r:g}, not the default {DEFAULT_RATIO:g}: at {DEFAULT_RATIO:g} the gain "
-            f"margin is {tried[0][3]:.3g}, below {min_gain_margin:g}, so the rule stepped the "
-            "ratio down to the first that reaches it"
-        )
-    return [r] * count, filters, steps, note
-
-
-def top_down(plant, sign, shapes, target_poles, past, gains=None):
-    """Design the filters in the given order, each on the loop closed with the ones before it."""
-    closed, steps = [], []
-    for k, (shape, pole) in enumerate(zip(shapes, target_poles)):
-        step = _locus_step(
-            plant, sign, closed, shape, pole, past, None if gains is None else gains[k]
-        )
-        closed.append(step.filter)
-        steps.append(step)
-    return closed, steps
-
-
-# --------------------------------------------------------------------------------------------
 # the stage
 
 
-def _per_target(values, count: int, option: str, default=None, positive=True):
+def _per_target(values, count: int, parameter: str, default=None, positive=True):
+    """One value per target from one value or a sequence; ParameterError naming ``parameter``."""
     if values is None:
         if default is None:
             return None
@@ -405,23 +222,43 @@ def _per_target(values, count: int, option: str, default=None, positive=True):
         values = values * count
     if len(values) != count:
         raise ParameterError(
-            option, f"give one value or one per --target ({count}), got {len(values)}"
+            parameter, f"give one value or one per target ({count} targets), got {len(values)}"
         )
     for v in values:
         if positive and not (np.isfinite(v) and v > 0):
-            raise ParameterError(option, f"must be positive (got {v:g})")
+            raise ParameterError(parameter, f"must be positive (got {v:g})")
     return values
 
 
-def select_targets(plant: Plant, targets_hz, fs: float) -> np.ndarray:
+def select_targets(plant, targets_hz, fs: float) -> np.ndarray:
     """The identified (open-loop) pole nearest each requested frequency.
+
+    Parameters
+    ----------
+    plant : Plant or anything :func:`~ppftool.numerics.plant.plant_from_state_space` takes
+    targets_hz : sequence of float
+    fs : float
+        The loop rate, Hz: targets must lie below its Nyquist frequency.
+
+    Returns
+    -------
+    ndarray of complex
+        The targeted poles (upper half plane), in the order of ``targets_hz``.
 
     Raises
     ------
     ParameterError
-        ``--target`` not positive, above the Nyquist frequency of ``fs``, more than 5 % from every
-        identified pole (the message lists them), or two targets on one pole.
+        ``targets_hz`` not positive, above the Nyquist frequency of ``fs``, more than 5 % from
+        every identified pole (the message lists them), or two targets on one pole.
+
+    Examples
+    --------
+    >>> w = 2 * np.pi * 10.0
+    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+    >>> [round(float(abs(p)) / (2 * np.pi), 3) for p in select_targets(mode, [10.2], 1000.0)]
+    [10.0]
     """
+    plant = plant_from_state_space(plant)
     modes = plant.modes()
     if modes.size == 0:
         raise DataError("the plant has no oscillatory pole to target")
@@ -429,27 +266,29 @@ def select_targets(plant: Plant, targets_hz, fs: float) -> np.ndarray:
     chosen = []
     for t in targets_hz:
         if not (np.isfinite(t) and t > 0):
-            raise ParameterError("--target", f"must be a positive frequency in Hz (got {t:g})")
+            raise ParameterError("targets_hz", f"must be positive frequencies in Hz (got {t:g})")
         if t > fs / 2:
             raise ParameterError(
-                "--target", f"{t:g} Hz is above the Nyquist frequency {fs / 2:g} Hz of --fs {fs:g}"
+                "targets_hz",
+                f"{t:g} Hz is above the Nyquist frequency {fs / 2:g} Hz of the loop rate fs "
+                f"{fs:g} Hz",
             )
         k = int(np.argmin(np.abs(freq - t)))
         if abs(freq[k] - t) > TARGET_TOLERANCE * t:
             listed = ", ".join(f"{f:.1f}" for f in freq)
             raise ParameterError(
-                "--target",
+                "targets_hz",
                 f"{t:g} Hz is more than {TARGET_TOLERANCE:.0%} from every "
                 f"identified pole ({listed} Hz)",
             )
         if k in chosen:
-            raise ParameterError("--target", f"two targets select the pole at {freq[k]:.2f} Hz")
+            raise ParameterError("targets_hz", f"two targets select the pole at {freq[k]:.2f} Hz")
         chosen.append(k)
     return modes[chosen]
 
 
-def design(
-    plant: Plant,
+def design_filters(
+    plant,
     targets_hz,
     *,
     method: str = "rule",
@@ -470,10 +309,12 @@ def design(
 
     Parameters
     ----------
-    plant : Plant
-        From :func:`ppftool.ppfloop.plant_from_state_space`.
+    plant : Plant, System, control.StateSpace or (A, B, C, D)
+        The collocated plant: a :class:`~ppftool.numerics.plant.Plant`, or a state space that
+        :func:`~ppftool.numerics.plant.plant_from_state_space` makes one of (one input: the
+        identified plant; two: ``[control, disturbance]``).
     targets_hz : sequence of float
-        ``--target``: the identified pole nearest each value is targeted.
+        The identified pole nearest each value is targeted (``--target``).
     method : {"rule", "placement", "optimize"}
     ratio, zeta_f : float or sequence, optional
         Filter-to-mode frequency ratio and filter damping (one value or one per target) for the
@@ -504,47 +345,67 @@ def design(
     Returns
     -------
     PpfDesign
+
+    Raises
+    ------
+    ParameterError
+        A bad option (named as the parameter, e.g. ``"zeta_f"``).
+    UnstableError
+        The design is unstable or short of ``min_gain_margin`` (unless ``allow_unstable``).
+    DataError
+        The plant has no oscillatory pole or no usable static gain.
+
+    Examples
+    --------
+    >>> w = 2 * np.pi * 10.0
+    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+    >>> result = design_filters(mode, [10.0], fs=1000.0)
+    >>> result.method, result.sign, result.ratios, round(result.filters[0].freq_hz, 6)
+    ('rule', 1, (1.45,), 14.5)
+    >>> result.stable and result.gain_margin >= 1.5
+    True
     """
     if method not in METHODS:
-        raise ParameterError("--method", f"must be one of {', '.join(METHODS)} (got {method!r})")
+        raise ParameterError("method", f"must be one of {', '.join(METHODS)} (got {method!r})")
     if order not in ORDERS:
-        raise ValueError(f"{order=} must be one of {ORDERS}")
+        raise ParameterError("order", f"must be one of {', '.join(ORDERS)} (got {order!r})")
     if not (np.isfinite(fs) and fs > 0):
-        raise ParameterError("--fs", f"must be a positive sampling frequency in Hz (got {fs:g})")
+        raise ParameterError("fs", f"must be a positive sampling frequency in Hz (got {fs:g})")
     if not (np.isfinite(min_gain_margin) and min_gain_margin > 0):
-        raise ParameterError("--min-gain-margin", f"must be positive (got {min_gain_margin:g})")
+        raise ParameterError("min_gain_margin", f"must be positive (got {min_gain_margin:g})")
     if not (np.isfinite(frequency_tolerance) and 0 <= frequency_tolerance < 0.2):
         raise ParameterError(
-            "--frequency-tolerance",
+            "frequency_tolerance",
             f"must be a fraction in [0, 0.2) (got {frequency_tolerance:g})",
         )
     if not (np.isfinite(past) and past > -1):
-        raise ParameterError("--past", f"must be a fraction above -1 (got {past:g})")
+        raise ParameterError("past", f"must be a fraction above -1 (got {past:g})")
     targets_hz = [float(t) for t in np.atleast_1d(targets_hz)]
     if not targets_hz:
-        raise ParameterError("--target", "give at least one target frequency")
+        raise ParameterError("targets_hz", "give at least one target frequency")
+    plant = plant_from_state_space(plant)
     count = len(targets_hz)
-    ratios = _per_target(ratio, count, "--ratio", DEFAULT_RATIO)
-    # without --ratio (and --gain, which fixes the thesis's table as given) the ratio is searched
+    ratios = _per_target(ratio, count, "ratio", DEFAULT_RATIO)
+    # without a ratio (and gains, which fix the thesis's table as given) the ratio is searched
     search_ratio = ratio is None and gains is None and method != "placement"
-    zetas = _per_target(zeta_f, count, "--zeta-f", DEFAULT_ZETA_F)
-    zeta_targets = _per_target(zeta_target, count, "--zeta-target", DEFAULT_ZETA_TARGET)
+    zetas = _per_target(zeta_f, count, "zeta_f", DEFAULT_ZETA_F)
+    zeta_targets = _per_target(zeta_target, count, "zeta_target", DEFAULT_ZETA_TARGET)
     if any(z >= 1 for z in zeta_targets):
-        raise ParameterError("--zeta-target", f"must lie in (0, 1) (got {max(zeta_targets):g})")
+        raise ParameterError("zeta_target", f"must lie in (0, 1) (got {max(zeta_targets):g})")
     if gains is not None:
         if method != "rule":
             raise ParameterError(
-                "--gain", f"sets the rule's gains; it cannot be used with --method {method}"
+                "gains", f"set the rule's gains; they cannot be used with method {method}"
             )
         gains = [float(g) for g in np.atleast_1d(gains)]
         if len(gains) != count:
             raise ParameterError(
-                "--gain", f"give one gain per --target ({count}), got {len(gains)}"
+                "gains", f"give one gain per target ({count} targets), got {len(gains)}"
             )
-        _per_target(gains, count, "--gain")
+        _per_target(gains, count, "gains")
     poles = select_targets(plant, targets_hz, fs)
     reference_gain(plant)  # a DataError when the plant has no usable static gain
-    sign = 1 if plant.dc_gain() > 0 else -1
+    sign = 1 if plant.control_dc_gain() > 0 else -1
     lowest = float(pole_frequency_damping(plant.modes())[0].min())
     band = (lowest / 10, fs / 2) if band_hz is None else tuple(band_hz)
 
@@ -569,17 +430,15 @@ def design(
         )
     elif search_ratio:
         # a margin below 1 would accept unstable loops: the search asks at least for stability
-        ratios, filters, steps, note = _rule_at_default_ratio(
+        ratios, filters, steps, note = rule_with_ratio_search(
             plant, sign, poles, zetas, past, max(min_gain_margin, 1.0)
         )
         notes += [note] if note else []
     else:
-        filters, steps = _rule(plant, sign, poles, ratios, zetas, past, gains)
+        filters, steps = rule_design(plant, sign, poles, ratios, zetas, past, gains)
         if gains is not None:
             notes.append("gains given: the coalescence search was skipped")
     if method == "optimize":
-        from ppftool.optimize import optimized_design  # it builds on this module
-
         filters, steps, objective, extra = optimized_design(
             plant, sign, filters, steps, poles, fs, prewarp, frequency_tolerance
         )
@@ -609,7 +468,10 @@ def design(
 
 
 def design_record(result: PpfDesign, plant_source: str) -> dict:
-    """The ``/design`` group's content (see docs/FORMAT.md)."""
+    """The ``/design`` group's content (see docs/FORMAT.md).
+
+    ``plant_source`` is ``"identified"`` or ``"model"``: which plant the design was made on.
+    """
     c = result.certificate
     rows = result.filter_rows()
     poles = result.pole_rows()
@@ -662,6 +524,7 @@ def design_record(result: PpfDesign, plant_source: str) -> dict:
 
 
 def _step_record(step: DesignStep) -> dict:
+    """One design step as its ``steps/stepN`` group."""
     f = step.filter
     return {
         "target_hz": f.target_hz,
@@ -700,18 +563,21 @@ class DesignFigureData:
     disturbance: str  # what the disturbance is, for the axis label
 
 
-def design_figure_data(plant: Plant, record: dict, points: int = 3000) -> DesignFigureData:
-    """Disturbance -> sensor with the loop open and closed, y = G_d d / (1 - sign G_u K)."""
+def design_figure_data(plant, record: dict, points: int = 3000) -> DesignFigureData:
+    """Disturbance -> sensor with the loop open and closed, y = G_d d / (1 - sign G_u K).
+
+    ``plant`` is the design's (a :class:`~ppftool.numerics.plant.Plant` or what
+    :func:`~ppftool.numerics.plant.plant_from_state_space` takes), ``record`` its ``/design``
+    group (:func:`design_record`).
+    """
+    plant = plant_from_state_space(plant)
     filters = filters_from_record(record)
     f_hi = 1.3 * max(f.freq_hz for f in filters)
     modes_hz, _ = pole_frequency_damping(plant.modes())
     f_hi = max(f_hi, 1.1 * float(modes_hz[min(len(modes_hz), 6) - 1]))
     grid = np.geomspace(0.5 * float(modes_hz[0]), f_hi, points)
     s = 2j * np.pi * grid
-    both = frequency_response(
-        plant.A, np.hstack([plant.B, plant.B_disturbance]), plant.C,
-        np.hstack([plant.D, plant.D_disturbance]), grid,
-    )[:, 0, :]  # fmt: skip
+    both = plant.frequency_response(grid)[:, 0, :]
     K = sum(f.response(s) for f in filters)
     closed = both[:, 1] / (1 - record["sign"] * both[:, 0] * K)
     steps = tuple(record["steps"][k] for k in sorted(record["steps"], key=lambda k: int(k[4:])))

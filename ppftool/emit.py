@@ -1,5 +1,6 @@
 """The discrete controller for other tools: a C header for the real-time loop (the thesis's
-``ppf_fltl.h``) and a dictionary of matrices for MATLAB/Octave (``scipy.io.savemat``)."""
+``ppf_fltl.h``) and a dictionary of matrices for MATLAB/Octave (``scipy.io.savemat``), both from
+a :class:`~ppftool.discretize.Discretization`."""
 
 import numpy as np
 
@@ -17,6 +18,12 @@ def coefficient_names(n_states: int) -> dict:
     -------
     dict
         ``{"A": {(i, j): name}, "B": [names], "C": [names], "D": "Dfd"}`` with 0-based keys.
+
+    Examples
+    --------
+    >>> names = coefficient_names(4)
+    >>> names["A"][(2, 3)], names["B"][3], names["D"]
+    ('Afd34', 'Bfd4', 'Dfd')
     """
 
     def a_name(i, j):
@@ -59,6 +66,21 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
     discretization : Discretization
     provenance : str
         Free text for the header comment (command line, input digest, date); ``*/`` is escaped.
+
+    Returns
+    -------
+    str
+        The header's text.
+
+    Examples
+    --------
+    >>> from ppftool.discretize import discretize_filters
+    >>> from ppftool.numerics.continuous_loop import PpfFilter
+    >>> mode = ([[0, 1], [-3948.0, -12.6]], [[0], [3948.0]], [[1, 0]], [[0]])  # 10 Hz
+    >>> z = discretize_filters([PpfFilter(10.0, 14.5, 0.15, 0.3)], 1, identified_plant=mode)
+    >>> header = emit_c_header(z, "example")
+    >>> "#define PPF_N_STATES 2" in header and "static inline float ppf_step" in header
+    True
     """
     c = discretization.controller
     s = discretization.settings

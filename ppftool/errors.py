@@ -11,19 +11,29 @@ class PpfError(Exception):
 
 
 class ParameterError(PpfError, ValueError):
-    """A parameter (command-line option or config key) has a bad value.
+    """A parameter (function argument, settings field, config key) has a bad value.
+
+    Raised with the parameter's Python name, as the function or settings class spells it
+    (``"fs"``, ``"zeta_f"``); the command line shows the flag instead (``--fs``, ``--zeta-f``;
+    :func:`ppftool.cli.flag_for`).
 
     Parameters
     ----------
-    option : str
-        The option's name as the user types it, e.g. ``"--length"``.
+    parameter : str
+        The parameter's name, e.g. ``"length"``.
     message : str
         What was expected, e.g. ``"must be positive (got -1)"``.
+
+    Examples
+    --------
+    >>> str(ParameterError("fs", "must be positive (got -1)"))
+    'fs: must be positive (got -1)'
     """
 
-    def __init__(self, option: str, message: str):
-        self.option = option
-        super().__init__(f"{option}: {message}")
+    def __init__(self, parameter: str, message: str):
+        self.parameter = parameter
+        self.message = message
+        super().__init__(f"{parameter}: {message}")
 
 
 class DataError(PpfError, ValueError):

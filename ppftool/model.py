@@ -17,7 +17,9 @@ whatever ``modes`` is.
 State vector: per mode ``[q_n, dq_n/dt]`` (2x2 blocks ``[[0, 1], [-w^2, -2 zeta w]]``), followed
 by the two states of the optional smoothing filter (a 2nd-order low-pass between the DAC and the
 control patch). Inputs ``[control_volts, disturbance_volts]`` (DAC-side volts, before the power
-amplifier), output ``[sensor_volts]`` (strain-amplifier output).
+amplifier), output ``[sensor_volts]`` (strain-amplifier output); as a
+:class:`~ppftool.numerics.system.System` (:attr:`BeamModel.system`) the ports are named
+``control``, ``disturbance`` and ``sensor``.
 """
 
 import json
@@ -25,19 +27,25 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
-from ppftool.beam import Beam, ModeSet, modes_of, static_slope_change
 from ppftool.errors import ParameterError
-from ppftool.statespace import frequency_response, transmission_zeros, upper_half
-from ppftool.units import parse_length
+from ppftool.numerics.beam import Beam, ModeSet, modes_of, static_slope_change
+from ppftool.numerics.converters import ADC_GAIN
+from ppftool.numerics.modal import modal_blocks
+from ppftool.numerics.statespace import frequency_response, transmission_zeros, upper_half
+from ppftool.numerics.system import System
+from ppftool.units import LENGTH_UNITS_M, parse_length, parse_number
 
-INCH = 0.0254
+INCH = LENGTH_UNITS_M["in"]
 
 #: The thesis's measured damping of modes 2-6 (Table 6.1); other modes take DEFAULT_ZETA.
 THESIS_ZETA = (0.01, 0.0078, 0.0141, 0.0117, 0.0085, 0.0030)
 DEFAULT_ZETA = 0.01
 
+#: The ``/model`` group's ``input_names`` and ``output_names`` (DAC-side and sensor volts).
 INPUT_NAMES = ("control_volts", "disturbance_volts")
 OUTPUT_NAMES = ("sensor_volts",)
+#: The same ports as named on :attr:`BeamModel.system`.
+_PORTS = {"inputs": ("control", "disturbance"), "outputs": ("sensor",)}
 
 # Fields given as lengths (accept unit suffixes on the command line and in TOML).
 LENGTH_FIELDS = (
@@ -61,6 +69,14 @@ class BeamParameters:
     Positions are measured from the left support. ``None`` means "derived": the disturbance pair
     14 in from the right end, the sensor at the actuator centre, the gauge length equal to the
     patch length, the patch width equal to the beam width. :meth:`resolved` fills them in.
+
+    Examples
+    --------
+    >>> p = BeamParameters(modes=4, zeta=(0.02,)).resolved()
+    >>> round(p.disturbance_at, 4), p.gauge_length == p.patch_length
+    (0.5842, True)
+    >>> p.damping()
+    array([0.02, 0.02, 0.02, 0.02])
     """
 
     length: float = 37 * INCH
@@ -83,7 +99,7 @@ class BeamParameters:
     support_stiffness: float = 0.0
     bridge_volts: float = 5.0  # bridge excitation
     strain_gain: float = 1000.0  # strain amplifier
-    adc_gain: float = 3.005  # A/D board amplifier (PPF_T8.C ADCGAIN); used by the converters
+    adc_gain: float = ADC_GAIN  # A/D board amplifier (PPF_T8.C ADCGAIN); used by the converters
     amp_gain: float = 30.0  # power amplifier and transformer, PZT volts per DAC volt
     smoothing_hz: float | None = None  # 2nd-order low-pass after the DAC; None = off
     smoothing_zeta: float = 0.7071
@@ -92,8 +108,28 @@ class BeamParameters:
     def from_options(cls, options: dict) -> "BeamParameters":
         """Build from option values as typed by a user (strings with units, lists as text).
 
-        Keys are field names (``patch_length``) or option spellings (``patch-length``);
-        unknown keys raise :class:`ParameterError`. Validates and resolves the result.
+        Parameters
+        ----------
+        options : dict
+            Keys are field names (``patch_length``) or option spellings (``patch-length``, as in
+            a TOML ``[model]`` table); values are numbers or text (``"37in"``, ``"0.01,0.02"``);
+            ``None`` values are skipped.
+
+        Returns
+        -------
+        BeamParameters
+            Validated and resolved.
+
+        Raises
+        ------
+        ParameterError
+            Naming the field of an unknown key or a bad value.
+
+        Examples
+        --------
+        >>> p = BeamParameters.from_options({"length": "940mm", "patch-length": "1in", "modes": 8})
+        >>> p.length, p.patch_length, p.modes
+        (0.94, 0.0254, 8)
         """
         known = {f.name for f in fields(cls)}
         values = {}
@@ -101,19 +137,18 @@ class BeamParameters:
             name = key.lstrip("-").replace("-", "_")
             if name not in known:
                 raise ParameterError(
-                    f"--{key}", f"unknown model parameter (known: {', '.join(sorted(known))})"
+                    name, f"unknown model parameter (known: {', '.join(sorted(known))})"
                 )
             if value is None:
                 continue
-            option = _option(name)
             if name in LENGTH_FIELDS:
-                value = parse_length(value, option)
+                value = parse_length(value, name)
             elif name == "zeta":
-                value = _parse_float_list(value, option)
+                value = _parse_float_list(value, name)
             elif name == "modes":
-                value = _parse_int(value, option)
+                value = _parse_int(value, name)
             else:
-                value = _parse_float(value, option)
+                value = parse_number(value, name)
             values[name] = value
         return cls(**values).resolved()
 
@@ -132,7 +167,7 @@ class BeamParameters:
         return params
 
     def validate(self) -> None:
-        """Raise :class:`ParameterError` naming the first bad option."""
+        """Raise :class:`ParameterError` naming the first bad field."""
         for name in (
             "length",
             "width",
@@ -152,35 +187,38 @@ class BeamParameters:
         ):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
-                raise ParameterError(_option(name), f"must be a positive number (got {value!r})")
+                raise ParameterError(name, f"must be a positive number (got {value!r})")
         if not (isinstance(self.modes, int) and 1 <= self.modes <= 2000):
             raise ParameterError(
-                "--modes", f"must be a whole number from 1 to 2000 (got {self.modes!r})"
+                "modes", f"must be a whole number from 1 to 2000 (got {self.modes!r})"
             )
         too_many = (
             len(self.zeta) > self.modes and self.zeta != THESIS_ZETA
         )  # the default may be longer
         if not self.zeta or too_many:
-            raise ParameterError("--zeta", f"give one value or at most --modes={self.modes} values")
+            raise ParameterError(
+                "zeta",
+                f"give one value, or one per mode: at most {self.modes} (got {len(self.zeta)})",
+            )
         if any(not (0 < z < 1) for z in self.zeta):
             raise ParameterError(
-                "--zeta", f"each damping ratio must lie in (0, 1) (got {list(self.zeta)})"
+                "zeta", f"each damping ratio must lie in (0, 1) (got {list(self.zeta)})"
             )
         if not (np.isfinite(self.support_stiffness) and self.support_stiffness >= 0):
             raise ParameterError(
-                "--support-stiffness", f"must be >= 0 N m/rad (got {self.support_stiffness!r})"
+                "support_stiffness", f"must be >= 0 N m/rad (got {self.support_stiffness!r})"
             )
         if self.smoothing_hz is not None and not (
             np.isfinite(self.smoothing_hz) and self.smoothing_hz > 0
         ):
             raise ParameterError(
-                "--smoothing-hz", f"must be a positive frequency (got {self.smoothing_hz!r})"
+                "smoothing_hz", f"must be a positive frequency (got {self.smoothing_hz!r})"
             )
         if not np.isfinite(self.d31) or self.d31 == 0:
-            raise ParameterError("--d31", f"must be a non-zero number in m/V (got {self.d31!r})")
+            raise ParameterError("d31", f"must be a non-zero number in m/V (got {self.d31!r})")
         if self.gauge_length is not None and self.gauge_length < 0:
             raise ParameterError(
-                "--gauge-length", f"must be >= 0 (0 = a point gauge) (got {self.gauge_length!r})"
+                "gauge_length", f"must be >= 0 (0 = a point gauge) (got {self.gauge_length!r})"
             )
         for name, span in (
             ("actuator_at", self.patch_length),
@@ -194,7 +232,7 @@ class BeamParameters:
                 span == 0 and not 0 < centre < self.length
             ):
                 raise ParameterError(
-                    _option(name),
+                    name,
                     f"a patch or gauge of {span * 1e3:.1f} mm centred at {centre * 1e3:.1f} mm "
                     f"leaves the {self.length * 1e3:.1f} mm beam",
                 )
@@ -209,29 +247,20 @@ class BeamParameters:
         return z
 
 
-def _option(name: str) -> str:
-    return "--" + name.replace("_", "-")
-
-
-def _parse_float(value, option: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(option, f"expected a number (got {value!r})") from None
-
-
-def _parse_int(value, option: str) -> int:
+def _parse_int(value, parameter: str) -> int:
     if isinstance(value, float) and value.is_integer():
         return int(value)
-    try:
-        return int(value)
-    except (TypeError, ValueError):
-        raise ParameterError(option, f"expected a whole number (got {value!r})") from None
+    if not isinstance(value, bool | float):
+        try:
+            return int(value)
+        except (TypeError, ValueError):
+            pass
+    raise ParameterError(parameter, f"expected a whole number (got {value!r})")
 
 
-def _parse_float_list(value, option: str) -> tuple[float, ...]:
+def _parse_float_list(value, parameter: str) -> tuple[float, ...]:
     items = value.split(",") if isinstance(value, str) else list(np.atleast_1d(value))
-    return tuple(_parse_float(v, option) for v in items)
+    return tuple(parse_number(v, parameter) for v in items)
 
 
 @dataclass(frozen=True)
@@ -251,7 +280,8 @@ class BeamModel:
     static_correction : ndarray (2,)
         Feedthrough of the truncated modes for [control, disturbance] -> sensor.
     A, B, C, D : ndarray
-        The state space, inputs ``INPUT_NAMES``, output ``OUTPUT_NAMES``.
+        The state space, inputs ``INPUT_NAMES``, output ``OUTPUT_NAMES``; :attr:`system` is the
+        same as a :class:`~ppftool.numerics.system.System`.
     """
 
     parameters: BeamParameters
@@ -268,7 +298,24 @@ class BeamModel:
 
     @property
     def omega(self) -> np.ndarray:
+        """Natural frequencies, rad/s."""
         return 2 * np.pi * self.freq_hz
+
+    @property
+    def system(self) -> System:
+        """The state space as a :class:`~ppftool.numerics.system.System`, continuous.
+
+        Inputs ``("control", "disturbance")`` (DAC-side volts), output ``("sensor",)`` (volts at
+        the strain amplifier): the ``/model`` group's ``input_names`` and ``output_names``.
+
+        Examples
+        --------
+        >>> beam = build_model(BeamParameters(modes=4))
+        >>> beam.system.inputs, beam.system.outputs, beam.system.n_states
+        (('control', 'disturbance'), ('sensor',), 8)
+        >>> plant = beam.system.select(inputs=["control"])
+        """
+        return System(self.A, self.B, self.C, self.D, **_PORTS)
 
     def frf(self, freq_hz) -> np.ndarray:
         """Complex FRF from [control, disturbance] to sensor, shape (F, 2)."""
@@ -369,34 +416,27 @@ def _sensed_curvature(modes: ModeSet, gauge) -> np.ndarray:
     return modes.shape([gauge[0]], derivative=2)[:, 0]
 
 
-def _state_space(omega, zeta, b, c, static_correction, p: BeamParameters):
-    n = omega.size
-    A = np.zeros((2 * n, 2 * n))
-    B = np.zeros((2 * n, 2))
-    C = np.zeros((1, 2 * n))
-    idx = 2 * np.arange(n)
-    A[idx, idx + 1] = 1.0
-    A[idx + 1, idx] = -(omega**2)
-    A[idx + 1, idx + 1] = -2 * zeta * omega
-    B[idx + 1, :] = b.T
-    C[0, idx] = c
-    D = static_correction.reshape(1, 2).copy()
+def _state_space(omega, zeta, b, c, static_correction, p: BeamParameters) -> System:
+    """The modal blocks of the beam, then the optional smoothing filter before the control patch."""
+    beam = modal_blocks(omega, zeta, b.T, c[None, :], static_correction.reshape(1, 2), **_PORTS)
     if p.smoothing_hz is None:
-        return A, B, C, D
+        return beam
+    A, B, C, D = beam
+    n = A.shape[0]
     # smoothing filter  wf^2 / (s^2 + 2 zf wf s + wf^2)  between the DAC and the control patch
     wf, zf = 2 * np.pi * p.smoothing_hz, p.smoothing_zeta
     Af = np.array([[0.0, 1.0], [-(wf**2), -2 * zf * wf]])
     Bf = np.array([0.0, wf**2])
-    A2 = np.zeros((2 * n + 2, 2 * n + 2))
-    A2[: 2 * n, : 2 * n] = A
-    A2[2 * n :, 2 * n :] = Af
-    A2[: 2 * n, 2 * n] = B[:, 0]  # the filter output (its first state) drives the control patch
-    B2 = np.zeros((2 * n + 2, 2))
-    B2[: 2 * n, 1] = B[:, 1]
-    B2[2 * n :, 0] = Bf
+    A2 = np.zeros((n + 2, n + 2))
+    A2[:n, :n] = A
+    A2[n:, n:] = Af
+    A2[:n, n] = B[:, 0]  # the filter output (its first state) drives the control patch
+    B2 = np.zeros((n + 2, 2))
+    B2[:n, 1] = B[:, 1]
+    B2[n:, 0] = Bf
     C2 = np.hstack([C, [[D[0, 0], 0.0]]])
     D2 = np.array([[0.0, D[0, 1]]])
-    return A2, B2, C2, D2
+    return System(A2, B2, C2, D2, **_PORTS)
 
 
 def model_record(model: BeamModel) -> dict:

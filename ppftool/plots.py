@@ -1,32 +1,43 @@
 """Figures from stage data. Only draws: every number comes computed from the stage modules.
 
-Each ``draw_<stage>`` takes that stage's figure data and returns a matplotlib Figure;
-``figure_bytes`` renders it as png, pdf or svg for the command line to write atomically.
+Each ``draw_<stage>`` takes that stage's figure data and returns a
+:class:`matplotlib.figure.Figure`; ``figure_bytes`` renders it as png, pdf or svg for the command
+line to write atomically. Figures are built without pyplot: importing this module or drawing
+never changes matplotlib's backend or pyplot's list of open figures, so a notebook keeps its own
+(a Figure shows in a notebook as the last value of a cell).
 """
 
 import io
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")  # files only; no display is ever needed
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from ppftool.units import db as _db
 
 FORMATS = ("png", "pdf", "svg")
-
-
-def _db(h):
-    return 20 * np.log10(np.abs(h))
+"""The file formats :func:`figure_bytes` (and ``ppftool plot``) write."""
 
 
 def _phase_deg(h):
     return np.degrees(np.unwrap(np.angle(h)))
 
 
-def draw_model(data) -> plt.Figure:
-    """Magnitude and phase of control->sensor and disturbance->sensor, with the mode table."""
-    fig = plt.figure(figsize=(11, 7), layout="constrained")
+def draw_model(data) -> Figure:
+    """Magnitude and phase of control->sensor and disturbance->sensor, with the mode table.
+
+    Parameters
+    ----------
+    data : ppftool.model.ModelFigureData
+        ``freq_hz`` and the two FRFs ``control``, ``disturbance`` on it; ``mode_freq_hz`` and
+        ``mode_zeta`` for the lines at the modes and the table.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Magnitude and phase axes on the left, the mode table on the right; the other
+        ``draw_*`` functions return a Figure the same way.
+    """
+    fig = Figure(figsize=(11, 7), layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=[3, 1])
     mag = fig.add_subplot(grid[0, 0])
     phase = fig.add_subplot(grid[1, 0], sharex=mag)
@@ -57,11 +68,17 @@ def draw_model(data) -> plt.Figure:
     return fig
 
 
-def figure_bytes(fig: plt.Figure, fmt: str) -> bytes:
-    """Render ``fig`` as ``fmt`` (png, pdf or svg) and release it."""
+def figure_bytes(fig: Figure, fmt: str) -> bytes:
+    """The figure rendered as ``fmt`` (png, pdf or svg) at 120 dpi, through its own canvas.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> figure_bytes(Figure(figsize=(1, 1)), "png")[:4]
+    b'\\x89PNG'
+    """
     buffer = io.BytesIO()
     fig.savefig(buffer, format=fmt, dpi=120)
-    plt.close(fig)
     return buffer.getvalue()
 
 
@@ -71,12 +88,19 @@ def _phase_about_dc(h, reference):
     return (np.degrees(np.angle(h)) - centre + 180.0) % 360.0 - 180.0 + centre
 
 
-def draw_measure(freq_hz, H, coherence, model_H=None) -> plt.Figure:
+def draw_measure(freq_hz, H, coherence, model_H=None) -> Figure:
     """Measured FRF magnitude, phase and coherence (thesis Fig. 5.5), with the model's FRF
-    overlaid when given (Fig. 5.7's comparison)."""
-    fig, (mag, phase, coh) = plt.subplots(
-        3, 1, figsize=(10, 8), sharex=True, layout="constrained", height_ratios=[3, 2, 1.3]
-    )
+    overlaid when given (Fig. 5.7's comparison).
+
+    Parameters
+    ----------
+    freq_hz, H, coherence : ndarray
+        The ``/measure`` lines, the FRF estimate and the coherence.
+    model_H : ndarray, optional
+        The analytic model's FRF on ``freq_hz``, drawn dashed.
+    """
+    fig = Figure(figsize=(10, 8), layout="constrained")
+    mag, phase, coh = fig.subplots(3, 1, sharex=True, height_ratios=[3, 2, 1.3])
     mag.semilogx(freq_hz, _db(H), lw=0.8, label="measured (H1)")
     phase.semilogx(freq_hz, _phase_about_dc(H, H), lw=0.8)
     if model_H is not None:
@@ -96,11 +120,19 @@ def draw_measure(freq_hz, H, coherence, model_H=None) -> plt.Figure:
     return fig
 
 
-def draw_design(data) -> plt.Figure:
+def draw_design(data) -> Figure:
     """Each design step's root locus with the chosen point (Figs 3.5, 6.1, 6.3), and the
-    disturbance -> sensor FRF with the loop open and closed."""
+    disturbance -> sensor FRF with the loop open and closed.
+
+    Parameters
+    ----------
+    data : ppftool.design.DesignFigureData
+        ``steps`` (each the ``/design/steps/step<k>`` record: the locus ``poles`` per gain and
+        branch, their ``kinds``, the targeted branches, the ``chosen_poles`` and gains), and the
+        open- and closed-loop FRFs on ``freq_hz``.
+    """
     n = len(data.steps)
-    fig = plt.figure(figsize=(5 * max(n, 2), 9), layout="constrained")
+    fig = Figure(figsize=(5 * max(n, 2), 9), layout="constrained")
     grid = fig.add_gridspec(2, max(n, 2))
     for i, step in enumerate(data.steps):
         ax = fig.add_subplot(grid[0, i])
@@ -137,11 +169,22 @@ def draw_design(data) -> plt.Figure:
     return fig
 
 
-def draw_run(t, y, u, t_on, frf=None) -> plt.Figure:
+def draw_run(t, y, u, t_on, frf=None) -> Figure:
     """The sensor and control time histories with the switch-on marked (Figs 6.2, 6.4-6.6), and
-    for a random run the open- vs closed-loop disturbance -> sensor FRF (Fig. 6.7)."""
+    for a random run the open- vs closed-loop disturbance -> sensor FRF (Fig. 6.7).
+
+    Parameters
+    ----------
+    t, y, u : ndarray
+        Time, s; the sensor and the control, V.
+    t_on : float or None
+        The controller's switch-on time (``None``: never on, no mark).
+    frf : (freq_hz, open, closed), optional
+        The disturbance -> sensor FRF before and after switch-on, for a third panel.
+    """
     rows = 3 if frf is not None else 2
-    fig, axes = plt.subplots(rows, 1, figsize=(10, 3 * rows + 1), layout="constrained")
+    fig = Figure(figsize=(10, 3 * rows + 1), layout="constrained")
+    axes = fig.subplots(rows, 1)
     axes[0].plot(t, y, lw=0.5)
     axes[0].set_ylabel("sensor, V")
     axes[1].plot(t, u, lw=0.5, color="C1")
@@ -164,9 +207,22 @@ def draw_run(t, y, u, t_on, frf=None) -> plt.Figure:
     return fig
 
 
-def draw_identify(freq_hz, H, H_fit, poles, zeros, fmin, fmax) -> plt.Figure:
-    """Measured against fitted FRF with the identified poles and zeros marked (Fig. 5.6)."""
-    fig, (mag, phase) = plt.subplots(2, 1, figsize=(10, 7), sharex=True, layout="constrained")
+def draw_identify(freq_hz, H, H_fit, poles, zeros, fmin, fmax) -> Figure:
+    """Measured against fitted FRF with the identified poles and zeros marked (Fig. 5.6).
+
+    Parameters
+    ----------
+    freq_hz, H : ndarray
+        The measured FRF.
+    H_fit : ndarray
+        The identified model's FRF on ``freq_hz``.
+    poles, zeros : ndarray of complex
+        Identified poles and zeros, rad/s (marked at ``|s| / 2 pi``).
+    fmin, fmax : float
+        The fitted band, Hz: only it is drawn.
+    """
+    fig = Figure(figsize=(10, 7), layout="constrained")
+    mag, phase = fig.subplots(2, 1, sharex=True)
     band = (freq_hz >= fmin) & (freq_hz <= fmax)
     f = freq_hz[band]
     mag.semilogx(f, _db(H[band]), lw=0.8, label="measured")
@@ -208,11 +264,24 @@ def _z_plane(ax, title, open_loop=None, zeros=None, filter_poles=None, closed_lo
     ax.set_title(title, fontsize=10)
 
 
-def draw_discretize(prediction: dict, fs: float, sweep: dict | None = None) -> plt.Figure:
+def draw_discretize(prediction: dict, fs: float, sweep: dict | None = None) -> Figure:
     """The z-plane closed-loop poles with the unit circle; with a sweep, the pole maps at two
-    rates (Figs 3.7, 3.8) and each pole's equivalent damping and frequency against fs."""
+    rates (Figs 3.7, 3.8) and each pole's equivalent damping against fs.
+
+    Parameters
+    ----------
+    prediction : dict
+        A ``/discretize`` prediction group (``identified`` or ``truth``): its ``closed_loop``
+        table's ``z`` and ``kind``.
+    fs : float
+        The loop rate, Hz, for the title.
+    sweep : dict, optional
+        The ``/discretize/sweep`` group: ``maps/map<k>`` (poles and zeros at a rate), and
+        ``fs``, ``kind``, ``zeta``, ``open_loop_freq_hz`` of each pole row against the rate.
+    """
     if sweep is None:
-        fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
+        fig = Figure(figsize=(7, 7), layout="constrained")
+        ax = fig.subplots()
         z = prediction["closed_loop"]["z"]
         kinds = prediction["closed_loop"]["kind"]
         structure, filters = z[kinds == "structure"], z[kinds == "filter"]
@@ -226,7 +295,7 @@ def draw_discretize(prediction: dict, fs: float, sweep: dict | None = None) -> p
         ax.legend(loc="lower left", fontsize=8)
         return fig
     maps = [sweep["maps"][k] for k in sorted(sweep["maps"], key=lambda k: int(k[3:]))]
-    fig = plt.figure(figsize=(13, 9), layout="constrained")
+    fig = Figure(figsize=(13, 9), layout="constrained")
     grid = fig.add_gridspec(2, max(len(maps), 2))
     for i, m in enumerate(maps[:2]):
         _z_plane(

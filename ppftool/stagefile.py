@@ -25,14 +25,19 @@ from ppftool import __version__
 from ppftool.errors import StageFileError
 
 FORMAT = "ppftool"
-SCHEMA_VERSION = 1
+"""The root attribute ``format`` of every stage file."""
 
-#: Stage groups in pipeline order, and the command that makes each.
+SCHEMA_VERSION = 1
+"""The root attribute ``schema_version``: the layout of docs/FORMAT.md."""
+
 STAGES = ("model", "measure", "identify", "design", "discretize", "run")
+"""Stage groups in pipeline order; each is made by the command of its name."""
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+"""The first bytes of every HDF5 file."""
 
-Record = dict  # nested dict: ndarray -> dataset, dict -> group, anything else -> attribute
+Record = dict
+"""A group in memory: a nested dict (ndarray -> dataset, dict -> subgroup, else -> attribute)."""
 
 
 @dataclass

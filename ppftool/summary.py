@@ -9,8 +9,8 @@ import json
 
 import numpy as np
 
+from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.stagefile import StageFile
-from ppftool.statespace import pole_frequency_damping
 
 
 def _pairs(values) -> list[dict]:
@@ -18,8 +18,54 @@ def _pairs(values) -> list[dict]:
     return [{"freq_hz": float(f), "zeta": float(z)} for f, z in zip(freq, zeta)]
 
 
+def _rows(table: dict, columns: dict) -> list[dict]:
+    """One dictionary per row of a group of equal-length columns: ``{key: convert(column[i])}``
+    for each ``key: convert`` of ``columns``, in that order."""
+    n = len(table[next(iter(columns))])
+    return [{key: convert(table[key][i]) for key, convert in columns.items()} for i in range(n)]
+
+
+def _finite(value) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _plain(value):
+    """A numpy scalar or array as the Python value JSON writes (a record or a group read back)."""
+    if isinstance(value, np.generic | np.ndarray):
+        return value.tolist()
+    return value
+
+
+_FILTER_COLUMNS = dict.fromkeys(("target_hz", "freq_hz", "zeta", "gain", "gain_fraction"), float)
+_CLOSED_LOOP_COLUMNS = {
+    "freq_hz": float,
+    "zeta": float,
+    "kind": str,
+    "open_loop_freq_hz": float,
+    "open_loop_zeta": float,
+}
+_SAMPLED_COLUMNS = {
+    "freq_hz": float,
+    "zeta": float,
+    "kind": str,
+    "open_loop_freq_hz": float,
+    "undersampled": bool,
+    "open_loop_zeta": float,
+    "s_plane_freq_hz": _finite,
+    "s_plane_zeta": _finite,
+}
+
+
 def model_summary(group: dict) -> dict:
-    """``show --json`` keys of ``/model``."""
+    """``show --json`` keys of ``/model``: ``modes, zeros, parameters, dc_gain,
+    disturbance_dc_gain, static_correction``.
+
+    Parameters
+    ----------
+    group : dict
+        The ``/model`` group as :mod:`ppftool.stagefile` reads it (or as ``model_record`` makes
+        it); the other ``*_summary`` functions take their stage's group the same way.
+    """
     modes = [
         {"n": int(n), "freq_hz": float(f), "zeta": float(z)}
         for n, f, z in zip(group["mode_n"], group["freq_hz"], group["zeta"])
@@ -35,7 +81,8 @@ def model_summary(group: dict) -> dict:
 
 
 def measure_summary(group: dict) -> dict:
-    """``show --json`` keys of ``/measure``."""
+    """``show --json`` keys of ``/measure``: ``fs, df_hz, nperseg, n_averages, estimator,
+    excitation, freq_range_hz, coherence_median, clipped_fraction``."""
     freq = group["freq_hz"]
     return {
         "fs": float(group["fs"]),
@@ -51,7 +98,8 @@ def measure_summary(group: dict) -> dict:
 
 
 def identify_summary(group: dict) -> dict:
-    """``show --json`` keys of ``/identify``."""
+    """``show --json`` keys of ``/identify``: ``poles, zeros, gain, dc_gain, fit_error_db,
+    band_hz, residual, modes``."""
     m = group["modes"]
     return {
         "poles": _pairs(group["poles"]),
@@ -74,22 +122,11 @@ def identify_summary(group: dict) -> dict:
 
 
 def design_summary(group: dict) -> dict:
-    """``show --json`` keys of ``/design``."""
-    t, cl = group["filters"], group["closed_loop"]
-    filters = [
-        {key: float(t[key][i]) for key in ("target_hz", "freq_hz", "zeta", "gain", "gain_fraction")}
-        for i in range(len(t["freq_hz"]))
-    ]
-    closed_loop = [
-        {
-            "freq_hz": float(cl["freq_hz"][i]),
-            "zeta": float(cl["zeta"][i]),
-            "kind": str(cl["kind"][i]),
-            "open_loop_freq_hz": float(cl["open_loop_freq_hz"][i]),
-            "open_loop_zeta": float(cl["open_loop_zeta"][i]),
-        }
-        for i in range(len(cl["freq_hz"]))
-    ]
+    """``show --json`` keys of ``/design``: ``method, plant, sign, filters, closed_loop, stable,
+    gain_margin, dc_loop_gain, negative_imaginary, notes, objective`` (``None`` unless the method
+    was ``optimize``)."""
+    filters = _rows(group["filters"], _FILTER_COLUMNS)
+    closed_loop = _rows(group["closed_loop"], _CLOSED_LOOP_COLUMNS)
     out = {
         "method": group["method"],
         "plant": group["plant"],
@@ -131,11 +168,17 @@ RUN_KEYS = (
     "diverged",
     "spectral_radius",
 )
+"""The ``show --json`` keys of ``/run`` stored as the group's attributes, read back as they are."""
 
 
 def run_summary(group: dict) -> dict:
-    """``show --json`` keys of ``/run`` (``None`` where a key does not apply)."""
-    out = {key: group.get(key) for key in RUN_KEYS}
+    """``show --json`` keys of ``/run``: :data:`RUN_KEYS`, ``mode_peak_change_db`` and
+    ``sines`` (``None`` where a key does not apply).
+
+    ``group`` is the group read from a stage file or the record ``ppftool.run.run_record``
+    makes, numpy scalars and all: the summary is the same.
+    """
+    out = {key: _plain(group.get(key)) for key in RUN_KEYS}
     disturbance = out["disturbance"]
     out["disturbance"] = [disturbance] if isinstance(disturbance, str) else list(disturbance)
     changes = group.get("mode_peak_change")
@@ -165,27 +208,9 @@ def run_summary(group: dict) -> dict:
     return out
 
 
-def _finite(value) -> float | None:
-    return float(value) if np.isfinite(value) else None
-
-
 def _prediction_summary(group: dict) -> dict:
-    cl = group["closed_loop"]
-    rows = [
-        {
-            "freq_hz": float(cl["freq_hz"][i]),
-            "zeta": float(cl["zeta"][i]),
-            "kind": str(cl["kind"][i]),
-            "open_loop_freq_hz": float(cl["open_loop_freq_hz"][i]),
-            "undersampled": bool(cl["undersampled"][i]),
-            "open_loop_zeta": float(cl["open_loop_zeta"][i]),
-            "s_plane_freq_hz": _finite(cl["s_plane_freq_hz"][i]),
-            "s_plane_zeta": _finite(cl["s_plane_zeta"][i]),
-        }
-        for i in range(len(cl["freq_hz"]))
-    ]
     return {
-        "closed_loop": rows,
+        "closed_loop": _rows(group["closed_loop"], _SAMPLED_COLUMNS),
         "stable": bool(group["stable"]),
         "max_abs_z": float(group["max_abs_z"]),
         "gain_margin": float(group["gain_margin"]),
@@ -265,27 +290,30 @@ def discretize_text(summary: dict) -> str:
     return "\n\n".join(parts)
 
 
-SUMMARIES = {
-    "model": model_summary,
-    "measure": measure_summary,
-    "identify": identify_summary,
-    "design": design_summary,
-    "discretize": discretize_summary,
-    "run": run_summary,
-}
-
-
 def summarize(stage_file: StageFile) -> dict:
-    """The whole ``show --json`` object."""
+    """The whole ``show --json`` object: ``stages`` (in the file's order) and one summary per
+    stage (:data:`STAGES`)."""
     out = {"stages": stage_file.stages}
     for stage in stage_file.stages:
-        if stage in SUMMARIES:
-            out[stage] = SUMMARIES[stage](stage_file.groups[stage])
+        if stage in STAGES:
+            out[stage] = STAGES[stage][0](stage_file.groups[stage])
     return out
 
 
 def to_json(summary: dict) -> str:
-    """Strict JSON (a NaN or infinity becomes null, so every JSON reader accepts the output)."""
+    """Strict JSON (a NaN or infinity becomes null, so every JSON reader accepts the output).
+
+    Examples
+    --------
+    >>> print(to_json({"gain": float("nan"), "rows": [1.5, float("inf")]}))
+    {
+      "gain": null,
+      "rows": [
+        1.5,
+        null
+      ]
+    }
+    """
     return json.dumps(_strict(summary), indent=2, allow_nan=False)
 
 
@@ -300,6 +328,7 @@ def _strict(value):
 
 
 def _table(headers: list[str], rows: list[list[str]]) -> str:
+    """Right-aligned columns under their headers and a rule of dashes."""
     widths = [
         max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)
     ]
@@ -485,22 +514,25 @@ def run_text(summary: dict) -> str:
     return "\n".join(lines)
 
 
-TEXTS = {
-    "model": model_text,
-    "measure": measure_text,
-    "design": design_text,
-    "discretize": discretize_text,
-    "run": run_text,
+STAGES = {
+    "model": (model_summary, model_text),
+    "measure": (measure_summary, measure_text),
+    "identify": (identify_summary, identify_text),
+    "design": (design_summary, design_text),
+    "discretize": (discretize_summary, discretize_text),
+    "run": (run_summary, run_text),
 }
+"""Each stage's summary function and its text form, by the stage's name."""
 
 
 def render_text(stage_file: StageFile) -> str:
-    """The human summary printed by ``ppftool show``."""
+    """The human summary printed by ``ppftool show``: the file's stages, then each stage's text."""
     summary = summarize(stage_file)
     parts = [f"{stage_file.name}: stages {', '.join(summary['stages']) or '(none)'}"]
     for stage in summary["stages"]:
-        if stage == "identify":
-            parts.append(identify_text(summary[stage], summary.get("model")))
-        elif stage in TEXTS:
-            parts.append(TEXTS[stage](summary[stage]))
+        if stage not in STAGES:
+            continue
+        text = STAGES[stage][1]
+        extra = (summary.get("model"),) if stage == "identify" else ()  # beside the truth
+        parts.append(text(summary[stage], *extra))
     return "\n\n".join(parts) + "\n"

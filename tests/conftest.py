@@ -1,25 +1,16 @@
-"""Shared fixtures: how tests run the real command line in a subprocess."""
-
-import os
-import subprocess
-import sys
+"""Shared fixtures: how tests run the command line, in-process or in a real subprocess."""
 
 import pytest
+from helpers import run_cli, run_subprocess
 
 
 @pytest.fixture
 def ppftool():
-    """Run ``python -m ppftool ARGS`` in a subprocess; returns CompletedProcess (bytes)."""
+    """Run ``ppftool ARGS`` in-process (:func:`helpers.run_cli`); returns CompletedProcess."""
+    return run_cli
 
-    def run(*args, stdin: bytes | None = None, cwd=None):
-        env = {**os.environ, "PPFTOOL_DEBUG": ""}
-        return subprocess.run(
-            [sys.executable, "-m", "ppftool", *map(str, args)],
-            input=stdin if stdin is not None else b"",
-            capture_output=True,
-            cwd=cwd,
-            env=env,
-            timeout=300,
-        )
 
-    return run
+@pytest.fixture
+def ppftool_subprocess():
+    """Run ``python -m ppftool ARGS`` in a subprocess; for the tests of real pipes and signals."""
+    return run_subprocess

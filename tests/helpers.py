@@ -1,6 +1,67 @@
-"""Assertions and small plants shared by the tests."""
+"""Assertions, small plants and the in-process command line shared by the tests."""
+
+import contextlib
+import io
+import os
+import subprocess
+import sys
+import traceback
 
 import numpy as np
+
+
+def run_cli(*args, stdin: bytes | None = None, cwd=None) -> subprocess.CompletedProcess:
+    """Run ``ppftool ARGS`` in this process, as a subprocess would run it.
+
+    ``ppftool.cli.main`` reads stdin and writes stdout and stderr through byte buffers (binary
+    stage files included), with ``PPFTOOL_DEBUG`` unset; its ``SystemExit`` becomes the return
+    code. Returns a ``CompletedProcess`` with ``returncode``, ``stdout`` and ``stderr`` (bytes).
+    """
+    from ppftool.cli import main
+
+    argv = [str(arg) for arg in args]
+    out, err = io.BytesIO(), io.BytesIO()
+    streams = (
+        io.TextIOWrapper(io.BytesIO(stdin or b""), encoding="utf-8"),
+        io.TextIOWrapper(out, encoding="utf-8", write_through=True),
+        io.TextIOWrapper(err, encoding="utf-8", write_through=True),
+    )
+    saved = sys.stdin, sys.stdout, sys.stderr
+    debug = os.environ.pop("PPFTOOL_DEBUG", None)
+    sys.stdin, sys.stdout, sys.stderr = streams
+    try:
+        with contextlib.chdir(cwd if cwd is not None else os.getcwd()):
+            main(argv)
+        status = 0
+    except SystemExit as stop:
+        if stop.code is None or isinstance(stop.code, int):
+            status = stop.code or 0
+        else:
+            sys.stderr.write(f"{stop.code}\n")
+            status = 1
+    except BaseException:  # an uncaught exception, as the interpreter would report it
+        traceback.print_exc()
+        status = 1
+    finally:
+        for stream in streams[1:]:
+            stream.flush()
+        sys.stdin, sys.stdout, sys.stderr = saved
+        if debug is not None:
+            os.environ["PPFTOOL_DEBUG"] = debug
+    return subprocess.CompletedProcess(["ppftool", *argv], status, out.getvalue(), err.getvalue())
+
+
+def run_subprocess(*args, stdin: bytes | None = None, cwd=None) -> subprocess.CompletedProcess:
+    """Run ``python -m ppftool ARGS`` in a real subprocess (bytes out, ``PPFTOOL_DEBUG`` unset)."""
+    env = {**os.environ, "PPFTOOL_DEBUG": ""}
+    return subprocess.run(
+        [sys.executable, "-m", "ppftool", *map(str, args)],
+        input=stdin if stdin is not None else b"",
+        capture_output=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+    )
 
 
 def assert_one_line_error(result, status, fragment):

@@ -56,7 +56,9 @@ def run_pipelines(folder: Path) -> None:
                     main(argv)
                 except SystemExit as stop:
                     if stop.code not in (0, None):
-                        raise AssertionError(f"{argv} exited {stop.code}: {err.getvalue()}")
+                        raise AssertionError(
+                            f"{argv} exited {stop.code}: {err.getvalue()}"
+                        ) from None
 
 
 def _attributes(prefix: str, attrs, out: dict) -> None:
@@ -155,4 +157,6 @@ if __name__ == "__main__":
         table = digest_folder(Path(tmp))
     REFERENCE.parent.mkdir(exist_ok=True)
     save_reference(table)
-    print(f"{len(table)} entries -> {REFERENCE} ({REFERENCE.stat().st_size} bytes)", file=sys.stderr)
+    print(
+        f"{len(table)} entries -> {REFERENCE} ({REFERENCE.stat().st_size} bytes)", file=sys.stderr
+    )

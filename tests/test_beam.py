@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from ppftool.beam import Beam, modes_of, natural_frequencies, static_slope_change, wavenumbers
+from ppftool.numerics.beam import (
+    Beam,
+    modes_of,
+    natural_frequencies,
+    static_slope_change,
+    wavenumbers,
+)
 
 # clamped-clamped roots of cos(bL) cosh(bL) = 1 (Blevins, Formulas for Natural Frequency, table 8-1)
 CLAMPED_BETA_L = [4.73004074, 7.85320462, 10.9956078, 14.1371655]

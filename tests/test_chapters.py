@@ -2,20 +2,18 @@
 
 import json
 import re
-import subprocess
-import sys
 
+import figure_data as fd
 import numpy as np
 import pytest
+from helpers import run_cli
 
-from ppftool.chapters import build, chapter3, options
+from ppftool.chapters import build, chapter3_analysis, figures, options
 from ppftool.chapters.common import fixed, load, num, thesis
 
 
 def ppf(*args):
-    result = subprocess.run(
-        [sys.executable, "-m", "ppftool", *map(str, args)], capture_output=True, timeout=300
-    )
+    result = run_cli(*args)
     assert result.returncode == 0, result.stderr.decode()
     return result
 
@@ -110,7 +108,7 @@ def test_clamp_stiffness_puts_mode_1_at_the_measured_9_45_hz(tmp_path):
 @pytest.mark.parametrize("ratio", ["tuned", 0.6, 1.45, 2.5])
 def test_scalar_ppf_loop_is_stable_exactly_below_unit_gain(ratio):
     # Eqn. 3.17: Routh-Hurwitz on (s^2 + 2 zs ws s + ws^2)(s^2 + 2 zf wf s + wf^2) = g ws^2 wf^2
-    locus = chapter3.scalar_locus(0.02, 0.2, ratio)
+    locus = chapter3_analysis.scalar_locus(0.02, 0.2, ratio)
     assert locus["limit"] == pytest.approx(1.0, abs=1e-9)
 
 
@@ -123,7 +121,7 @@ def test_excess_zeros_of_a_relative_degree_4_plant_tend_to_the_euler_frobenius_r
     )
     B = np.array([[0.0], [0.0], [0.0], [wa**2]])
     C = np.array([[1.0, 0.0, 0.0, 0.0]])
-    ex = chapter3.excess_zeros(A, B, C, fs_low=2000.0, points=40)
+    ex = chapter3_analysis.excess_zeros(A, B, C, fs_low=2000.0, points=40)
     assert ex.relative_degree == 4
     expected = np.sort(np.roots([1, 11, 11, 1]).real)
     assert np.sort(ex.limits.real) == pytest.approx(expected, abs=2e-3)
@@ -151,18 +149,17 @@ def test_chapter4_page_numbers_are_the_model_files_numbers(tmp_path):
     assert (tmp_path / "fig4_mode_shapes.png").stat().st_size > 0
 
 
+def one_filter_design(folder, name):
+    """An 8-mode beam.h5 and the thesis's one-filter design on it in ``name``; the beam's stage."""
+    ppf("model", "--modes", "8", "-o", folder / "beam.h5")
+    beam = load(folder, "beam.h5")
+    design = options.design_options("one", beam)
+    ppf("design", folder / "beam.h5", "--plant", "model", *design, "-o", folder / name)
+    return beam
+
+
 def test_chapter3_page_bound_and_margins_are_the_design_files_numbers(tmp_path):
-    ppf("model", "--modes", "8", "-o", tmp_path / "beam.h5")
-    stage = load(tmp_path, "beam.h5")
-    ppf(
-        "design",
-        tmp_path / "beam.h5",
-        "--plant",
-        "model",
-        *options.design_options("one", stage),
-        "-o",
-        tmp_path / "one.h5",
-    )
+    one_filter_design(tmp_path, "one.h5")
     page = build(3, tmp_path).read_text()
     assert_tables_well_formed(page)
     d = show(tmp_path / "one.h5")["design"]
@@ -181,17 +178,7 @@ def test_chapter3_page_bound_and_margins_are_the_design_files_numbers(tmp_path):
 
 
 def test_chapter6_page_reductions_and_margins_are_the_run_files_numbers(tmp_path):
-    ppf("model", "--modes", "8", "-o", tmp_path / "beam.h5")
-    beam = load(tmp_path, "beam.h5")
-    ppf(
-        "design",
-        tmp_path / "beam.h5",
-        "--plant",
-        "model",
-        *options.design_options("one", beam),
-        "-o",
-        tmp_path / "one_rule.h5",
-    )
+    beam = one_filter_design(tmp_path, "one_rule.h5")
     ppf("discretize", tmp_path / "one_rule.h5", "-o", tmp_path / "one_rule_z.h5")
     for mode in (2, 3):
         ppf(
@@ -224,3 +211,62 @@ def test_chapter6_page_reductions_and_margins_are_the_run_files_numbers(tmp_path
     assert "*(two_rule_z.h5 was not built.)*" in page
     assert re.search(r"!\[[^]]*\]\(fig6_one_filter_sines\.png\)", page)
     assert (tmp_path / "fig6_one_filter_sines.png").stat().st_size > 0
+
+
+# --------------------------------------------------------------------------------------------
+# the chapter figures (ppftool.chapters.figures) on tiny data
+
+
+@pytest.mark.parametrize(
+    "name, make, n_axes",
+    [
+        ("scalar_locus", lambda: figures.scalar_locus(fd.scalar_loci(2)), 2),
+        ("scalar_locus_one", lambda: figures.scalar_locus(fd.scalar_loci(1)), 1),
+        (
+            "pole_maps",
+            lambda: figures.pole_maps([fd.z_map(500.0), fd.z_map(2500.0)], [0.2, 0.1]),
+            4,
+        ),
+        ("pole_maps_one", lambda: figures.pole_maps([fd.z_map(500.0)], [0.2]), 2),
+        ("pole_path", lambda: figures.pole_path(fd.pole_path()), 2),  # and its colour bar
+        ("excess_zeros", lambda: figures.excess_zero_paths(*fd.excess_zeros()), 2),
+        ("damping", lambda: figures.damping_vs_rate(fd.discretize_sweep(), [0, 1], 100.0), 2),
+        ("mode_shapes", lambda: figures.mode_shapes(fd.mode_shape_facts()), 1),
+        (
+            "model_against_measured",
+            lambda: figures.model_against_measured(
+                fd.F, fd.H, np.ones(fd.F.size), 1.1 * fd.H, ("measured", "model")
+            ),
+            2,
+        ),
+        ("sine_tests", lambda: figures.sine_tests(fd.sine_panels(3), "sines"), 3),
+        ("open_closed_frf", lambda: figures.open_closed_frf(fd.F, fd.H, 0.5 * fd.H), 1),
+    ],
+)
+def test_each_chapter_figure_is_a_figure_that_saves_as_png(tmp_path, name, make, n_axes):
+    from matplotlib.figure import Figure
+
+    fig = make()
+    assert isinstance(fig, Figure) and len(fig.axes) == n_axes
+    figures.save(fig, tmp_path / f"{name}.png")
+    assert (tmp_path / f"{name}.png").read_bytes().startswith(b"\x89PNG")
+
+
+def labelled_line(ax, label):
+    return next(line for line in ax.get_lines() if line.get_label() == label)
+
+
+def test_chapter_figures_draw_the_data_they_are_given():
+    mag = figures.open_closed_frf(fd.F, fd.H, 0.5 * fd.H, (fd.F, fd.H, 0.25 * fd.H)).axes[0]
+    lines = {line.get_label(): line.get_ydata() for line in mag.get_lines()}
+    np.testing.assert_allclose(lines["closed loop (predicted)"], 20 * np.log10(0.25 * np.abs(fd.H)))
+    panels = fd.sine_panels(1)
+    sensor = figures.sine_tests(panels, "sines").axes[0]
+    # the first trace is drawn last (on top), the legend keeps the given order
+    assert sensor.get_lines()[1].get_label() == "controlled"
+    assert [t.get_text() for t in sensor.get_legend().get_texts()] == ["controlled", "uncontrolled"]
+    loci = fd.scalar_loci(1)
+    ax = figures.scalar_locus(loci).axes[0]
+    at_one = labelled_line(ax, "g = 1")
+    g = loci[0]["gains"]
+    np.testing.assert_allclose(at_one.get_xdata(), loci[0]["poles"][np.argmin(np.abs(g - 1))].real)

@@ -1,6 +1,8 @@
-"""The command line as a user runs it: real subprocesses, pipes, exit codes and one-line errors."""
+"""The command line as a user runs it: options, exit codes and one-line errors (in-process), and
+a few real subprocesses for what only a process shows: pipes, a terminal, signals, tracebacks."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -113,9 +115,55 @@ def test_truncated_input_gives_one_line(ppftool, tmp_path):
     assert_one_line_error(ppftool("show", cut), 1, "truncated or damaged")
 
 
-def test_debug_shows_the_traceback(ppftool):
-    result = ppftool("--debug", "show", "-", stdin=b"junk")
+def test_debug_shows_the_traceback(ppftool_subprocess):
+    result = ppftool_subprocess("--debug", "show", "-", stdin=b"junk")
     assert result.returncode != 0 and b"Traceback" in result.stderr
+    assert b"StageFileError" in result.stderr
+
+
+def test_in_process_runs_do_not_inherit_debug(ppftool):
+    assert ppftool("--debug", "show", "-", stdin=b"junk").returncode == 1
+    assert_one_line_error(ppftool("show", "-", stdin=b"junk"), 1, "is not an HDF5 file")
+
+
+def test_stages_chain_through_real_pipes(ppftool, tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    script = shutil.which("ppftool", path=str(Path(sys.executable).parent))
+    ppf = script or f"{sys.executable} -m ppftool"  # the console script when installed
+    chain = (
+        f"set -o pipefail; {ppf} model --modes 8 | {ppf} measure --duration 60 --nperseg 16384"
+        f" --quiet | {ppf} identify"
+    )
+    result = subprocess.run(
+        ["bash", "-c", chain], capture_output=True, cwd=tmp_path, timeout=300, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    data = json.loads(ppftool("show", "-", "--json", stdin=result.stdout).stdout)
+    assert data["stages"] == ["model", "measure", "identify"]
+    truth = [m["freq_hz"] for m in data["model"]["modes"]]
+    for pole in data["identify"]["poles"][:3]:
+        assert min(abs(f - pole["freq_hz"]) for f in truth) < 1e-3 * pole["freq_hz"]
+
+
+def test_a_closed_pipe_ends_the_command_quietly(ppftool):
+    import signal
+    import subprocess
+    import sys
+
+    beam = ppftool("model").stdout
+    reader = subprocess.Popen(
+        [sys.executable, "-m", "ppftool", "show", "-"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    reader.stdout.close()  # `| head` gone before the table is written
+    _, err = reader.communicate(beam, timeout=120)
+    assert reader.returncode == -signal.SIGPIPE, err  # killed by the signal: no BrokenPipeError
+    assert err == b""
 
 
 def test_plot_draws_the_model_figure(ppftool, tmp_path):
@@ -143,8 +191,6 @@ def test_model_output_matches_the_library(ppftool, tmp_path):
 
 @pytest.mark.parametrize("name", ["thesis_beam", "imperfect_clamp", "steel_strip"])
 def test_example_configs_build_models(ppftool, name):
-    from pathlib import Path
-
     config = Path(__file__).parent.parent / "examples" / f"{name}.toml"
     result = ppftool("model", "--config", config)
     assert result.returncode == 0, result.stderr
@@ -178,3 +224,21 @@ def test_binary_output_to_a_terminal_is_refused(tmp_path):
     assert result.returncode == 2
     assert result.stderr.decode().startswith("Error: --output: refusing to write")
     assert "-o FILE" in result.stderr.decode()
+
+
+def test_flag_for_maps_python_names_to_the_flags_the_commands_have():
+    import typer
+
+    from ppftool.cli import FLAGS, app, flag_for
+
+    assert flag_for("fs") == "--fs" and flag_for("zeta_f") == "--zeta-f"
+    assert flag_for("targets_hz") == "--target" and flag_for("gains") == "--gain"
+    assert flag_for("--sweep-fs") == "--sweep-fs"  # already a flag
+    command = typer.main.get_command(app)
+    flags = {o for sub in command.commands.values() for p in sub.params for o in p.opts}
+    assert set(FLAGS.values()) <= flags  # no entry names a flag that does not exist
+
+
+def test_parameter_errors_name_the_flag_the_user_typed(ppftool):
+    result = ppftool("model", "--gauge-length", "-1mm")
+    assert_one_line_error(result, 2, "Error: --gauge-length: ")

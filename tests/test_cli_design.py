@@ -3,17 +3,14 @@
 import json
 
 import pytest
-from helpers import assert_one_line_error
+from helpers import assert_one_line_error, run_cli
 
 
 @pytest.fixture(scope="module")
 def beam_bytes():
-    import subprocess
-    import sys
-
-    return subprocess.run(
-        [sys.executable, "-m", "ppftool", "model"], capture_output=True, check=True
-    ).stdout
+    beam = run_cli("model")
+    assert beam.returncode == 0, beam.stderr
+    return beam.stdout
 
 
 def test_one_filter_design_on_the_model_multiplies_mode2_damping(ppftool, beam_bytes, tmp_path):

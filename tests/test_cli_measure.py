@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 import scipy.signal
-from helpers import assert_one_line_error
+from helpers import assert_one_line_error, run_cli
 
 from ppftool.model import model_from_record
 from ppftool.stagefile import read_stage_file
@@ -13,11 +13,8 @@ from ppftool.stagefile import read_stage_file
 
 @pytest.fixture(scope="module")
 def beam_file(tmp_path_factory):
-    import subprocess
-    import sys
-
     path = tmp_path_factory.mktemp("beam") / "beam.h5"
-    subprocess.run([sys.executable, "-m", "ppftool", "model", "-o", path], check=True)
+    assert run_cli("model", "-o", path).returncode == 0
     return path
 
 

@@ -3,19 +3,14 @@
 import json
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest
-from helpers import assert_one_line_error
+from helpers import assert_one_line_error, run_cli
 
 from ppftool.stagefile import read_stage_file
 
-
-def ppf(*args, stdin=None):
-    return subprocess.run(
-        [sys.executable, "-m", "ppftool", *map(str, args)], input=stdin or b"", capture_output=True
-    )
+ppf = run_cli  # in-process; tests/test_cli.py holds the real pipes
 
 
 @pytest.fixture(scope="module")
@@ -179,6 +174,17 @@ def test_unstable_run_exits_4_and_still_writes(pipeline, tmp_path):
     result = ppf("run", hot, "--disturbance", "sine:33.2:0.3", "--saturation", "none", "-o", out)
     assert result.returncode == 4, result.stderr
     assert json.loads(ppf("show", out, "--json").stdout)["run"]["stable"] is False
+
+
+def test_a_bad_value_from_a_stage_file_is_named_as_python_spells_it(pipeline, tmp_path):
+    z = read_stage_file(str(pipeline / "z.h5"))
+    z.groups["discretize"]["sign"] = 3.0
+    from ppftool.stagefile import write_stage_file
+
+    bad = tmp_path / "bad.h5"
+    write_stage_file(z, str(bad))
+    result = ppf("run", bad, "--disturbance", "sine:33.2:0.3", "-o", tmp_path / "r.h5")
+    assert_one_line_error(result, 2, "Error: sign: must be +1 or -1")  # no --sign flag
 
 
 @pytest.mark.parametrize(

@@ -1,24 +1,21 @@
-"""The discretize stage (ppftool.discretize): each filter against scipy and python-control, the
-parallel bank, the causal sampled loop against free responses simulated here sample by sample,
-sampling zeros, the computational delay, Table 6.1 on the thesis-like design, the C header
-compiled and run, the stage group and its summary, and bad input."""
-
-import shutil
-import subprocess
+"""The discretize stage (ppftool.discretize and its parts discretize_settings,
+discretize_prediction, discretize_sweep): the causal sampled loop against free responses
+simulated here sample by sample, with and without a computational delay, Table 6.1 on the
+thesis-like design, the sampling-rate study, the inputs the stage accepts, the stage group and
+its summary, and bad input. The maps to the z-plane are tested in test_sampling.py, the C header
+and the MATLAB file in test_emit.py."""
 
 import control
 import numpy as np
 import pytest
-import scipy.io
 from helpers import two_mode_plant
-from scipy.signal import cont2discrete, lsim
 
 from ppftool import discretize as dz
-from ppftool import emit, sampled
-from ppftool.design import design, design_record
+from ppftool.design import design_filters, design_record
 from ppftool.errors import ParameterError, UnstableError
 from ppftool.model import BeamParameters, build_model
-from ppftool.ppfloop import PpfFilter, discrete_controller, plant_from_state_space
+from ppftool.numerics.continuous_loop import PpfFilter
+from ppftool.numerics.system import System
 from ppftool.stagefile import StageFile, parse_stage_bytes, stage_file_bytes
 from ppftool.summary import discretize_summary, discretize_text
 
@@ -36,15 +33,16 @@ def model():
 def thesis_design(model):
     """The thesis's two-filter design on the model: 1.3 and 1.45 x the mode, zeta 0.18 and 0.15,
     top-down, at coalescence (gain margin 1.44 on this plant, the DC loop-gain limit)."""
-    plant = plant_from_state_space(model.A, model.B, model.C, model.D, disturbance_input=1)
-    return design(plant, [74.7, 33.2], ratio=[1.3, 1.45], zeta_f=[0.18, 0.15], min_gain_margin=1.4)
+    return design_filters(
+        model.system, [74.7, 33.2], ratio=[1.3, 1.45], zeta_f=[0.18, 0.15], min_gain_margin=1.4
+    )
 
 
 @pytest.fixture(scope="module")
 def result(model, thesis_design):
     truth = (model.A, model.B, model.C, model.D)
     identified = (model.A, model.B[:, [0]], model.C, model.D[:, [0]])
-    return dz.discretize(
+    return dz.discretize_filters(
         thesis_design.filters,
         thesis_design.sign,
         identified,
@@ -113,128 +111,6 @@ def structural(prediction, open_hz):
     return min(rows, key=lambda p: abs(p.open_loop_freq_hz - open_hz))
 
 
-# ---- the filters ------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("prewarp", [False, True])
-def test_each_tustin_filter_equals_scipy_bilinear_and_python_control(prewarp):
-    settings = dz.DiscretizeSettings(fs=FS, prewarp=prewarp)
-    blocks, _ = dz.discrete_filters(THESIS_FILTERS, settings)
-    ts = 1 / FS
-    for f, block in zip(THESIS_FILTERS, blocks):
-        ours = (block.A, block.B, block.C, block.D)
-        w0 = f.omega if prewarp else None
-        ctl = control.sample_system(control.ss(*f.block()), ts, "tustin", prewarp_frequency=w0)
-        ts_map = 2 * np.tan(f.omega * ts / 2) / f.omega if prewarp else ts
-        ref = cont2discrete(f.block(), ts_map, method="bilinear")[:4]
-        for mine, scipy_m, ctl_m in zip(ours, ref, (ctl.A, ctl.B, ctl.C, ctl.D)):
-            np.testing.assert_allclose(mine, scipy_m, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(mine, ctl_m, rtol=0, atol=1e-12)
-        assert block.dt == ts
-
-
-def test_prewarped_filters_have_exactly_the_continuous_gain_at_their_own_frequency():
-    warped, _ = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS, prewarp=True))
-    plain, _ = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS))
-    for f, w, p in zip(THESIS_FILTERS, warped, plain):
-        exact = f.response(2j * np.pi * f.freq_hz)
-        at = sampled.frequency_response(w, [f.freq_hz])[0, 0, 0]
-        assert at == pytest.approx(exact, rel=1e-12)
-        off = sampled.frequency_response(p, [f.freq_hz])[0, 0, 0]
-        assert abs(off - exact) > 1e-4 * abs(exact)
-
-
-@pytest.mark.parametrize("method", dz.METHODS)
-def test_parallel_bank_response_is_the_sum_of_the_filters(method):
-    blocks, bank = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS, method=method))
-    f = np.linspace(0.5, FS / 2 - 1, 400)
-    total = sum(sampled.frequency_response(b, f)[:, 0, 0] for b in blocks)
-    np.testing.assert_allclose(
-        sampled.frequency_response(bank, f)[:, 0, 0], total, rtol=0, atol=1e-12 * abs(total).max()
-    )
-    assert bank.A.shape == (4, 4)
-    np.testing.assert_array_equal(bank.A[:2, 2:], 0.0)
-    np.testing.assert_array_equal(bank.A[2:, :2], 0.0)
-
-
-def test_tustin_bank_is_the_design_stage_controller():
-    _, bank = dz.discrete_filters(THESIS_FILTERS, dz.DiscretizeSettings(fs=FS, prewarp=True))
-    ref = discrete_controller(THESIS_FILTERS, FS, prewarp=True)
-    for a, b in zip((bank.A, bank.B, bank.C, bank.D), (ref.A, ref.B, ref.C, ref.D)):
-        np.testing.assert_array_equal(a, b)
-
-
-def test_zoh_filter_equals_scipy_zoh():
-    f = THESIS_FILTERS[0]
-    block = dz.discrete_filter(f, dz.DiscretizeSettings(fs=FS, method="zoh"))
-    ref = cont2discrete(f.block(), 1 / FS, method="zoh")[:4]
-    for a, b in zip((block.A, block.B, block.C, block.D), ref):
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
-
-
-def test_matched_filter_has_the_mapped_poles_of_python_control_and_the_dc_gain():
-    for f in THESIS_FILTERS:
-        block = dz.matched_filter(f, FS)
-        tf = control.tf([f.gain * f.omega**2], [1.0, 2 * f.zeta * f.omega, f.omega**2])
-        ref = control.sample_system(tf, 1 / FS, "matched")
-        np.testing.assert_allclose(
-            np.sort_complex(np.linalg.eigvals(block.A)), np.sort_complex(ref.poles()), rtol=1e-12
-        )
-        dc = sampled.frequency_response(block, [0.0])[0, 0, 0]
-        assert dc.real == pytest.approx(f.gain, rel=1e-12)
-        # both zeros at z = -1 (Franklin & Powell): no response at Nyquist
-        assert abs(sampled.frequency_response(block, [FS / 2])[0, 0, 0]) < 1e-12 * f.gain
-
-
-# ---- the plant: sampling zeros and the computational delay -------------------------------------
-
-
-def test_zoh_zeros_of_a_relative_degree_4_chain_converge_to_the_euler_frobenius_roots():
-    """A mode times a second-order actuator: the three zeros at infinity of the continuous plant
-    map, as Ts -> 0, to the roots of z^3 + 11 z^2 + 11 z + 1 (Astrom & Wittenmark)."""
-    w1, w2 = 2 * np.pi * 30.0, 2 * np.pi * 500.0
-    mode = control.ss([[0, 1], [-(w1**2), -2 * 0.01 * w1]], [[0], [w1**2]], [[1, 0]], [[0]])
-    actuator = control.ss([[0, 1], [-(w2**2), -2 * 0.5 * w2]], [[0], [w2**2]], [[1, 0]], [[0]])
-    chain = control.series(mode, actuator)
-    limit = np.array([-9.898979485566356, -1.0, -0.10102051443364379])
-    np.testing.assert_allclose(np.sort(np.roots([1, 11, 11, 1]).real), limit, rtol=1e-12)
-    errors = []
-    for fs in (1e4, 1e5, 1e6, 1e7):
-        zeros = dz.sampled_zeros(sampled.zoh(chain.A, chain.B, chain.C, chain.D, fs))
-        assert zeros.size == 3
-        assert np.max(np.abs(zeros.imag)) < 1e-9
-        errors.append(np.max(np.abs(np.sort(zeros.real) - limit) / np.abs(limit)))
-    assert all(b < a / 5 for a, b in zip(errors, errors[1:]))  # first order in Ts
-    assert errors[-1] < 2e-4
-
-
-@pytest.mark.parametrize("delay", [0.5, 1.0, 2.5])
-def test_delayed_plant_samples_the_continuous_plant_driven_by_the_delayed_control(delay):
-    """lsim of the continuous plant on a half-sample grid, the control applied delay samples
-    late (ZOH), read at the sample instants just before the DAC writes."""
-    A, B, C, D = two_mode_plant()
-    rng = np.random.default_rng(6)
-    n = 200
-    u, w = rng.standard_normal(n), rng.standard_normal(n)
-    d = dz.zoh_with_delay((A, B, C, D), FS, delay)
-    x = np.zeros(d.n_states)
-    y = np.empty(n)
-    for k in range(n):
-        y[k] = (d.C @ x)[0] + (d.D @ [u[k], w[k]])[0]
-        x = d.A @ x + d.B @ np.array([u[k], w[k]])
-    half = 2 * n
-    t = np.arange(half) / (2 * FS)
-    shift = int(round(2 * delay))  # the delay in half samples
-    u_fine = np.concatenate([np.zeros(shift), np.repeat(u, 2)])[:half]
-    w_fine = np.repeat(w, 2)
-    inputs = np.column_stack([u_fine, w_fine])
-    _, _, states = lsim((A, B, C, np.zeros((1, 2))), inputs, t, interp=False)
-    # the sample at kT sees the inputs held just before kT (the DAC writes after the ADC reads)
-    before = np.vstack([[0.0, 0.0], inputs[:-1]])
-    expected = states @ C[0] + before @ D[0]
-    np.testing.assert_allclose(y, expected[::2], rtol=0, atol=1e-9 * np.abs(expected).max())
-
-
 def test_a_vanishing_delay_gives_the_undelayed_causal_loop():
     plant = two_mode_plant()
     f = [PpfFilter(31.7, 46.0, 0.15, 0.3)]
@@ -258,7 +134,7 @@ def test_closed_loop_poles_agree_with_free_decay_simulated_sample_by_sample(resu
 
 
 def test_free_decay_holds_with_a_computational_delay(model, thesis_design):
-    res = dz.discretize(
+    res = dz.discretize_filters(
         thesis_design.filters,
         thesis_design.sign,
         None,
@@ -338,9 +214,9 @@ def test_unstable_sampled_loop_is_refused_in_one_line_unless_allowed(model, thes
     loud = [f.with_gain(2 * f.gain) for f in thesis_design.filters]
     args = (loud, thesis_design.sign, None, (model.A, model.B, model.C, model.D), None)
     with pytest.raises(UnstableError, match="--allow-unstable") as info:
-        dz.discretize(*args, dz.DiscretizeSettings(fs=FS))
+        dz.discretize_filters(*args, dz.DiscretizeSettings(fs=FS))
     assert "\n" not in str(info.value) and "truth" in str(info.value)
-    res = dz.discretize(*args, dz.DiscretizeSettings(fs=FS, allow_unstable=True))
+    res = dz.discretize_filters(*args, dz.DiscretizeSettings(fs=FS, allow_unstable=True))
     assert not res.truth.stable and res.truth.max_abs_z > 1 and res.truth.gain_margin < 1
 
 
@@ -369,63 +245,12 @@ def test_sweep_tabulates_every_pole_against_fs_and_maps_the_two_thesis_rates(mod
     "spec", ["1000:2000", "a:2000:5", "2000:1000:5", "1000:2000:1", "0:1000:3", "1:2:3.5"]
 )
 def test_malformed_sweep_spec_is_a_parameter_error(spec):
-    with pytest.raises(ParameterError, match="--sweep-fs"):
+    with pytest.raises(ParameterError) as info:
         dz.parse_sweep(spec)
+    assert info.value.parameter == "sweep_fs"
 
 
 # ---- the C header, the MATLAB dictionary, the stage group ----------------------------------
-
-
-def test_emitted_header_compiles_and_reproduces_the_python_filter(result, tmp_path):
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    if compiler is None:
-        pytest.skip("no C compiler")
-    header = emit.emit_c_header(result, "ppftool discretize --fs 2500 (test) */ not a comment end")
-    for name in ("Afd11", "Afd12", "Afd21", "Afd22", "Afd33", "Afd44", "Bfd1", "Bfd4", "Cfd1",
-                 "Cfd4", "Dfd", "FS_HZ", "PPF_N_FILTERS 2", "PPF_SIGN (-1.0f)"):  # fmt: skip
-        assert name in header
-    (tmp_path / "ppf_filters.h").write_text(header)
-    rng = np.random.default_rng(11)
-    y = np.sin(2 * np.pi * 33.0 * np.arange(3000) / FS) + 0.3 * rng.standard_normal(3000)
-    values = ",\n".join(f"{v:.9e}f" for v in y)
-    program = f"""#include <stdio.h>
-#include "ppf_filters.h"
-static const float signal[{y.size}] = {{{values}}};
-int main(void)
-{{
-    float x[PPF_N_STATES] = {{0}};
-    for (int k = 0; k < {y.size}; ++k)
-        printf("%.9e\\n", (double)ppf_step(x, signal[k]));
-    return 0;
-}}
-"""
-    (tmp_path / "main.c").write_text(program)
-    flags = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O1"]
-    build = subprocess.run(
-        [compiler, *flags, "main.c", "-o", "main"], cwd=tmp_path, capture_output=True, text=True
-    )
-    assert build.returncode == 0, build.stderr
-    run = subprocess.run([str(tmp_path / "main")], capture_output=True, text=True, check=True)
-    u_c = np.array(run.stdout.split(), dtype=float)
-    c = result.controller
-    x = np.zeros(c.n_states)
-    u = np.empty(y.size)
-    yf = y.astype(np.float32).astype(float)
-    for k, yk in enumerate(yf):
-        u[k] = (c.C @ x)[0] + c.D[0, 0] * yk
-        x = c.A @ x + c.B[:, 0] * yk
-    np.testing.assert_allclose(u_c, u, rtol=0, atol=1e-5 * np.abs(u).max())
-
-
-def test_mat_dict_round_trips_through_savemat(result, tmp_path):
-    path = tmp_path / "z.mat"
-    scipy.io.savemat(path, emit.mat_dict(result))
-    back = scipy.io.loadmat(path)
-    np.testing.assert_array_equal(back["Ad"], result.controller.A)
-    np.testing.assert_array_equal(back["Cd"], result.controller.C)
-    assert back["fs"].item() == FS and back["sign"].item() == result.sign
-    assert str(back["method"][0]) == "tustin"
-    np.testing.assert_array_equal(back["Ap_truth"], result.truth.plant.A)
 
 
 def test_record_survives_the_stage_file_and_gives_the_published_summary(model, result):
@@ -458,19 +283,21 @@ def test_record_survives_the_stage_file_and_gives_the_published_summary(model, r
 
 
 @pytest.mark.parametrize(
-    "kwargs, option",
+    "kwargs, parameter",
     [
-        ({"method": "euler"}, "--method"),
-        ({"delay": -1.0}, "--delay"),
-        ({"delay": "abc"}, "--delay"),
-        ({"delay": float("nan")}, "--delay"),
-        ({"fs": -5.0}, "--fs"),
-        ({"method": "zoh", "prewarp": True}, "--prewarp"),
+        ({"method": "euler"}, "method"),
+        ({"delay": -1.0}, "delay"),
+        ({"delay": "abc"}, "delay"),
+        ({"delay": float("nan")}, "delay"),
+        ({"fs": -5.0}, "fs"),
+        ({"fs": "fast"}, "fs"),
+        ({"method": "zoh", "prewarp": True}, "prewarp"),
     ],
 )
-def test_bad_settings_are_parameter_errors_naming_the_option(kwargs, option):
-    with pytest.raises(ParameterError, match=option):
+def test_bad_settings_are_parameter_errors_naming_the_parameter(kwargs, parameter):
+    with pytest.raises(ParameterError) as info:
         dz.DiscretizeSettings(**kwargs)
+    assert info.value.parameter == parameter and str(info.value).startswith(f"{parameter}: ")
 
 
 def test_zero_delay_is_allowed_and_numeric_strings_are_read():
@@ -479,7 +306,51 @@ def test_zero_delay_is_allowed_and_numeric_strings_are_read():
 
 
 def test_fs_not_above_twice_the_highest_filter_names_both():
-    with pytest.raises(ParameterError, match="--fs") as info:
-        dz.discretize(THESIS_FILTERS, 1, two_mode_plant(), None, None,
+    with pytest.raises(ParameterError, match="^fs: ") as info:
+        dz.discretize_filters(THESIS_FILTERS, 1, two_mode_plant(), None, None,
                       dz.DiscretizeSettings(fs=180.0))  # fmt: skip
     assert "180 Hz" in str(info.value) and "95.4 Hz" in str(info.value)
+
+
+def test_sweep_below_twice_the_filters_names_the_sweep():
+    with pytest.raises(ParameterError) as info:
+        dz.sweep_fs(THESIS_FILTERS, 1, two_mode_plant(), 150.0, 2500.0, 3, margins=False)
+    assert info.value.parameter == "sweep_fs" and "95.4 Hz" in str(info.value)
+
+
+def test_system_control_statespace_and_matrices_discretize_alike():
+    matrices = two_mode_plant()
+    filters = [PpfFilter(31.7, 46.0, 0.15, 0.3)]
+    settings = dz.DiscretizeSettings(fs=FS)
+    ref = dz.discretize_filters(filters, 1, None, matrices, None, settings)
+    sweep_ref = dz.sweep_fs(filters, 1, matrices, 1000.0, 3000.0, 2, map_fs=(3000.0,))
+    map_ref = dz.pole_map(matrices, filters, 1, settings, 2000.0)
+    for plant in (System(*matrices), control.ss(*matrices)):
+        res = dz.discretize_filters(filters, 1, None, plant, None, settings)
+        np.testing.assert_array_equal(res.truth.eigenvalues, ref.truth.eigenvalues)
+        assert res.truth.poles == ref.truth.poles
+        sweep = dz.sweep_fs(filters, 1, plant, 1000.0, 3000.0, 2, map_fs=(3000.0,))
+        np.testing.assert_array_equal(sweep.zeta, sweep_ref.zeta)
+        np.testing.assert_array_equal(sweep.gain_margin, sweep_ref.gain_margin)
+        pm = dz.pole_map(plant, filters, 1, settings, 2000.0)
+        np.testing.assert_array_equal(pm.closed_loop, map_ref.closed_loop)
+        np.testing.assert_array_equal(pm.zeros, map_ref.zeros)
+
+
+def test_the_design_result_s_own_pole_table_is_matched(model, thesis_design, result):
+    again = dz.discretize_filters(
+        thesis_design.filters,
+        thesis_design.sign,
+        identified_plant=(model.A, model.B[:, [0]], model.C, model.D[:, [0]]),
+        design_poles=thesis_design.poles,
+    )
+    assert [(r.s_plane_freq_hz, r.s_plane_zeta) for r in again.identified.poles] == [
+        (r.s_plane_freq_hz, r.s_plane_zeta) for r in result.identified.poles
+    ]
+    assert again.settings == dz.DiscretizeSettings() and again.truth is None
+
+
+def test_a_discretization_needs_a_plant():
+    with pytest.raises(ParameterError) as info:
+        dz.discretize_filters(THESIS_FILTERS, 1)
+    assert info.value.parameter == "identified_plant"

@@ -1,4 +1,8 @@
-"""Every example runs (so none rots), on short records, and reports the files' own numbers."""
+"""Every example runs (so none rots), on short records, and reports the files' own numbers.
+
+The scripts run in bash with real pipes; each ``$PPF`` command is a process forked from a server
+that has imported ppftool once (tests/cli_server.py), not a new interpreter.
+"""
 
 import json
 import os
@@ -8,9 +12,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import run_cli
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
-PPF = f"{sys.executable} -m ppftool"
+HERE = Path(__file__).parent
 FAST = {
     "MEASURE_OPTS": "--duration 120 --nperseg 32768",
     "RUN_OPTS": "--duration 4",
@@ -19,8 +24,26 @@ FAST = {
 REDUCTION = re.compile(r"run: ([\d.]+) Hz sine: .* reduction (-?[\d.]+) dB")
 
 
-def run_example(name: str, out: Path, **extra) -> subprocess.CompletedProcess:
-    env = {**os.environ, **FAST, **extra, "PPF": PPF, "PYTHON": sys.executable, "OUT": str(out)}
+@pytest.fixture(scope="module")
+def ppf(tmp_path_factory):
+    """The ``$PPF`` of the scripts: a client of one ``cli_server`` that forks a process with
+    ppftool already imported for each command, instead of a new interpreter each time."""
+    path = tmp_path_factory.mktemp("server") / "ppftool.sock"
+    server = subprocess.Popen(
+        [sys.executable, str(HERE / "cli_server.py"), str(path)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert server.stdout.readline().strip() == "ready"
+        yield f"{sys.executable} {HERE / 'cli_client.py'} {path}"
+    finally:
+        server.terminate()
+        server.wait(timeout=60)
+
+
+def run_example(name: str, out: Path, ppf: str, **extra) -> subprocess.CompletedProcess:
+    env = {**os.environ, **FAST, **extra, "PPF": ppf, "PYTHON": sys.executable, "OUT": str(out)}
     env.pop("PPFTOOL_DEBUG", None)
     result = subprocess.run(
         ["bash", str(EXAMPLES / name)], capture_output=True, text=True, env=env, timeout=300
@@ -30,11 +53,8 @@ def run_example(name: str, out: Path, **extra) -> subprocess.CompletedProcess:
 
 
 def show(path: Path) -> dict:
-    out = subprocess.run(
-        [sys.executable, "-m", "ppftool", "show", str(path), "--json"],
-        capture_output=True,
-        check=True,
-    )
+    out = run_cli("show", path, "--json")
+    assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 
 
@@ -50,8 +70,8 @@ def reductions(stderr: str) -> dict:
         ("three_modes.sh", ("33.2", "74.7", "132.8"), 3),
     ],
 )
-def test_mode_control_example_reduces_the_controlled_mode(tmp_path, script, sines, filters):
-    result = run_example(script, tmp_path)
+def test_mode_control_example_reduces_the_controlled_mode(ppf, tmp_path, script, sines, filters):
+    result = run_example(script, tmp_path, ppf)
     reported = reductions(result.stderr)
     assert sorted(reported) == sorted(float(s) for s in sines)
     run = show(tmp_path / "run_sine_33.2_0.3.h5")
@@ -61,8 +81,8 @@ def test_mode_control_example_reduces_the_controlled_mode(tmp_path, script, sine
     assert run["run"]["stable"]
 
 
-def test_sampling_rate_example_tabulates_each_rate_from_its_files(tmp_path):
-    result = run_example("sampling_rate.sh", tmp_path, RATES="300 2500", SWEEP="300:17500:4")
+def test_sampling_rate_example_tabulates_each_rate_from_its_files(ppf, tmp_path):
+    result = run_example("sampling_rate.sh", tmp_path, ppf, RATES="300 2500", SWEEP="300:17500:4")
     rows = [line.split() for line in result.stdout.splitlines() if re.match(r"\s+\d", line)]
     assert [r[0] for r in rows] == ["300", "2500"]
     for row in rows:
@@ -73,8 +93,8 @@ def test_sampling_rate_example_tabulates_each_rate_from_its_files(tmp_path):
     assert (tmp_path / "sweep.png").stat().st_size > 0
 
 
-def test_robustness_example_reports_the_spread_over_the_perturbed_plants(tmp_path):
-    result = run_example("robustness.sh", tmp_path, STIFFNESS="0 20", ZETAS="thesis")
+def test_robustness_example_reports_the_spread_over_the_perturbed_plants(ppf, tmp_path):
+    result = run_example("robustness.sh", tmp_path, ppf, STIFFNESS="0 20", ZETAS="thesis")
     design = show(tmp_path / "design.h5")["design"]["filters"]
     values = []
     for k in ("0", "20"):

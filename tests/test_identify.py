@@ -6,7 +6,7 @@ beam driven and sensed by one collocated patch pair (residue of mode n proportio
 feedthrough), with complex noise and the coherence it implies, ``g2 = |H|^2 / (|H|^2 + N^2)``,
 which dips at the anti-resonances. The others are the project's own pipeline, ``build_model`` then
 ``measure_frf``. The truth is the plant's state space: its modes, and its transmission zeros from
-``ppftool.statespace``.
+``ppftool.numerics.statespace``.
 
 Issue 4's accuracy, checked for each: every mode in the band whose peak is a resonance by the
 settings' own definition (prominence of the noise-free ``|H|`` at least ``prominence_db``) and
@@ -23,7 +23,11 @@ import scipy.signal
 
 from ppftool.errors import DataError, ParameterError
 from ppftool.identify import IdentifySettings, identify_modes
-from ppftool.statespace import frequency_response, pole_frequency_damping, transmission_zeros
+from ppftool.numerics.statespace import (
+    frequency_response,
+    pole_frequency_damping,
+    transmission_zeros,
+)
 
 THESIS_ZETA = [0.01, 0.0078, 0.0141, 0.0117, 0.0085, 0.0030] + [0.01] * 14
 STEEL_ZETA = [0.02, 0.006, 0.012, 0.004, 0.009, 0.015] + [0.01] * 6
@@ -228,6 +232,12 @@ def test_single_resonance_is_recovered_exactly_from_clean_data():
     assert ident.gain == pytest.approx(-0.7, rel=1e-9)
     assert ident.D[0, 0] == pytest.approx(-0.7, rel=1e-9)
     assert ident.fit_error_db < 1e-6
+    # the same plant as a System: named ports, and the closed form's response and DC gain
+    plant = ident.system
+    assert (plant.inputs, plant.outputs, plant.is_discrete) == (("control",), ("sensor",), False)
+    np.testing.assert_allclose(plant.frequency_response(f[::50])[:, 0, 0], H[::50], rtol=1e-7)
+    assert float(plant.dc_gain()[0, 0]) == pytest.approx(-0.7 * (330 / 300) ** 2, rel=1e-8)
+    np.testing.assert_array_equal(plant.frequency_response(f)[:, 0, 0], ident.H_fit)
 
 
 def test_explicit_band_limits_the_modes_to_it():
@@ -261,10 +271,11 @@ def test_all_coherence_below_the_threshold_is_a_data_error():
         identify_modes(f, H, np.full_like(coherence, 0.5))
 
 
-def test_fmin_not_below_fmax_is_an_option_error():
+def test_fmin_not_below_fmax_is_a_parameter_error():
     f, H, coherence = _clean_thesis_frf()
-    with pytest.raises(ParameterError, match=r"^--fmin: must be below --fmax"):
+    with pytest.raises(ParameterError, match=r"^fmin: must be below fmax") as info:
         identify_modes(f, H, coherence, IdentifySettings(fmin=500.0, fmax=400.0))
+    assert info.value.parameter == "fmin"
 
 
 def test_a_band_without_resonance_names_the_threshold_and_band():
@@ -276,18 +287,22 @@ def test_a_band_without_resonance_names_the_threshold_and_band():
 
 
 @pytest.mark.parametrize(
-    "settings, option",
+    "settings, parameter",
     [
-        (IdentifySettings(prominence_db=0.0), "--prominence-db"),
-        (IdentifySettings(min_coherence=1.0), "--min-coherence"),
-        (IdentifySettings(fmax=5000.0), "--fmax"),
-        (IdentifySettings(fmin=-1.0), "--fmin"),
+        (IdentifySettings(prominence_db=0.0), "prominence_db"),
+        (IdentifySettings(min_coherence=1.0), "min_coherence"),
+        (IdentifySettings(fmax=5000.0), "fmax"),
+        (IdentifySettings(fmin=-1.0), "fmin"),
+        (IdentifySettings(fmin=400.0, fmax=400.5), "fmin"),  # fewer than 16 lines
+        (IdentifySettings(max_modes=0), "max_modes"),
+        (IdentifySettings(band_iterations=-1), "band_iterations"),
     ],
 )
-def test_bad_settings_name_their_option(settings, option):
+def test_bad_settings_name_their_parameter(settings, parameter):
     f, H, coherence = _clean_thesis_frf()
-    with pytest.raises(ParameterError, match=f"^{option}: "):
+    with pytest.raises(ParameterError, match=f"^{parameter}: ") as info:
         identify_modes(f, H, coherence, settings)
+    assert info.value.parameter == parameter
 
 
 # --- end to end on the project's own simulated measurements ----------------------------------
@@ -323,7 +338,7 @@ def test_measured_frf_of_the_model_is_identified_within_issue_tolerances(beam, n
     model = build_model(_pipeline_cases()[beam])
     measure = MeasureSettings()
     measure = MeasureSettings(noise=measure.noise * noise_scale)
-    frf = measure_frf(model.A, model.B[:, :1], model.C, model.D[:, :1], measure)
+    frf = measure_frf((model.A, model.B[:, :1], model.C, model.D[:, :1]), measure)
     settings = IdentifySettings()
     ident = identify_modes(frf.freq_hz, frf.H, frf.coherence, settings)
     plant = Plant(model.A, model.B[:, :1], model.C, model.D[:, :1], model.freq_hz, model.zeta)

@@ -8,21 +8,17 @@ and the real analytic model (``ppftool.model``), default and on rotational sprin
 
 from dataclasses import replace
 
+import control
 import numpy as np
 import pytest
 import scipy.linalg
 import scipy.signal
 
 from ppftool.errors import DataError, ParameterError
-from ppftool.measure import (
-    MeasureSettings,
-    _Chain,
-    _plant_fractions,
-    _stationary_covariance,
-    measure_frf,
-)
+from ppftool.measure import MeasureSettings, measure_frf
 from ppftool.model import THESIS_ZETA, BeamParameters, build_model
-from ppftool.statespace import frequency_response, transmission_zeros, upper_half
+from ppftool.numerics.statespace import frequency_response, transmission_zeros, upper_half
+from ppftool.numerics.system import System
 
 BEAM_LENGTH_IN = 37.0
 
@@ -75,7 +71,7 @@ def _model_plant(params):
 def measured(request):
     """(plant, default measurement with the records kept) for each plant."""
     plant = PLANTS[request.param]()
-    return plant, measure_frf(*plant, MeasureSettings(save_time=True))
+    return plant, measure_frf(plant, MeasureSettings(save_time=True))
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +133,7 @@ def test_default_resolution_puts_several_lines_in_the_lightest_modes_band():
 @pytest.mark.parametrize("excitation", ["multisine", "chirp"])
 def test_periodic_excitation_is_leakage_free_and_exact_without_noise(pinned, excitation):
     s = MeasureSettings(excitation=excitation, noise=0.0, adc_bits=0, nperseg=10240, duration=50)
-    r = measure_frf(*pinned, s)
+    r = measure_frf(pinned, s)
     assert (r.window, r.noverlap) == ("boxcar", 0)
     np.testing.assert_allclose(r.H, analytic(pinned, r.freq_hz), rtol=1e-5)
     assert r.coherence.min() > 1 - 1e-9
@@ -145,7 +141,9 @@ def test_periodic_excitation_is_leakage_free_and_exact_without_noise(pinned, exc
 
 def test_thesis_grid_is_biased_at_mode_2_and_the_coherence_says_so():
     model = build_model()
-    r = measure_frf(model.A, model.B, model.C, model.D, MeasureSettings(nperseg=5120, duration=100))
+    r = measure_frf(
+        (model.A, model.B, model.C, model.D), MeasureSettings(nperseg=5120, duration=100)
+    )
     i = line_at(r, model.freq_hz[1])
     true_peak = np.abs(model.frf([model.freq_hz[1]])[0, 0])
     assert 20 * np.log10(np.abs(r.H[i]) / true_peak) < -2.0
@@ -164,7 +162,7 @@ def test_coherence_is_near_one_on_resonances(measured):
 
 
 def test_coherence_dips_at_anti_resonances(pinned):
-    r = measure_frf(*pinned, MeasureSettings(noise=0.03))
+    r = measure_frf(pinned, MeasureSettings(noise=0.03))
     poles = resonances_hz(pinned, r.freq_hz[-1])
     A, B, C, D = pinned
     zeros = np.abs(upper_half(transmission_zeros(A, B[:, :1], C, D[:, :1]))) / (2 * np.pi)
@@ -183,7 +181,7 @@ def test_coherence_dips_at_anti_resonances(pinned):
 def test_coherence_falls_when_noise_rises(pinned):
     means = [
         measure_frf(
-            *pinned, MeasureSettings(noise=noise, duration=100, nperseg=16384)
+            pinned, MeasureSettings(noise=noise, duration=100, nperseg=16384)
         ).coherence.mean()
         for noise in (1e-4, 1e-3, 1e-2, 3e-2, 1e-1)
     ]
@@ -211,16 +209,16 @@ def test_h1_re_estimated_from_the_saved_records_with_scipy(measured):
 @pytest.mark.parametrize("excitation", ["random", "multisine"])
 def test_h2_re_estimated_from_the_saved_records_and_h1_is_coherence_times_h2(pinned, excitation):
     s = MeasureSettings(excitation=excitation, estimator="H2", duration=60, nperseg=8192)
-    r2 = measure_frf(*pinned, replace(s, save_time=True))
+    r2 = measure_frf(pinned, replace(s, save_time=True))
     _, pyy, pxy = spectra(r2)
     np.testing.assert_allclose(r2.H, pyy / np.conj(pxy), rtol=1e-12, atol=0)
-    r1 = measure_frf(*pinned, replace(s, estimator="H1"))
+    r1 = measure_frf(pinned, replace(s, estimator="H1"))
     np.testing.assert_allclose(r1.H, r2.coherence * r2.H, rtol=1e-12, atol=0)
 
 
 def test_drive_point_phase_lies_between_minus_180_and_0_on_resonances(pinned):
     # positive residues (collocated, same-sign b and c): Im H < 0, so H1 must be Y/X, not X/Y
-    r = measure_frf(*pinned)
+    r = measure_frf(pinned)
     for fn in resonances_hz(pinned, r.freq_hz[-1]):
         assert -180 < np.angle(r.H[line_at(r, fn)], deg=True) < 0
 
@@ -229,14 +227,14 @@ def test_model_drive_point_phase_has_the_sign_of_its_residues():
     # the model's negative d31 makes every residue negative: the phase lies in (0, 180) instead
     model = build_model()
     assert np.all(model.b_control * model.c_sensor < 0)
-    r = measure_frf(model.A, model.B, model.C, model.D)
+    r = measure_frf((model.A, model.B, model.C, model.D))
     for fn in model.freq_hz[model.freq_hz < r.freq_hz[-1]]:
         assert 0 < np.angle(r.H[line_at(r, fn)], deg=True) < 180
 
 
 def test_lines_and_metadata():
     s = MeasureSettings()
-    r = measure_frf(*pinned_beam(), s)
+    r = measure_frf(pinned_beam(), s)
     df = s.fs / s.nperseg
     np.testing.assert_allclose(r.freq_hz, df * np.arange(1, r.freq_hz.size + 1))
     assert r.freq_hz[-1] <= 0.4 * s.fs < r.freq_hz[-1] + df
@@ -263,98 +261,65 @@ def test_response_is_quantized_on_the_thesis_adc_step(measured):
 
 def test_same_seed_gives_the_same_numbers_bit_for_bit(pinned):
     s = MeasureSettings(duration=60, nperseg=8192, save_time=True)
-    a, b = measure_frf(*pinned, s), measure_frf(*pinned, s)
+    a, b = measure_frf(pinned, s), measure_frf(pinned, s)
     for name in ("H", "coherence", "x", "y"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    c = measure_frf(*pinned, replace(s, seed=s.seed + 1))
+    c = measure_frf(pinned, replace(s, seed=s.seed + 1))
     assert not np.array_equal(a.y, c.y)
 
 
 def test_progress_reports_increasing_fractions_up_to_one(pinned):
     seen = []
-    measure_frf(*pinned, MeasureSettings(duration=100), progress=seen.append)
+    measure_frf(pinned, MeasureSettings(duration=100), progress=seen.append)
     assert len(seen) > 3
     assert np.all(np.diff(seen) >= 0) and seen[-1] == 1.0 and 0 <= seen[0]
-
-
-# --- the exact simulation, piece by piece ---------------------------------------------------
-
-
-def test_modal_kernel_is_the_zero_order_hold_discretization(pinned):
-    A, B, C, _ = pinned
-    plant = _plant_fractions(A, B, C, np.zeros((1, 2)))
-    weight = np.where(plant.poles.imag > 0, 2.0, 1.0)
-    fs, oversample = 2500.0, 4
-    chain = _Chain(plant.poles, np.array([plant.residues * weight]), None, fs, oversample)
-    u = np.random.default_rng(5).standard_normal(3000 * oversample)
-    ours = chain.run(u, np.zeros(plant.poles.size, dtype=complex))[0]
-    dt = 1 / (fs * oversample)
-    discrete = scipy.signal.cont2discrete((A, B[:, :1], C, np.zeros((1, 1))), dt, method="zoh")
-    _, expected, _ = scipy.signal.dlsim((*discrete[:4], dt), u)
-    np.testing.assert_allclose(
-        ours, expected[::oversample, 0], rtol=0, atol=1e-12 * np.abs(expected).max()
-    )
-
-
-def test_stationary_covariance_solves_the_discrete_lyapunov_equation(pinned):
-    plant = _plant_fractions(*pinned)
-    chain = _Chain(plant.poles, np.ones((2, plant.poles.size)), None, 2500.0, 4)
-    a = np.exp(chain.poles * chain.held_step)
-    n = a.size
-    # z <- a z + b u in real coordinates [Re z, Im z]
-    Ad = np.block([[np.diag(a.real), -np.diag(a.imag)], [np.diag(a.imag), np.diag(a.real)]])
-    Bd = np.concatenate([chain.hold.real, chain.hold.imag])[:, None]
-    expected = scipy.linalg.solve_discrete_lyapunov(Ad, Bd @ Bd.T)
-    cov = _stationary_covariance(chain)
-    assert cov.shape == (2 * n, 2 * n)
-    np.testing.assert_allclose(cov, expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max())
 
 
 # --- bad input ----------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
-    ("changes", "option"),
+    ("changes", "parameter"),
     [
-        (dict(fs=2000.0, fmax=1000.0), "--fs"),
-        (dict(fs=0.0), "--fs"),
-        (dict(fmax=-5.0), "--fmax"),
-        (dict(nperseg=10**7), "--nperseg"),
-        (dict(nperseg=4096.5), "--nperseg"),
-        (dict(nperseg=16, fmax=100.0), "--nperseg"),  # 156 Hz lines: none below 100 Hz
-        (dict(duration=0.0), "--duration"),
-        (dict(duration=-1.0), "--duration"),
-        (dict(duration=float("nan")), "--duration"),
-        (dict(excitation_rms=0.0), "--excitation-rms"),
-        (dict(excitation_rms=-1.0), "--excitation-rms"),
-        (dict(noise=-1e-3), "--noise"),
-        (dict(overlap=1.0), "--overlap"),
-        (dict(overlap=-0.1), "--overlap"),
-        (dict(estimator="H3"), "--estimator"),
-        (dict(excitation="sine"), "--excitation"),
-        (dict(adc_bits=1), "--adc-bits"),
-        (dict(adc_bits=12.0), "--adc-bits"),
-        (dict(adc_range_v=0.0), "--adc-range"),
-        (dict(adc_gain=-3.0), "--adc-gain"),
-        (dict(window="nonesuch"), "--window"),
-        (dict(seed=-1), "--seed"),
-        (dict(oversample=0), "--oversample"),
+        (dict(fs=2000.0, fmax=1000.0), "fs"),
+        (dict(fs=0.0), "fs"),
+        (dict(fmax=-5.0), "fmax"),
+        (dict(nperseg=10**7), "nperseg"),
+        (dict(nperseg=4096.5), "nperseg"),
+        (dict(nperseg=16, fmax=100.0), "nperseg"),  # 156 Hz lines: none below 100 Hz
+        (dict(duration=0.0), "duration"),
+        (dict(duration=-1.0), "duration"),
+        (dict(duration=float("nan")), "duration"),
+        (dict(excitation_rms=0.0), "excitation_rms"),
+        (dict(excitation_rms=-1.0), "excitation_rms"),
+        (dict(noise=-1e-3), "noise"),
+        (dict(overlap=1.0), "overlap"),
+        (dict(overlap=-0.1), "overlap"),
+        (dict(estimator="H3"), "estimator"),
+        (dict(excitation="sine"), "excitation"),
+        (dict(adc_bits=1), "adc_bits"),
+        (dict(adc_bits=12.0), "adc_bits"),
+        (dict(adc_range_v=0.0), "adc_range_v"),
+        (dict(adc_gain=-3.0), "adc_gain"),
+        (dict(window="nonesuch"), "window"),
+        (dict(seed=-1), "seed"),
+        (dict(oversample=0), "oversample"),
     ],
 )
-def test_bad_settings_raise_parameter_error_naming_the_option(pinned, changes, option):
+def test_bad_settings_raise_parameter_error_naming_the_field(pinned, changes, parameter):
     with pytest.raises(ParameterError) as info:
-        measure_frf(*pinned, replace(MeasureSettings(), **changes))
-    assert info.value.option == option
-    assert str(info.value).startswith(option)
+        measure_frf(pinned, replace(MeasureSettings(), **changes))
+    assert info.value.parameter == parameter
+    assert str(info.value).startswith(f"{parameter}: ")
 
 
 def test_an_overloaded_adc_is_an_error_naming_the_excitation_level(pinned):
     with pytest.raises(ParameterError, match="overloads the ADC") as info:
-        measure_frf(*pinned, MeasureSettings(excitation_rms=20.0, duration=30, nperseg=8192))
-    assert info.value.option == "--excitation-rms"
+        measure_frf(pinned, MeasureSettings(excitation_rms=20.0, duration=30, nperseg=8192))
+    assert info.value.parameter == "excitation_rms"
     # an ideal channel does not clip
     r = measure_frf(
-        *pinned, MeasureSettings(excitation_rms=20.0, duration=30, nperseg=8192, adc_bits=0)
+        pinned, MeasureSettings(excitation_rms=20.0, duration=30, nperseg=8192, adc_bits=0)
     )
     assert r.clipped_fraction == 0.0
 
@@ -362,10 +327,27 @@ def test_an_overloaded_adc_is_an_error_naming_the_excitation_level(pinned):
 def test_an_unstable_plant_is_a_data_error():
     A = np.array([[0.0, 1.0], [-100.0, 0.1]])
     with pytest.raises(DataError, match="stable"):
-        measure_frf(A, [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+        measure_frf((A, [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]]))
 
 
-def test_inconsistent_matrices_are_a_data_error(pinned):
+def test_inconsistent_matrices_are_a_parameter_error_naming_the_plant(pinned):
     A, B, C, D = pinned
-    with pytest.raises(DataError, match="inconsistent"):
-        measure_frf(A, B[:-1], C, D)
+    with pytest.raises(ParameterError, match="needs A") as info:
+        measure_frf((A, B[:-1], C, D))
+    assert info.value.parameter == "plant"
+    with pytest.raises(ParameterError, match="continuous") as info:
+        measure_frf(System(A, B, C, D, dt=1e-3))
+    assert info.value.parameter == "plant"
+
+
+def test_a_control_statespace_a_system_and_matrices_measure_the_same(pinned):
+    s = MeasureSettings(duration=20, nperseg=8192, fmax=400.0)
+    reference = measure_frf(pinned, s)
+    for plant in (control.ss(*pinned), System(*pinned), scipy.signal.StateSpace(*pinned)):
+        np.testing.assert_allclose(measure_frf(plant, s).H, reference.H, rtol=1e-12)
+
+
+def test_a_defective_plant_is_a_data_error():
+    A = np.array([[-1.0, 1.0], [0.0, -1.0]])  # a double pole with one eigenvector
+    with pytest.raises(DataError, match="defective"):
+        measure_frf((A, [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]]))

@@ -6,7 +6,7 @@ import pytest
 
 from ppftool.errors import ParameterError
 from ppftool.model import BeamParameters, build_model, model_from_record, model_record
-from ppftool.statespace import pole_frequency_damping, transmission_zeros
+from ppftool.numerics.statespace import pole_frequency_damping, transmission_zeros
 
 
 @pytest.fixture(scope="module")
@@ -135,6 +135,29 @@ def test_smoothing_filter_enters_the_state_space():
     np.testing.assert_allclose(smooth.frf(f)[0, 1], plain.frf(f)[0, 1], rtol=1e-9)
 
 
+def test_system_names_the_ports_and_is_the_model_s_state_space(thesis_beam):
+    m = thesis_beam
+    system = m.system
+    assert system.inputs == ("control", "disturbance") and system.outputs == ("sensor",)
+    assert not system.is_discrete
+    for ours, theirs in zip(system, (m.A, m.B, m.C, m.D)):
+        np.testing.assert_array_equal(ours, theirs)
+    f = np.array([5.0, 33.0, 1000.0])
+    for k, port in enumerate(system.inputs):
+        response = system.select(inputs=[port]).frequency_response(f)[:, 0, 0]
+        np.testing.assert_allclose(response, m.frf(f)[:, k], rtol=1e-12)
+    # and python-control reads the same ports and response
+    sys = system.to_control()
+    assert list(sys.input_labels) == ["control", "disturbance"]
+    np.testing.assert_allclose(sys(2j * np.pi * 33.0)[0, :], m.frf([33.0])[0], rtol=1e-9)
+
+
+def test_system_of_a_smoothed_model_carries_the_filter_states():
+    smooth = build_model(BeamParameters(modes=4, smoothing_hz=500.0))
+    assert smooth.system.n_states == 2 * 4 + 2
+    assert smooth.system.inputs == ("control", "disturbance")
+
+
 def test_record_round_trip_rebuilds_the_same_model(thesis_beam):
     import json
     from dataclasses import asdict
@@ -144,25 +167,46 @@ def test_record_round_trip_rebuilds_the_same_model(thesis_beam):
     again = model_from_record(record)
     assert again.parameters == thesis_beam.parameters
     np.testing.assert_array_equal(again.A, thesis_beam.A)
+    assert again.system.inputs == thesis_beam.system.inputs
+    np.testing.assert_array_equal(again.system.D, thesis_beam.D)
 
 
 @pytest.mark.parametrize(
-    "options, option",
+    "options, parameter",
     [
-        ({"length": "-1"}, "--length"),
-        ({"modes": 0}, "--modes"),
-        ({"length": "3furlongs"}, "--length"),
-        ({"actuator_at": "0.005"}, "--actuator-at"),
-        ({"disturbance_at": "37in"}, "--disturbance-at"),
-        ({"zeta": "0.5,2"}, "--zeta"),
-        ({"support_stiffness": -1}, "--support-stiffness"),
-        ({"bogus": 1}, "--bogus"),
+        ({"length": "-1"}, "length"),
+        ({"modes": 0}, "modes"),
+        ({"modes": "many"}, "modes"),
+        ({"modes": 3.5}, "modes"),
+        ({"modes": True}, "modes"),
+        ({"length": "inf"}, "length"),
+        ({"youngs": "nan"}, "youngs"),
+        ({"length": "3furlongs"}, "length"),
+        ({"actuator_at": "0.005"}, "actuator_at"),
+        ({"disturbance-at": "37in"}, "disturbance_at"),
+        ({"zeta": "0.5,2"}, "zeta"),
+        ({"zeta": "0.01,x"}, "zeta"),
+        ({"zeta": ",".join(["0.01"] * 9), "modes": 8}, "zeta"),
+        ({"support_stiffness": -1}, "support_stiffness"),
+        ({"smoothing_hz": 0}, "smoothing_hz"),
+        ({"d31": 0}, "d31"),
+        ({"gauge_length": "-1mm"}, "gauge_length"),
+        ({"youngs": "stiff"}, "youngs"),
+        ({"bogus": 1}, "bogus"),
+        ({"--patch-widht": 1}, "patch_widht"),
     ],
 )
-def test_bad_values_name_the_option(options, option):
-    with pytest.raises(ParameterError) as info:
+def test_bad_values_name_the_parameter(options, parameter):
+    with pytest.raises(ParameterError, match=f"^{parameter}: ") as info:
         BeamParameters.from_options(options)
-    assert str(info.value).startswith(option)
+    assert info.value.parameter == parameter
+
+
+def test_whole_numbers_and_lists_are_read_from_text_and_toml_values():
+    p = BeamParameters.from_options({"modes": "8", "zeta": "0.01, 0.02", "youngs": "69e9"})
+    assert (p.modes, p.zeta, p.youngs) == (8, (0.01, 0.02), 69e9)
+    q = BeamParameters.from_options({"modes": 8.0, "zeta": [0.01, 0.02], "smoothing_hz": None})
+    assert (q.modes, q.zeta, q.smoothing_hz) == (8, (0.01, 0.02), None)
 
 
 def test_lengths_accept_units():

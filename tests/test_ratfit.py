@@ -1,10 +1,11 @@
-"""Tests of ``ppftool.ratfit``: the invfreqs-style complex rational fit scipy lacks."""
+"""Tests of ``ppftool.numerics.ratfit``: the invfreqs-style complex rational fit scipy lacks."""
 
 import numpy as np
 import pytest
 
-from ppftool.ratfit import fit_rational
-from ppftool.statespace import pole_frequency_damping
+from ppftool.errors import ParameterError
+from ppftool.numerics.ratfit import fit_rational
+from ppftool.numerics.statespace import pole_frequency_damping
 
 F_POLE, ZETA_POLE, F_ZERO, ZETA_ZERO, GAIN = 100.0, 0.01, 112.0, 0.012, -3.0
 
@@ -115,19 +116,24 @@ def test_den_order_zero_fits_a_polynomial():
 
 
 @pytest.mark.parametrize(
-    "change, match",
+    "change, parameter, match",
     [
-        (dict(H=np.full(10, np.nan)), "finite"),
-        (dict(omega=-np.ones(10)), "positive"),
-        (dict(weights=-np.ones(10)), "non-negative"),
-        (dict(H=np.ones(9)), "one length"),
-        (dict(method="invfreqz"), "method"),
-        (dict(weights=np.r_[1.0, np.zeros(9)]), "cannot determine"),
+        (dict(H=np.full(10, np.nan)), "H", "finite"),
+        (dict(omega=-np.ones(10)), "omega", "positive"),
+        (dict(omega=np.ones((2, 5))), "omega", "1-D"),
+        (dict(weights=-np.ones(10)), "weights", "non-negative"),
+        (dict(H=np.ones(9)), "H", "omega's length 10"),
+        (dict(method="invfreqz"), "method", "'levy', 'sk' or 'gn'"),
+        (dict(num_order=-1), "num_order", ">= 0"),
+        (dict(weights=np.r_[1.0, np.zeros(9)]), "weights", "cannot determine"),
     ],
 )
-def test_bad_input_raises_value_error_naming_it(change, match):
+def test_bad_input_raises_a_parameter_error_naming_it(change, parameter, match):
     args = dict(omega=np.linspace(1.0, 2.0, 10), H=np.ones(10, complex), weights=np.ones(10))
     args.update(change)
     method = args.pop("method", "sk")
-    with pytest.raises(ValueError, match=match):
-        fit_rational(args["omega"], args["H"], args["weights"], 2, 2, method=method)
+    num_order = args.pop("num_order", 2)
+    with pytest.raises(ParameterError, match=f"^{parameter}: .*{match}") as info:
+        fit_rational(args["omega"], args["H"], args["weights"], num_order, 2, method=method)
+    assert info.value.parameter == parameter
+    assert isinstance(info.value, ValueError)  # callers catching ValueError still do

@@ -3,7 +3,7 @@
 ``chapters.mk`` builds each chapter's stage files with the ``ppftool`` command line into
 ``build/chapterN/``; ``python -m ppftool.chapters build N DIR`` then computes what the command line
 does not (the scalar locus, the excess zeros, a pole's path), draws the chapter's own figures
-(:mod:`ppftool.chapter_plots`) and writes ``DIR/README.md``, every number taken from a stage file
+(:mod:`ppftool.chapters.figures`) and writes ``DIR/README.md``, every number taken from a stage file
 or computed from one, beside the thesis's own (``ppftool/data/thesis.json``).
 ``python -m ppftool.chapters options ...`` prints the command-line options a chapter's stage needs
 from the thesis's numbers (ratios, damping, amplitudes) so that the Makefile types none of them.

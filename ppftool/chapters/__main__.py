@@ -28,6 +28,7 @@ def _stage(path):
 
 
 def main(argv=None) -> None:
+    """Build a chapter page (``build N DIR``) or print a stage's options from the thesis."""
     parser = argparse.ArgumentParser(prog="python -m ppftool.chapters")
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="write a chapter's README.md and figures")

@@ -8,150 +8,39 @@ top mode is at 800 Hz, two filters, sampled at 825 Hz) and ``smooth.h5`` (the be
 second-order smoothing filter after the DAC: relative degree 4 once the static correction is
 left out).
 
-Computed here, because no stage does it: the scalar PPF loop's root locus and gain bound (Eqns.
-3.14-3.17), one pole's z-plane path as the rate falls (Fig. 3.9), and the excess (sampling) zeros'
-paths with their Ts -> 0 limits (Fig. 3.10). Zeros of the sampled plant come from the Rosenbrock
-pencil of its delta-operator form, ``(Ad - I) / Ts``, computed without cancellation from the
-integral of ``exp(A t)`` (Middleton & Goodwin 1990): the shift form's pencil loses the sampling
-zeros at fast rates.
+What no stage computes (the scalar PPF loop's root locus and gain bound, one pole's z-plane path,
+the excess zeros' paths and limits) is in :mod:`ppftool.chapters.chapter3_analysis`; this module
+renders the page from those results and the stage files.
 """
 
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
-from scipy.optimize import linear_sum_assignment
 
-from ppftool import chapter_plots
+from ppftool.chapters import figures as chapter_figures
+from ppftool.chapters.chapter3_analysis import (
+    ExcessZeros,
+    excess_zeros,
+    merged_sweep,
+    modal_part,
+    pole_path,
+    scalar_locus,
+)
 from ppftool.chapters.common import Page, Stage, cite, fixed, load, num, thesis
-from ppftool.rootlocus import root_locus, stability_limit
-from ppftool.statespace import transmission_zeros
 
 #: Filter-to-structure frequency ratios of the scalar loci besides the thesis's tuned case: the
 #: thesis's one-filter ratio (ch. 6.1) and a filter below its mode.
 SCALAR_RATIOS = ("tuned", 1.45, 0.7)
-#: omega_max * Ts at the three rates the excess zeros' Ts -> 0 limit is extrapolated from
-#: (Richardson, quadratic in Ts): fast enough for the limit's series, slow enough for the pencil.
-_LIMIT_STEPS = (0.2, 0.15, 0.1)
-#: The rate (as omega_max * Ts) where the excess-zero paths start.
-_PATH_START = 0.1
 
 
 # --------------------------------------------------------------------------------------------
-# the scalar PPF loop (Eqns. 3.14-3.17)
-
-
-def scalar_loop(omega_s, zeta_s, omega_f, zeta_f):
-    """``(A0, E)`` of q'' + 2 zs ws q' + ws^2 q = g ws^2 z, z'' + 2 zf wf z' + wf^2 z = wf^2 q,
-    state ``[q, q', z, z']``: the loop matrix is ``A0 + g E``."""
-    A0 = np.array(
-        [
-            [0.0, 1.0, 0.0, 0.0],
-            [-(omega_s**2), -2 * zeta_s * omega_s, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [omega_f**2, 0.0, -(omega_f**2), -2 * zeta_f * omega_f],
-        ]
-    )
-    E = np.zeros((4, 4))
-    E[1, 2] = omega_s**2
-    return A0, E
-
-
-def scalar_locus(zeta_s: float, zeta_f: float, freq_ratio, g_max: float = 1.2, points=241):
-    """The scalar loop's locus over ``0 <= g <= g_max`` and its stability limit (w_s = 1).
-
-    ``freq_ratio`` is w_f / w_s, or ``"tuned"``: equal damped natural frequencies (Fig. 3.4).
-    """
-    if freq_ratio == "tuned":
-        freq_ratio = np.sqrt(1 - zeta_s**2) / np.sqrt(1 - zeta_f**2)
-    A0, E = scalar_loop(1.0, zeta_s, float(freq_ratio), zeta_f)
-    locus = root_locus(A0, E, np.linspace(0.0, g_max, points))
-    limit = stability_limit(lambda g: A0 + g * E, lower=1e-3, upper=1e3, rtol=1e-12)
-    return {
-        "ratio": float(freq_ratio),
-        "gains": locus.gains,
-        "poles": locus.poles,
-        "limit": limit,
-        "omega": 1.0,
-    }
-
-
-# --------------------------------------------------------------------------------------------
-# sampling: a pole's path and the excess zeros
-
-
-def pole_path(pole: complex, fs):
-    """``z = exp(pole / fs)`` along the rates ``fs`` (Fig. 3.9)."""
-    return np.exp(pole / np.asarray(fs, dtype=float))
+# numbers as text
 
 
 def _zero_small(value: float, tol: float = 5e-5) -> float:
     """0.0 for a value that is zero to the printed precision (no "-0.0000")."""
     return 0.0 if abs(value) < tol else float(value)
-
-
-def _balanced(A, B, C):
-    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
-    return A * (1 / scale)[:, None] * scale[None, :], B / scale[:, None], C * scale[None, :]
-
-
-def sampled_plant_zeros(A, B, C, fs: float) -> np.ndarray:
-    """Zeros of the ZOH-sampled ``C (sI - A)^-1 B`` (no feedthrough) at ``fs``, via the delta
-    operator: ``Gamma = int_0^T exp(A t) dt``, ``A_delta = A Gamma / T``, ``B_delta = Gamma B / T``,
-    zeros ``gamma`` of the delta system, ``z = 1 + T gamma``."""
-    n = A.shape[0]
-    ts = 1.0 / fs
-    block = np.zeros((2 * n, 2 * n))
-    block[:n, :n] = A * ts
-    block[:n, n:] = np.eye(n) * ts
-    gamma_t = scipy.linalg.expm(block)[:n, n:]
-    gam = transmission_zeros(A @ gamma_t / ts, gamma_t @ B / ts, C, np.zeros((1, 1)))
-    return 1.0 + ts * gam
-
-
-@dataclass(frozen=True, eq=False)
-class ExcessZeros:
-    """The sampling zeros of a relative-degree-r plant: paths as fs falls and Ts -> 0 limits."""
-
-    relative_degree: int
-    fs: np.ndarray  # (K,), falling
-    z: np.ndarray  # (K, r - 1) complex, each column one zero followed by continuity
-    limits: np.ndarray  # (r - 1,) Ts -> 0, extrapolated
-    limit_rates: tuple  # fs used for the extrapolation
-
-
-def _excess(A, B, C, fs, continuous_zeros, count):
-    """The ``count`` sampled zeros farthest from the images exp(z_c Ts) of the continuous zeros."""
-    z = sampled_plant_zeros(A, B, C, fs)
-    images = np.exp(continuous_zeros / fs)
-    distance = np.min(np.abs(z[:, None] - images[None, :]), axis=1) if images.size else np.abs(z)
-    return z, z[np.argsort(-distance)[:count]]
-
-
-def excess_zeros(A, B, C, fs_low: float, points: int = 400) -> ExcessZeros:
-    """Follow the excess zeros of the ZOH-sampled ``(A, B, C)`` from fast sampling down to
-    ``fs_low`` and extrapolate their Ts -> 0 limits (the roots of the Euler-Frobenius polynomial,
-    z^3 + 11 z^2 + 11 z + 1 for relative degree 4: Astrom, Hagander & Sternby 1984)."""
-    A, B, C = _balanced(np.asarray(A, float), np.asarray(B, float), np.asarray(C, float))
-    zc = transmission_zeros(A, B, C, np.zeros((1, 1)))
-    count = A.shape[0] - zc.size - 1
-    omega_max = float(np.max(np.abs(np.linalg.eigvals(A))))
-    # Ts -> 0: quadratic Richardson extrapolation in Ts, columns sorted by real part
-    rates = tuple(omega_max / step for step in _LIMIT_STEPS)
-    samples = np.array([np.sort_complex(_excess(A, B, C, f, zc, count)[1]) for f in rates])
-    ts = 1.0 / np.array(rates)
-    limits = np.linalg.solve(np.vander(ts, 3), samples)[-1]
-    # paths: geometric steps down in fs, each zero continued by the optimal assignment
-    fs = np.geomspace(omega_max / _PATH_START, fs_low, points)
-    current = np.sort_complex(_excess(A, B, C, fs[0], zc, count)[1])
-    path = [current]
-    for f in fs[1:]:
-        z = sampled_plant_zeros(A, B, C, f)
-        rows, cols = linear_sum_assignment(np.abs(current[:, None] - z[None, :]))
-        current = z[cols[np.argsort(rows)]]
-        path.append(current)
-    return ExcessZeros(count + 1, fs, np.array(path), limits, rates)
 
 
 def describe_paths(ex: ExcessZeros) -> list[str]:
@@ -183,21 +72,14 @@ def _fmt_z(z: complex) -> str:
     return f"{_zero_small(z.real, 5e-4):.3f}{_zero_small(z.imag, 5e-4):+.3f}j"
 
 
-def modal_part(model_group) -> tuple:
-    """``(A, B_control, C)`` of a ``/model`` with a smoothing filter, the static correction left
-    out of the sensor row: the thesis's truncated modal model with its actuator dynamics."""
-    A, B, C = model_group["A"], model_group["B"][:, :1], np.array(model_group["C"], dtype=float)
-    n_modal = 2 * len(model_group["freq_hz"])
-    C[0, n_modal:] = 0.0
-    return A, B, C
-
-
 # --------------------------------------------------------------------------------------------
 # the page
 
 
 @dataclass(frozen=True, eq=False)
 class Chapter3Files:
+    """The chapter's stage files (None where not built), named as in :data:`FILES`."""
+
     beam: Stage | None
     one: Stage | None
     two: Stage | None
@@ -210,10 +92,12 @@ class Chapter3Files:
     smooth: Stage | None
 
 
+#: The chapter's stage files, ``NAME.h5`` in its folder.
 FILES = ("beam", "one", "two", "sweep", "sweep_low", "z2000", "beam6", "two6", "z825", "smooth")
 
 
 def read_files(directory) -> Chapter3Files:
+    """The chapter's stage files in ``directory``."""
     return Chapter3Files(*(load(directory, f"{name}.h5") for name in FILES))
 
 
@@ -230,7 +114,7 @@ def _scalar_section(page: Page, files: Chapter3Files, directory: Path) -> None:
             "equal damped natural frequencies" if r == "tuned" else f"w_f / w_s = {num(r, 3)}"
         )
         loci.append(locus)
-    chapter_plots.save(chapter_plots.scalar_locus(loci), directory / "fig3_4_scalar_locus.png")
+    chapter_figures.save(chapter_figures.scalar_locus(loci), directory / "fig3_4_scalar_locus.png")
     page.para(
         f"One structural mode (zeta_s = {num(zeta_s, 3)}, the beam's mode 2) and one filter "
         f"(zeta_f = {num(zeta_f, 3)}) in positive position feedback, Eqn. 3.16. The thesis's "
@@ -321,7 +205,9 @@ def _maps_section(page: Page, files: Chapter3Files, directory: Path) -> None:
     # the neighbourhood of z = 1 shown: 1.5 x the angle of the fastest filter's pole
     top_filter = 2 * np.pi * max(files.sweep.groups["discretize"]["filters"]["freq_hz"])
     zooms = [1.5 * top_filter / float(m["fs"]) for m in maps]
-    chapter_plots.save(chapter_plots.pole_maps(maps, zooms), directory / "fig3_7_3_8_pole_maps.png")
+    chapter_figures.save(
+        chapter_figures.pole_maps(maps, zooms), directory / "fig3_7_3_8_pole_maps.png"
+    )
     modes = files.sweep.show["model"]["modes"]
     rows = []
     for m in maps:
@@ -395,7 +281,7 @@ def _pole_path_section(page: Page, files: Chapter3Files, directory: Path, fast: 
         "zeta": zeta,
         "marks": marks,
     }
-    chapter_plots.save(chapter_plots.pole_path(path), directory / "fig3_9_pole_path.png")
+    chapter_figures.save(chapter_figures.pole_path(path), directory / "fig3_9_pole_path.png")
     page.para(
         f"The top mode of the six-mode beam (`beam6.h5`, mode {top['n']} at "
         f"{fixed(top['freq_hz'], 2)} Hz, zeta {num(zeta, 3)}) mapped by z = exp(s Ts) from "
@@ -441,8 +327,8 @@ def _excess_section(page: Page, files: Chapter3Files, directory: Path, fast: boo
     exact = np.sort_complex(np.roots(lim["polynomial"]))
     limits = np.sort_complex(ex.limits)
     reference = np.sort(np.array(lim["values"]))
-    fig = chapter_plots.excess_zero_paths({"fs": ex.fs, "z": ex.z}, limits, reference)
-    chapter_plots.save(fig, directory / "fig3_10_excess_zeros.png")
+    fig = chapter_figures.excess_zero_paths({"fs": ex.fs, "z": ex.z}, limits, reference)
+    chapter_figures.save(fig, directory / "fig3_10_excess_zeros.png")
     page.para(
         f"The beam with a second-order smoothing filter after the DAC (`smooth.h5`: "
         f"{num(params['smoothing_hz'])} Hz, zeta {num(params['smoothing_zeta'], 3)}; the thesis "
@@ -538,30 +424,6 @@ def _claims_section(page: Page, files: Chapter3Files) -> None:
     page.code(made)
 
 
-def merged_sweep(*stages) -> dict:
-    """The ``/discretize/sweep`` groups of several stage files as one sweep, by rising fs (pole
-    rows matched by kind and open-loop frequency)."""
-    parts = [s.groups["discretize"]["sweep"] for s in stages if s is not None]
-    first = parts[0]
-    keys = list(zip(first["kind"], np.round(first["open_loop_freq_hz"], 6)))
-    columns = {key: j for j, key in enumerate(keys)}
-    rows = {"fs": [], "zeta": [], "freq_hz": [], "max_abs_z": [], "gain_margin": []}
-    for part in parts:
-        order = [columns[k] for k in zip(part["kind"], np.round(part["open_loop_freq_hz"], 6))]
-        inverse = np.argsort(order)
-        rows["fs"].append(part["fs"])
-        rows["zeta"].append(part["zeta"][:, inverse])
-        rows["freq_hz"].append(part["freq_hz"][:, inverse])
-        rows["max_abs_z"].append(part["max_abs_z"])
-        rows["gain_margin"].append(part["gain_margin"])
-    out = {k: np.concatenate(v) for k, v in rows.items()}
-    fs, keep = np.unique(out["fs"], return_index=True)
-    out = {k: v[keep] for k, v in out.items()}
-    out["fs"] = fs
-    out["kind"], out["open_loop_freq_hz"] = first["kind"], first["open_loop_freq_hz"]
-    return out
-
-
 def _rate_section(page: Page, files: Chapter3Files, directory: Path) -> None:
     t3 = thesis()["chapter3"]
     page.heading("Closed-loop damping against the sampling rate")
@@ -575,8 +437,8 @@ def _rate_section(page: Page, files: Chapter3Files, directory: Path) -> None:
     kinds = sweep["kind"]
     shown = [j for j in range(len(kinds)) if open_hz[j] < 1.1 * max(filters["freq_hz"]) * 2.5]
     rates_mark = [t3["pole_map_rates_hz"]["values"][0], thesis()["chapter6"]["fs"]["value"]]
-    fig = chapter_plots.damping_vs_rate(sweep, shown, 2.5 * max(filters["freq_hz"]), rates_mark)
-    chapter_plots.save(fig, directory / "fig3_damping_vs_rate.png")
+    fig = chapter_figures.damping_vs_rate(sweep, shown, 2.5 * max(filters["freq_hz"]), rates_mark)
+    chapter_figures.save(fig, directory / "fig3_damping_vs_rate.png")
     fs = sweep["fs"]
     # six rates spread over the sweep, and the thesis's 2500 Hz
     wanted = [*np.geomspace(fs[-1], fs[0], 6), thesis()["chapter6"]["fs"]["value"]]
@@ -639,6 +501,7 @@ def _rate_section(page: Page, files: Chapter3Files, directory: Path) -> None:
 
 
 def render(files: Chapter3Files, directory: Path, fast: bool = False) -> str:
+    """The chapter 3 page (draws its figures into ``directory``; ``fast`` thins the paths)."""
     page = Page("Chapter 3: PPF, analog and digital")
     page.para(
         "The thesis's chapter 3 on ppftool's beam: the scalar bound, the multi-mode root locus, "
@@ -660,6 +523,7 @@ def render(files: Chapter3Files, directory: Path, fast: bool = False) -> str:
 
 
 def build(directory, fast: bool = False) -> Path:
+    """Write ``README.md`` and the chapter's figures into ``directory``; returns the README."""
     directory = Path(directory)
     readme = directory / "README.md"
     readme.write_text(render(read_files(directory), directory, fast))

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ppftool import chapter_plots
-from ppftool.beam import modes_of
+from ppftool.chapters import figures as chapter_figures
 from ppftool.chapters.common import Page, Stage, cite, fixed, load, num, pct, thesis
 from ppftool.model import beam_of as _beam_of
 from ppftool.model import model_from_record
+from ppftool.numerics.beam import modes_of
 
 BEAM = "beam.h5"
 FRF_FIGURE = "beam.png"
@@ -212,7 +212,7 @@ def build(directory, fast: bool = False) -> Path:
     if stage is None:
         raise FileNotFoundError(f"{directory / BEAM} is missing: run `make chapter4`")
     facts = model_facts(stage)
-    chapter_plots.save(chapter_plots.mode_shapes(facts), directory / SHAPES_FIGURE)
+    chapter_figures.save(chapter_figures.mode_shapes(facts), directory / SHAPES_FIGURE)
     figures = {f for f in (FRF_FIGURE, SHAPES_FIGURE) if (directory / f).exists()}
     readme = directory / "README.md"
     readme.write_text(render(stage, facts, figures))

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from ppftool import chapter_plots
+from ppftool.chapters import figures as chapter_figures
 from ppftool.chapters.common import Page, Stage, cite, fixed, load, num, pct, thesis
 from ppftool.chapters.options import STIFFNESS_BRACKET, mode1_hz, model_parameters
 from ppftool.model import BeamParameters, build_model, model_from_record
@@ -42,6 +42,8 @@ def mode1_vanishing_stiffness(params: BeamParameters):
 
 @dataclass(frozen=True, eq=False)
 class Chapter5Files:
+    """The chapter's stage files (None where not built), in the order of :data:`FILES`."""
+
     beam: Stage | None
     frf: Stage | None
     ident: Stage | None
@@ -50,6 +52,7 @@ class Chapter5Files:
 
 
 def read_files(directory) -> Chapter5Files:
+    """The chapter's stage files in ``directory``."""
     return Chapter5Files(*(load(directory, name) for name in FILES))
 
 
@@ -188,14 +191,14 @@ def _model_vs_measured(page: Page, f: Chapter5Files, directory: Path) -> None:
     keep = grid > 0
     analytic = model_from_record(f.beam.groups["model"]).frf(grid[keep])[:, 0]
     meas = f.clamp_frf.groups["measure"]
-    fig = chapter_plots.model_against_measured(
+    fig = chapter_figures.model_against_measured(
         grid[keep],
         meas["H"][keep],
         meas["coherence"][keep],
         analytic,
         (f"measured, support stiffness {num(k, 4)} N m/rad", "analytic model, pinned"),
     )
-    chapter_plots.save(fig, directory / FIGURE_5_7)
+    chapter_figures.save(fig, directory / FIGURE_5_7)
     page.figure(
         FIGURE_5_7,
         "The 'measured' (imperfectly clamped) FRF against the analytic model (thesis Fig. 5.7)",
@@ -265,6 +268,7 @@ def _model_vs_measured(page: Page, f: Chapter5Files, directory: Path) -> None:
 
 
 def render(files: Chapter5Files, directory: Path) -> str:
+    """The chapter 5 page (draws its figures into ``directory``)."""
     page = Page("Chapter 5: measuring and identifying the beam")
     page.para(
         "The thesis's chapter 5 on ppftool's simulator: the drive-point FRF test, the automatic "
@@ -281,6 +285,7 @@ def render(files: Chapter5Files, directory: Path) -> str:
 
 
 def build(directory, fast: bool = False) -> Path:
+    """Write ``README.md`` and the chapter's figures into ``directory``; returns the README."""
     directory = Path(directory)
     readme = directory / "README.md"
     readme.write_text(render(read_files(directory), directory))

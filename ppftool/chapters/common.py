@@ -42,6 +42,7 @@ class Stage:
 
     @property
     def name(self) -> str:
+        """The file's name."""
         return self.path.name
 
     def command(self, stage: str | None = None) -> str:
@@ -143,27 +144,35 @@ class Page:
     parts: list = field(default_factory=list)
 
     def heading(self, text: str, level: int = 2) -> None:
+        """Add a heading (``##`` by default)."""
         self.parts.append(f"{'#' * level} {text}")
 
     def para(self, text: str) -> None:
+        """Add a paragraph."""
         self.parts.append(text.strip())
 
     def bullets(self, items) -> None:
+        """Add a bulleted list."""
         self.parts.append("\n".join(f"- {item}" for item in items))
 
     def table(self, headers, rows) -> None:
+        """Add a table (see :func:`table`)."""
         self.parts.append(table(headers, rows))
 
     def figure(self, filename: str, caption: str) -> None:
+        """Add an image with its caption in italics below."""
         self.parts.append(f"![{caption}]({filename})\n\n*{caption}*")
 
     def code(self, lines) -> None:
+        """Add a fenced code block of ``lines``."""
         self.parts.append("```\n" + "\n".join(lines) + "\n```")
 
     def missing(self, what: str) -> None:
+        """Say that ``what`` was not built."""
         self.parts.append(f"*({what} was not built.)*")
 
     def markdown(self) -> str:
+        """The page as Markdown: the title, then every part."""
         return f"# {self.title}\n\n" + "\n\n".join(self.parts) + "\n"
 
 

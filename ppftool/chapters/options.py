@@ -61,6 +61,7 @@ def tests_of(case: str) -> list[dict]:
 
 
 def sine_test(case: str, mode: int) -> dict:
+    """The thesis's sine test of ``mode`` with the ``case`` controller (ValueError if none)."""
     for test in tests_of(case):
         if test["mode"] == mode:
             return test
@@ -87,6 +88,7 @@ def six_mode_options(stage: Stage) -> list[str]:
 
 
 def model_parameters(stage: Stage):
+    """The :class:`~ppftool.model.BeamParameters` of ``stage``'s ``/model``."""
     from ppftool.model import model_from_record
 
     return model_from_record(stage.groups["model"]).parameters

@@ -4,52 +4,146 @@ The objective is the largest peak of the *sampled* disturbance -> sensor respons
 targeted modes (an H-infinity-style objective; the thesis's chapter 7 asked for "an optimizing
 routine"), on the causal loop ``discretize`` builds (ZOH plant, Tustin filters). The disturbance
 is the plant's own (``/model``'s patch) or, on ``/identify``'s one-input plant, the modal part of
-the control path (see :func:`ppftool.ppfloop.plant_from_state_space`). With a frequency
-tolerance the objective is the worst peak over the plant and the plant with every natural frequency
-scaled by ``1 -+ tolerance`` (:meth:`ppftool.ppfloop.Plant.frequency_scaled`): a filter tuned onto
-its mode must keep working when the structure drifts or was identified a little off.
-Constraints: the loop stays stable with every gain doubled (continuous and sampled), and no
+the control path (see :func:`ppftool.numerics.plant.plant_from_state_space`). With a frequency
+tolerance the objective is the worst peak over the plant and the plant with every natural
+frequency scaled by ``1 -+ tolerance`` (:meth:`ppftool.numerics.plant.Plant.frequency_scaled`): a
+filter tuned onto its mode must keep working when the structure drifts or was identified a little
+off. Constraints: the loop stays stable with every gain doubled (continuous and sampled), and no
 untargeted in-band mode's peak rises more than ``OPTIMIZE_MAX_RISE_DB``. The search starts from
-the rule design (SLSQP on the epigraph form) and never returns a design worse than it.
+the rule design (SLSQP on the epigraph form) and never returns a design worse than it. This
+module owns the objective (:class:`SampledObjective`), the search and its report
+(:class:`OptimizeReport`).
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from ppftool import sampled
-from ppftool.design import OPTIMIZE_GAIN_MARGIN, OPTIMIZE_MAX_RISE_DB, OptimizeReport, top_down
-from ppftool.ppfloop import (
-    Plant,
+from ppftool.design_rule import top_down
+from ppftool.numerics import sampling
+from ppftool.numerics.continuous_loop import (
     PpfFilter,
     continuous_loop,
     filter_gains,
     gain_margin,
     reference_gain,
-    sampled_loop,
-    zoh_plant,
 )
-from ppftool.statespace import pole_frequency_damping
+from ppftool.numerics.discrete_loop import closed_loop_response, plant_response, sampled_loop
+from ppftool.numerics.plant import Plant, plant_from_state_space
+from ppftool.numerics.statespace import pole_frequency_damping
+from ppftool.units import db
+
+#: The optimiser's constraints: gain margin and the rise allowed on untargeted in-band modes.
+OPTIMIZE_GAIN_MARGIN = 2.0
+OPTIMIZE_MAX_RISE_DB = 1.0
+#: The optimiser's objective covers the plant with its frequencies 3 % low and high too: tuned
+#: for the nominal plant alone it puts filters onto their modes with little damping, and a 3 %
+#: shift of the thesis beam then costs its 133 Hz filter about 3 dB (docs/CLI.md).
+DEFAULT_FREQUENCY_TOLERANCE = 0.03
 
 
-def _db(x):
-    return 20 * np.log10(np.abs(x))
+@dataclass(frozen=True)
+class OptimizeReport:
+    """What ``--method optimize`` achieved, on the sampled loop at ``fs`` (causal, ZOH, Tustin).
+
+    Peaks are ``20 log10 |T|`` of the disturbance -> sensor response (sensor volts per
+    disturbance volt), the largest over each targeted mode's band or untargeted mode's window.
+    Targeted peaks are the worst over the plant and its frequency-scaled copies (``1 -+
+    frequency_tolerance``); untargeted peaks are the nominal plant's.
+
+    Attributes
+    ----------
+    fs : float
+        The loop rate, Hz.
+    objective_db, rule_objective_db, open_loop_objective_db : float
+        The largest targeted peak of the returned design, of the rule design, of the open loop.
+    target_peaks_db, rule_target_peaks_db, open_loop_target_peaks_db : tuple of float
+        Per target, in design order.
+    untargeted_hz : tuple of float
+        The untargeted in-band (below Nyquist) modes; ``*_untargeted_peaks_db`` their peaks.
+    max_untargeted_rise_db : float
+        Largest rise of an untargeted peak over open loop (returned design).
+    max_untargeted_excess_db : float
+        Largest rise over the constraint's reference, max(open loop, rule): at most 1 dB.
+    gain_margin, sampled_gain_margin : float
+        Of the returned design, continuous and sampled: at least 2 when ``improved``.
+    improved : bool
+        False when the rule design was returned (nothing feasible beat it).
+    iterations : int
+    message : str
+        SLSQP's.
+    frequency_tolerance : float
+        The relative frequency shift the objective covers (0: the nominal plant only).
+    """
+
+    fs: float
+    objective_db: float
+    rule_objective_db: float
+    open_loop_objective_db: float
+    target_peaks_db: tuple
+    rule_target_peaks_db: tuple
+    open_loop_target_peaks_db: tuple
+    untargeted_hz: tuple
+    untargeted_peaks_db: tuple
+    rule_untargeted_peaks_db: tuple
+    open_loop_untargeted_peaks_db: tuple
+    max_untargeted_rise_db: float
+    max_untargeted_excess_db: float
+    gain_margin: float
+    sampled_gain_margin: float
+    improved: bool
+    iterations: int
+    message: str
+    frequency_tolerance: float = 0.0
 
 
 class SampledObjective:
     """The sampled loop's disturbance -> sensor response on fixed grids, by loop algebra.
 
-    The plant's sampled responses (causal convention, :func:`ppftool.sampled.plant_response`)
-    are computed once; a Tustin filter's response on the unit circle is ``K(s)`` at
-    :func:`ppftool.sampled.tustin_s`, so one evaluation costs O(grid x filters).
+    The plant's sampled responses (causal convention,
+    :func:`ppftool.numerics.discrete_loop.plant_response`) are computed once; a Tustin filter's
+    response on the unit circle is ``K(s)`` at :func:`ppftool.numerics.sampling.tustin_s`, so one
+    evaluation costs O(grid x filters).
 
     Grids: each in-band mode (below Nyquist) owns the band between the geometric midpoints to its
     neighbours. A targeted mode's whole band is sampled (relative spacing 0.2 %); an untargeted
     mode's window is its band within +-15 %, sampled finer than a fifth of its half-power width.
+
+    Parameters
+    ----------
+    plant : Plant
+        Inputs ``[control, disturbance]`` (or anything
+        :func:`~ppftool.numerics.plant.plant_from_state_space` takes).
+    sign : float
+        ``u = sign * K y``.
+    target_poles : sequence of complex
+        The targeted open-loop poles.
+    fs : float
+        The loop rate, Hz.
+    prewarp : bool
+        Prewarp each Tustin filter at its own frequency.
+
+    Attributes
+    ----------
+    plant_d : System
+        The ZOH plant at ``fs``.
+    grid : ndarray
+        Every band's and window's frequencies, Hz, concatenated.
+    target_slices, window_slices : list of slice
+        Each targeted band's and untargeted window's part of ``grid``.
+    window_hz : list of float
+        The untargeted in-band modes' frequencies.
+    Pu, Pw : ndarray of complex
+        The sampled plant's control -> sensor and disturbance -> sensor responses on ``grid``.
+    open_target_peaks, open_window_peaks : ndarray
+        The open loop's peaks (dB), as :meth:`measure` returns them.
     """
 
     def __init__(self, plant: Plant, sign: float, target_poles, fs: float, prewarp: bool):
+        plant = plant_from_state_space(plant)
         self.sign, self.fs, self.prewarp = sign, fs, prewarp
-        self.plant_d = zoh_plant(plant, fs)
+        self.plant_d = sampling.zoh(plant, fs)
         modes = plant.modes()
         freq, zeta = pole_frequency_damping(modes)
         inband = freq < fs / 2
@@ -79,7 +173,7 @@ class SampledObjective:
         self.open_target_peaks, self.open_window_peaks = self.measure(None)
 
     def _plant(self, freq_hz):
-        return sampled.plant_response(self.plant_d, freq_hz, control_input=0, disturbance_input=1)
+        return plant_response(self.plant_d, freq_hz, control_input=0, disturbance_input=1)
 
     def response(self, filters, freq_hz=None):
         """Closed-loop response on the grid (or at ``freq_hz``); open loop for ``filters=None``."""
@@ -91,17 +185,19 @@ class SampledObjective:
             return Pw
         K = np.zeros(np.shape(freq_hz), dtype=complex)
         for f in filters:
-            K += f.response(sampled.tustin_s(freq_hz, self.fs, f.freq_hz if self.prewarp else None))
-        return sampled.closed_loop_response(Pu, Pw, K, self.sign)
+            K += f.response(
+                sampling.tustin_s(freq_hz, self.fs, f.freq_hz if self.prewarp else None)
+            )
+        return closed_loop_response(Pu, Pw, K, self.sign)
 
     def peak(self, filters, sl: slice) -> float:
         """Largest |T| in dB over a grid slice, refined between the grid maximum's neighbours."""
-        values = _db(self.response(filters)[sl] if filters is not None else self.Pw[sl])
+        values = db(self.response(filters)[sl] if filters is not None else self.Pw[sl])
         grid = self.grid[sl]
         k = int(np.argmax(values))
         lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
         best = minimize_scalar(
-            lambda f: -float(_db(self.response(filters, np.array([f]))[0])),
+            lambda f: -float(db(self.response(filters, np.array([f]))[0])),
             bounds=(lo, hi),
             method="bounded",
             options={"xatol": 1e-7 * lo},
@@ -169,7 +265,7 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
         K = np.zeros(n_points, dtype=complex)
         dK = np.zeros((n_points, 3 * n), dtype=complex)
         for i, f in enumerate(filters_of(x)):
-            s = sampled.tustin_s(freq_pts, fs, f.freq_hz if prewarp else None)
+            s = sampling.tustin_s(freq_pts, fs, f.freq_hz if prewarp else None)
             w = f.omega
             den = s**2 + 2 * f.zeta * w * s + w**2
             Ki = f.gain * w**2 / den
@@ -182,7 +278,7 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
             dK[:, 2 * n + i] = Ki
         return_difference = 1.0 - sign * Pu * K
         dlnT = (sign * Pu / return_difference)[:, None] * dK
-        return _db(Pw / return_difference), (20 / np.log(10)) * dlnT.real
+        return db(Pw / return_difference), (20 / np.log(10)) * dlnT.real
 
     def stability(x):
         filters = filters_of(x)
@@ -193,7 +289,9 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
         disc = 1 - sampled_loop(plant, filters, sign, fs, prewarp, nominal_d).max_abs_eigenvalue(
             scale
         )
-        return np.array([cont / w_low, 100 * disc, 1 - scale * sign * plant.dc_gain() * g.sum()])
+        return np.array(
+            [cont / w_low, 100 * disc, 1 - scale * sign * plant.control_dc_gain() * g.sum()]
+        )
 
     cache = {}
 
@@ -201,9 +299,9 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
         key = y.tobytes()
         if key not in cache:
             x, t = y[:-1], y[-1]
-            db, jac = response_db(x)
+            peaks_db, jac = response_db(x)
             base = stability(x)
-            values = np.concatenate([t - db[:nt], limits - db[nt:], base])
+            values = np.concatenate([t - peaks_db[:nt], limits - peaks_db[nt:], base])
             J = np.zeros((values.size, y.size))
             J[:n_points, :-1] = -jac
             J[:nt, -1] = 1.0
@@ -251,6 +349,9 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
 def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, tolerance=0.0):
     """Run the optimiser from the rule design; keep its result only if feasible and better.
 
+    Returns ``(filters, steps, report, notes)``: the optimised filters (or the rule's), the
+    root locus steps of their design, the :class:`OptimizeReport` and notes for the user.
+
     The untargeted windows may not rise more than 1 dB above the larger of their open-loop peak
     and the rule design's: below every filter the loop gain is nearly its DC value, so PPF lifts
     the sensor response there by about ``1 / (1 - dc_loop_gain)`` whatever the tuning (the mode
@@ -260,6 +361,7 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, 
     the report's targeted peaks are then the worst over the three plants, its untargeted peaks
     the nominal plant's.
     """
+    plant = plant_from_state_space(plant)
     scales = (1.0,) if tolerance == 0 else (1.0, 1.0 - tolerance, 1.0 + tolerance)
     objs = [
         SampledObjective(plant.frequency_scaled(k), sign, np.asarray(poles) * k, fs, prewarp)

@@ -11,24 +11,17 @@ open- against closed-loop FRF (6.7).
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")  # files only
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ppftool.plots import figure_bytes  # noqa: E402
+from ppftool.plots import figure_bytes
+from ppftool.units import db as _db
 
 
-def save(fig: plt.Figure, path) -> None:
-    """Write ``fig`` as PNG (or the suffix's format) and release it."""
+def save(fig: Figure, path) -> None:
+    """Write ``fig`` to ``path`` as PNG (or the format its suffix names: pdf, svg)."""
     path = Path(path)
     path.write_bytes(figure_bytes(fig, path.suffix.lstrip(".") or "png"))
-
-
-def _db(h):
-    return 20 * np.log10(np.abs(h))
 
 
 def _unit_circle(ax):
@@ -46,12 +39,13 @@ def _unit_circle(ax):
 # chapter 3
 
 
-def scalar_locus(loci) -> plt.Figure:
+def scalar_locus(loci) -> Figure:
     """Fig. 3.4: the scalar PPF loop's root locus for 0 <= g <= g_max, the g = 1 crossing marked.
 
     ``loci``: sequence of dicts ``{label, gains, poles (K, 4), limit}``.
     """
-    fig, axes = plt.subplots(1, len(loci), figsize=(5 * len(loci), 4.8), layout="constrained")
+    fig = Figure(figsize=(5 * len(loci), 4.8), layout="constrained")
+    axes = fig.subplots(1, len(loci))
     axes = np.atleast_1d(axes)
     for ax, locus in zip(axes, loci):
         poles, gains = locus["poles"], locus["gains"]
@@ -71,10 +65,11 @@ def scalar_locus(loci) -> plt.Figure:
     return fig
 
 
-def pole_maps(maps, zooms) -> plt.Figure:
+def pole_maps(maps, zooms) -> Figure:
     """Figs. 3.7 and 3.8: the open-loop poles and zeros and the closed loop in the z-plane at each
     rate, the whole circle above and the neighbourhood of z = 1 below (half-width ``zooms[i]``)."""
-    fig, axes = plt.subplots(2, len(maps), figsize=(6 * len(maps), 11), layout="constrained")
+    fig = Figure(figsize=(6 * len(maps), 11), layout="constrained")
+    axes = fig.subplots(2, len(maps))
     axes = np.atleast_2d(axes).reshape(2, len(maps))
     for i, (m, zoom) in enumerate(zip(maps, zooms)):
         for row, ax in enumerate(axes[:, i]):
@@ -103,9 +98,10 @@ def pole_maps(maps, zooms) -> plt.Figure:
     return fig
 
 
-def pole_path(path) -> plt.Figure:
+def pole_path(path) -> Figure:
     """Fig. 3.9: one pole's z = exp(s / fs) as fs falls, the rates 2 f and f marked."""
-    fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
+    fig = Figure(figsize=(7, 7), layout="constrained")
+    ax = fig.subplots()
     _unit_circle(ax)
     z, fs = path["z"], path["fs"]
     points = ax.scatter(z.real, z.imag, c=np.log10(fs), s=2, cmap="viridis")
@@ -134,9 +130,10 @@ def pole_path(path) -> plt.Figure:
     return fig
 
 
-def excess_zero_paths(paths, limits, reference) -> plt.Figure:
+def excess_zero_paths(paths, limits, reference) -> Figure:
     """Fig. 3.10: the sampling zeros as fs falls, their Ts -> 0 limits and the thesis's values."""
-    fig, (ax, detail) = plt.subplots(1, 2, figsize=(13, 6), layout="constrained")
+    fig = Figure(figsize=(13, 6), layout="constrained")
+    ax, detail = fig.subplots(1, 2)
     for a in (ax, detail):
         _unit_circle(a)
     fs = paths["fs"]
@@ -161,10 +158,11 @@ def excess_zero_paths(paths, limits, reference) -> plt.Figure:
     return fig
 
 
-def damping_vs_rate(sweep, rows, fmax_hz: float, marks=()) -> plt.Figure:
+def damping_vs_rate(sweep, rows, fmax_hz: float, marks=()) -> Figure:
     """Closed-loop damping (z-plane equivalent) against the sampling rate for the poles
     ``rows`` (indices into the sweep's pole rows), the thesis's rates marked."""
-    fig, (zeta_ax, freq_ax) = plt.subplots(2, 1, figsize=(10, 8), sharex=True, layout="constrained")
+    fig = Figure(figsize=(10, 8), layout="constrained")
+    zeta_ax, freq_ax = fig.subplots(2, 1, sharex=True)
     for j in rows:
         kind = sweep["kind"][j]
         style = "-" if kind == "structure" else "--"
@@ -190,9 +188,10 @@ def damping_vs_rate(sweep, rows, fmax_hz: float, marks=()) -> plt.Figure:
 # chapter 4
 
 
-def mode_shapes(facts) -> plt.Figure:
+def mode_shapes(facts) -> Figure:
     """Modes 1, 2 and 6 along the beam with the control patch shaded and mode 6's node marked."""
-    fig, ax = plt.subplots(figsize=(10, 4.5), layout="constrained")
+    fig = Figure(figsize=(10, 4.5), layout="constrained")
+    ax = fig.subplots()
     x_mm = facts.x * 1000
     for shape, n in zip(facts.shapes, (1, 2, 6)):
         ax.plot(x_mm, shape / np.max(np.abs(shape)), lw=1.2, label=f"mode {n}")
@@ -213,11 +212,10 @@ def mode_shapes(facts) -> plt.Figure:
 # chapter 5
 
 
-def model_against_measured(freq_hz, measured, coherence, analytic, labels) -> plt.Figure:
+def model_against_measured(freq_hz, measured, coherence, analytic, labels) -> Figure:
     """Fig. 5.7: the 'measured' FRF (an imperfectly clamped beam) against the analytic model."""
-    fig, (mag, coh) = plt.subplots(
-        2, 1, figsize=(10, 7), sharex=True, layout="constrained", height_ratios=[3, 1]
-    )
+    fig = Figure(figsize=(10, 7), layout="constrained")
+    mag, coh = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
     mag.semilogx(freq_hz, _db(measured), lw=0.8, label=labels[0])
     mag.semilogx(freq_hz, _db(analytic), lw=0.9, ls="--", label=labels[1])
     coh.semilogx(freq_hz, coherence, lw=0.8, color="C2")
@@ -237,14 +235,13 @@ def model_against_measured(freq_hz, measured, coherence, analytic, labels) -> pl
 # chapter 6
 
 
-def sine_tests(panels, title: str) -> plt.Figure:
+def sine_tests(panels, title: str) -> Figure:
     """Figs. 6.2, 6.4-6.6: the sensor against time for each sine test, control on marked.
 
     ``panels``: dicts ``{title, traces: [(label, t, y)], t_on}``.
     """
-    fig, axes = plt.subplots(
-        len(panels), 1, figsize=(10, 2.8 * len(panels) + 0.6), layout="constrained", squeeze=False
-    )
+    fig = Figure(figsize=(10, 2.8 * len(panels) + 0.6), layout="constrained")
+    axes = fig.subplots(len(panels), 1, squeeze=False)
     for ax, panel in zip(axes[:, 0], panels):
         # the first trace drawn last, on top of the others; the legend in the given order
         lines = {}
@@ -262,10 +259,11 @@ def sine_tests(panels, title: str) -> plt.Figure:
     return fig
 
 
-def open_closed_frf(freq_hz, open_loop, closed_loop, predicted=None, modes_hz=()) -> plt.Figure:
+def open_closed_frf(freq_hz, open_loop, closed_loop, predicted=None, modes_hz=()) -> Figure:
     """Fig. 6.7: the disturbance -> sensor FRF before and after switch-on of a random run, with the
     sampled loop's prediction when given."""
-    fig, ax = plt.subplots(figsize=(10, 5.5), layout="constrained")
+    fig = Figure(figsize=(10, 5.5), layout="constrained")
+    ax = fig.subplots()
     band = freq_hz > 0
     ax.semilogx(freq_hz[band], _db(open_loop[band]), lw=0.8, label="open loop (simulated)")
     ax.semilogx(freq_hz[band], _db(closed_loop[band]), lw=0.8, label="closed loop (simulated)")

@@ -30,6 +30,8 @@ from typing import Literal
 import numpy as np
 import scipy.optimize
 
+from ppftool.errors import ParameterError
+
 Method = Literal["levy", "sk", "gn"]
 
 
@@ -112,9 +114,10 @@ def fit_rational(
 
     Raises
     ------
-    ValueError
-        On mismatched shapes, non-finite data, non-positive frequencies, negative weights or too
-        few weighted samples for the number of unknowns.
+    ParameterError
+        (a ``ValueError``) naming the argument: mismatched shapes, non-finite data, non-positive
+        frequencies, negative weights or orders, an unknown method, or too few weighted samples
+        for the number of unknowns.
 
     Examples
     --------
@@ -148,22 +151,29 @@ def fit_rational(
 
 def _check_inputs(omega, H, w, num_order, den_order, method):
     if method not in ("levy", "sk", "gn"):
-        raise ValueError(f"method must be 'levy', 'sk' or 'gn' (got {method!r})")
-    if omega.ndim != 1 or H.shape != omega.shape or w.shape != omega.shape:
-        raise ValueError(
-            "omega, H and weights must be 1-D of one length "
-            f"(got {omega.shape}, {H.shape}, {w.shape})"
-        )
-    if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(H)) and np.all(np.isfinite(w))):
-        raise ValueError("omega, H and weights must be finite")
-    if np.any(omega <= 0) or np.any(w < 0):
-        raise ValueError("omega must be positive and weights non-negative")
-    if num_order < 0 or den_order < 0:
-        raise ValueError(f"need num_order >= 0 and den_order >= 0 (got {num_order=}, {den_order=})")
+        raise ParameterError("method", f"must be 'levy', 'sk' or 'gn' (got {method!r})")
+    if omega.ndim != 1:
+        raise ParameterError("omega", f"must be 1-D (got shape {omega.shape})")
+    for name, value in (("H", H), ("weights", w)):
+        if value.shape != omega.shape:
+            raise ParameterError(
+                name, f"must be 1-D of omega's length {omega.size} (got shape {value.shape})"
+            )
+    for name, value in (("omega", omega), ("H", H), ("weights", w)):
+        if not np.all(np.isfinite(value)):
+            raise ParameterError(name, "must be finite (holds NaN or infinite values)")
+    if np.any(omega <= 0):
+        raise ParameterError("omega", "must be positive")
+    if np.any(w < 0):
+        raise ParameterError("weights", "must be non-negative")
+    for name, order in (("num_order", num_order), ("den_order", den_order)):
+        if order < 0:
+            raise ParameterError(name, f"must be >= 0 (got {order})")
     unknowns = num_order + 1 + den_order
     if 2 * np.count_nonzero(w) < unknowns:
-        raise ValueError(
-            f"{np.count_nonzero(w)} weighted samples cannot determine {unknowns} coefficients"
+        raise ParameterError(
+            "weights",
+            f"{np.count_nonzero(w)} weighted samples cannot determine {unknowns} coefficients",
         )
 
 

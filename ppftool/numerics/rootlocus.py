@@ -3,10 +3,10 @@
 This module owns the eigenvalue branches of such a pencil followed by continuity, the closest
 approach of two branches (the PPF coalescence point), and the stability limit of the gain found by
 bisection on eigenvalues. Every PPF loop is affine in each filter gain and in a common scale of all
-gains, in continuous time and in the causal sampled loop alike, so ``design`` and ``sampled`` both
-build on it. Loci come from state-space eigenvalues, never from polynomial roots: python-control's
-``root_locus_map`` goes through the characteristic polynomial, which loses the lightly damped poles
-of a 40-state beam.
+gains, in continuous time and in the causal sampled loop alike, so ``design`` and ``discretize``
+both build on it. Loci come from state-space eigenvalues, never from polynomial roots:
+python-control's ``root_locus_map`` goes through the characteristic polynomial, which loses the
+lightly damped poles of a 40-state beam.
 """
 
 from collections.abc import Callable
@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+
+from ppftool.errors import ParameterError
 
 # A step is accepted when every eigenvalue moved less than this fraction of its distance to the
 # nearest other eigenvalue; otherwise the step is halved (the assignment could be ambiguous).
@@ -162,12 +164,20 @@ def closest_approach(
         ``|s_a - s_b|`` there (rad/s in continuous time).
     locus : RootLocus
         The input locus with the refinement points merged in.
+
+    Examples
+    --------
+    >>> A0 = np.array([[0.0, 1.0], [-1.0, -3.0]])  # s^2 + 3 s + 1 + g: real poles meet at g = 1.25
+    >>> E = np.array([[0.0, 0.0], [-1.0, 0.0]])
+    >>> gain, distance, _ = closest_approach(A0, E, root_locus(A0, E, np.linspace(0, 2, 21)), 0, 1)
+    >>> round(gain, 3), distance < 1e-2
+    (1.25, True)
     """
     for _ in range(levels + 1):
         distance = np.abs(locus.poles[:, branch_a] - locus.poles[:, branch_b])
         allowed = (locus.gains > 0) & (locus.gains < max_gain)
         if not allowed.any():
-            raise ValueError("closest_approach: no gain of the locus lies in (0, max_gain)")
+            raise ParameterError("max_gain", "no gain of the locus lies in (0, max_gain)")
         k = int(np.argmin(np.where(allowed, distance, np.inf)))
         if _ == levels:
             break
@@ -180,12 +190,24 @@ def closest_approach(
 
 
 def continuous_stable(eigenvalues) -> bool:
-    """Every eigenvalue strictly in the open left half plane."""
+    """Every eigenvalue strictly in the open left half plane.
+
+    Examples
+    --------
+    >>> continuous_stable([-1.0 + 2j, -1.0 - 2j]), continuous_stable([0.0])
+    (True, False)
+    """
     return bool(np.max(np.real(eigenvalues)) < 0)
 
 
 def discrete_stable(eigenvalues) -> bool:
-    """Every eigenvalue strictly inside the unit circle."""
+    """Every eigenvalue strictly inside the unit circle.
+
+    Examples
+    --------
+    >>> discrete_stable([0.5j, -0.9]), discrete_stable([1.0])
+    (True, False)
+    """
     return bool(np.max(np.abs(eigenvalues)) < 1)
 
 

@@ -7,11 +7,17 @@ polynomial roots, which lose accuracy on a 40-state beam and at fast sampling.
 import numpy as np
 import scipy.linalg
 
-from ppftool.errors import DataError
+from ppftool.errors import DataError, ParameterError
 
 
 def as_matrices(*matrices) -> tuple:
-    """Each argument as a 2-D float array (scalars and vectors promoted), e.g. ``A, B, C, D``."""
+    """Each argument as a 2-D float array (scalars and vectors promoted), e.g. ``A, B, C, D``.
+
+    Examples
+    --------
+    >>> [m.shape for m in as_matrices(1.0, [1.0, 2.0])]
+    [(1, 1), (1, 2)]
+    """
     return tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in matrices)
 
 
@@ -60,7 +66,13 @@ def pole_frequency_damping(poles):
 
 
 def upper_half(values, tol=0.0):
-    """The members of a set of conjugate pairs with positive imaginary part, sorted by |value|."""
+    """The members of a set of conjugate pairs with positive imaginary part, sorted by |value|.
+
+    Examples
+    --------
+    >>> upper_half([-1 - 3j, -1 + 3j, -2.0, -0.1 + 1j, -0.1 - 1j])
+    array([-0.1+1.j, -1. +3.j])
+    """
     v = np.asarray(values, dtype=complex)
     v = v[v.imag > tol]
     return v[np.argsort(np.abs(v))]
@@ -93,8 +105,8 @@ def transmission_zeros(A, B, C, D):
     A, B, C, D = as_matrices(A, B, C, D)
     n, m = A.shape[0], B.shape[1]
     if C.shape[0] != m:
-        raise ValueError(
-            f"transmission_zeros needs a square system, got {m} inputs, {C.shape[0]} outputs"
+        raise ParameterError(
+            "C", f"transmission_zeros needs a square system, got {m} inputs, {C.shape[0]} outputs"
         )
     col = np.linalg.norm(np.vstack([B, D]), axis=0)
     row = np.linalg.norm(np.hstack([C, D]), axis=1)
@@ -126,6 +138,12 @@ def frequency_response(A, B, C, D, freq_hz):
     Returns
     -------
     ndarray of complex, shape (F, outputs, inputs)
+
+    Examples
+    --------
+    >>> G = frequency_response([[-1.0]], [[1.0]], [[1.0]], [[0.0]], [0.0, 1 / (2 * np.pi)])
+    >>> np.round(G[:, 0, 0], 12)  # 1 / (s + 1) at s = 0 and s = j
+    array([1. +0.j , 0.5-0.5j])
     """
     A, B, C, D = as_matrices(A, B, C, D)
     s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
@@ -137,3 +155,39 @@ def frequency_response(A, B, C, D, freq_hz):
         return G + D[None, :, :]
     eye = np.eye(A.shape[0])
     return np.stack([C @ np.linalg.solve(si * eye - A, B) + D for si in s])
+
+
+def sampled_frequency_response(A, B, C, D, freq_hz, dt: float):
+    """Frequency response ``C (zI - A)^-1 B + D`` of a sampled system at ``z = exp(j 2 pi f dt)``.
+
+    One LU solve per frequency (``numpy.linalg.solve`` on the stacked pencils): exact for any
+    ``A``, defective or not, which a closed loop near a coalescence can be.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        State-space matrices.
+    freq_hz : array_like
+        Frequencies in Hz.
+    dt : float
+        Sample time, s.
+
+    Returns
+    -------
+    ndarray of complex, shape (F, outputs, inputs)
+
+    Examples
+    --------
+    >>> G = sampled_frequency_response([[0.5]], [[1.0]], [[1.0]], [[0.0]], [0.0], dt=0.1)
+    >>> complex(G[0, 0, 0])  # 1 / (z - 0.5) at z = 1
+    (2+0j)
+    """
+    A, B, C, D = as_matrices(A, B, C, D)
+    f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
+    z = np.exp(2j * np.pi * f * dt)
+    n = A.shape[0] if A.size else 0
+    if n == 0:
+        return np.broadcast_to(D, (f.size, *D.shape)).astype(complex)
+    pencil = z[:, None, None] * np.eye(n) - A[None, :, :]
+    x = np.linalg.solve(pencil, np.broadcast_to(B.astype(complex), (f.size, *B.shape)))
+    return C[None, :, :] @ x + D[None, :, :]

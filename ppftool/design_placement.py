@@ -3,15 +3,19 @@
 For each targeted mode the single-mode PPF characteristic equation (thesis eq. 3.16) is solved for
 the filter that puts a double closed-loop pole pair at the requested damping; each filter is then
 corrected on the loop closed with the others (a double root of the return difference, by Newton),
-top-down first and then in sweeps until nothing moves.
+top-down first and then in sweeps until nothing moves. This module owns that tuning
+(:func:`placement_filters`) and the single-mode solution it starts from
+(:func:`single_mode_placement`); :mod:`ppftool.design` runs it.
 """
 
 import numpy as np
 from scipy.optimize import fsolve
 
 from ppftool.errors import DataError
-from ppftool.ppfloop import Plant, PpfFilter, continuous_loop, filter_gains
-from ppftool.statespace import pole_frequency_damping
+from ppftool.numerics.continuous_loop import PpfFilter, continuous_loop, filter_gains
+from ppftool.numerics.modal import modal_fractions
+from ppftool.numerics.plant import Plant, plant_from_state_space
+from ppftool.numerics.statespace import pole_frequency_damping
 
 
 def single_mode_placement(zeta_s: float, zeta_target: float):
@@ -62,11 +66,14 @@ def single_mode_placement(zeta_s: float, zeta_target: float):
 
 
 def _modal_static_gain(plant: Plant, pole: complex) -> float:
-    """The static gain of one mode's term of G: ``-2 Re(R / lambda)`` with R its residue."""
-    lam, V = np.linalg.eig(plant.A)
-    j = int(np.argmin(np.abs(lam - pole)))
-    residue = (plant.C @ V[:, j]).item() * np.linalg.solve(V, plant.B)[j, 0]
-    return float(-2 * np.real(residue / lam[j]))
+    """The static gain of one mode's term of G: ``-2 Re(R / lambda)`` with R its residue.
+
+    The term is the partial fraction (:func:`ppftool.numerics.modal.modal_fractions`) of the
+    control -> sensor path at the plant's pole nearest ``pole``.
+    """
+    fractions = modal_fractions(plant, "plant")
+    j = int(np.argmin(np.abs(fractions.poles - pole)))
+    return float(fractions.static_gains()[j, 0, 0])
 
 
 def _double_pair_on_loop(plant, sign, others, start: PpfFilter, zeta_target: float):
@@ -100,11 +107,24 @@ def _double_pair_on_loop(plant, sign, others, start: PpfFilter, zeta_target: flo
     return PpfFilter(start.target_hz, float(w / (2 * np.pi)), float(zeta), float(g))
 
 
-def placement_filters(plant: Plant, sign: float, target_poles, zeta_targets, sweeps: int = 4):
+def placement_filters(plant, sign: float, target_poles, zeta_targets, sweeps: int = 4):
     """Filters that give each targeted mode a double closed-loop pole pair at its zeta_target.
 
     Each filter starts from :func:`single_mode_placement` scaled by its mode's static gain, then
     is corrected on the loop closed with the other filters (:func:`_double_pair_on_loop`).
+
+    Parameters
+    ----------
+    plant : Plant
+        Or anything :func:`ppftool.numerics.plant.plant_from_state_space` takes.
+    sign : float
+        ``u = sign * K y``.
+    target_poles : sequence of complex
+        The targeted open-loop poles, in design order.
+    zeta_targets : sequence of float
+        The closed-loop damping asked of each, in (0, 1).
+    sweeps : int
+        Correction sweeps after the top-down pass (they stop early once nothing moves).
 
     Returns
     -------
@@ -113,6 +133,7 @@ def placement_filters(plant: Plant, sign: float, target_poles, zeta_targets, swe
     notes : list of str
         Filters whose correction failed and kept their single-mode tuning.
     """
+    plant = plant_from_state_space(plant)
     notes = []
     filters = []
     freq, zeta_s = pole_frequency_damping(np.asarray(target_poles))

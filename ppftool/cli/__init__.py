@@ -1,0 +1,186 @@
+"""The ``ppftool`` command line: the only code that parses arguments and talks to the terminal.
+
+Each command reads its input stage file, calls one stage function, and writes the result. Errors
+become one line ``Error: ...`` on stderr: exit status 2 for a bad option value (a usage error),
+1 for bad data or files, 130 for Ctrl-C; ``--debug`` shows the traceback instead.
+
+The commands live by what they work on: :mod:`ppftool.cli.plant` (model, measure, identify),
+:mod:`ppftool.cli.control` (design, discretize, run), :mod:`ppftool.cli.view` (show, plot); what
+they share (options, stage-file I/O, config files) is in :mod:`ppftool.cli.common`. This module
+builds the application, maps parameter names to flags and errors to exit statuses.
+"""
+
+import os
+import signal
+import sys
+from typing import Annotated
+
+import typer
+
+from ppftool import __version__
+from ppftool.cli import control, plant, view
+from ppftool.cli.common import set_invocation
+from ppftool.errors import ParameterError, PpfError
+
+__all__ = ["app", "flag_for", "main"]
+
+app = typer.Typer(
+    name="ppftool",
+    help="Positive Position Feedback vibration control: model, measure, identify, design, "
+    "discretize and run, passing HDF5 stage files through pipes or files.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # "[default]" in help texts is text, not markup
+    add_completion=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+"""The typer application; :func:`main` runs it with ppftool's error handling."""
+
+for _command in (
+    plant.model,
+    plant.measure,
+    plant.identify,
+    control.design,
+    control.discretize,
+    control.run,
+    view.show,
+    view.plot,
+):
+    app.command()(_command)
+
+# Python names of parameters whose flag is not "--" + name with "-" for "_": a settings field
+# or function argument named for what it holds, beside the option named for what a user types.
+FLAGS = {
+    "targets_hz": "--target",
+    "gains": "--gain",
+    "adc_range_v": "--adc-range",
+    "disturbances": "--disturbance",
+}
+"""Parameter names whose command-line flag differs from the rule of :func:`flag_for`."""
+
+
+def flag_for(parameter: str) -> str:
+    """The command-line flag of a parameter named as Python spells it.
+
+    Parameters
+    ----------
+    parameter : str
+        A function argument or settings field, as :class:`ppftool.errors.ParameterError`
+        carries it (``"zeta_f"``); a name that already starts with ``-`` is kept.
+
+    Returns
+    -------
+    str
+        ``"--" + parameter`` with ``-`` for ``_``, or the flag :data:`FLAGS` gives.
+
+    Examples
+    --------
+    >>> flag_for("zeta_f")
+    '--zeta-f'
+    >>> flag_for("targets_hz")
+    '--target'
+    """
+    if parameter.startswith("-"):
+        return parameter
+    return FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
+
+
+_debug = False
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"ppftool {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")
+    ] = False,
+):
+    global _debug
+    _debug = _debug or debug
+
+
+def _flags(command) -> set[str]:
+    """Every long option of the application's commands."""
+    return {
+        option
+        for sub in getattr(command, "commands", {}).values()
+        for param in sub.params
+        for option in (*param.opts, *param.secondary_opts)
+        if option.startswith("--")
+    }
+
+
+def _named(exc: ParameterError, command) -> str:
+    """The message of ``exc`` under the flag of its parameter, or under the bare name when no
+    command has that flag (a function's argument fed from a stage file, e.g. ``sign``)."""
+    flag = flag_for(exc.parameter)
+    return f"{flag if flag in _flags(command) else exc.parameter}: {exc.message}"
+
+
+def _fail(message: str, status: int) -> None:
+    sys.stderr.write(f"Error: {message}\n")
+    sys.exit(status)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run one ``ppftool`` command line and exit with its status (the console script's entry).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program name; ``None`` (the console script) reads ``sys.argv``
+        and lets a closed pipe end the process quietly (``ppftool show ... | head``). Given
+        arguments run in-process, as the tests and notebooks do, without touching signals.
+
+    Raises
+    ------
+    SystemExit
+        Always: status 0 on success, 2 for a bad option value, 1 for bad data or a failed
+        stage, 4 for an unstable run, 130 on Ctrl-C. Errors are one ``Error: ...`` line on
+        stderr, naming the flag (``Error: --fs: must be positive``); ``--debug`` or
+        ``PPFTOOL_DEBUG=1`` re-raise them with their traceback.
+    """
+    global _debug
+    _debug = os.environ.get("PPFTOOL_DEBUG", "") not in ("", "0")
+    if argv is None and hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `ppftool show ... | head` ends quietly
+    set_invocation(argv)
+    command = typer.main.get_command(app)
+    try:
+        status = command.main(args=argv, prog_name="ppftool", standalone_mode=False)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        _fail("interrupted", 130)
+    except typer.TyperException as exc:  # usage errors: unknown option, bad type, missing value
+        _fail(exc.format_message().replace("\n", " "), exc.exit_code)
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
+    except ParameterError as exc:
+        if _debug:
+            raise
+        _fail(_named(exc, command), 2)
+    except PpfError as exc:
+        if _debug:
+            raise
+        _fail(str(exc), 1)
+    except Exception as exc:  # a bug: still one line, with the way to see more
+        if _debug:
+            raise
+        _fail(
+            f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)", 1
+        )
+    finally:
+        set_invocation(None)
+    sys.exit(status if isinstance(status, int) else 0)

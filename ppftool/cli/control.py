@@ -1,0 +1,385 @@
+"""The controller's commands: ``design`` tunes the PPF filters, ``discretize`` samples them,
+``run`` closes the sampled loop."""
+
+import os
+import sys
+from typing import Annotated
+
+import typer
+
+from ppftool.cli.common import (
+    InputArg,
+    OutputOpt,
+    check_output,
+    command_line,
+    design_plant,
+    group_system,
+    read_input,
+    write_stage,
+)
+from ppftool.errors import ParameterError
+
+_METHOD = "Method"
+_CERT = "Certificates"
+
+
+def design(
+    file: InputArg = "-",
+    target: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Mode to control, Hz (repeatable): the identified pole nearest it.",
+            rich_help_panel=_METHOD,
+        ),
+    ] = None,
+    method: Annotated[
+        str, typer.Option(help="rule, placement or optimize.", rich_help_panel=_METHOD)
+    ] = "rule",
+    ratio: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Filter/mode frequency ratio, one or one per target [1.45, stepped down to "
+            "1.10 until --min-gain-margin is reached].",
+            rich_help_panel=_METHOD,
+        ),
+    ] = None,
+    zeta_f: Annotated[
+        list[float] | None,
+        typer.Option(help="Filter damping, one or one per target [0.15].", rich_help_panel=_METHOD),
+    ] = None,
+    gain: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Filter gains, one per target (skips the locus search).", rich_help_panel=_METHOD
+        ),
+    ] = None,
+    past: Annotated[
+        float,
+        typer.Option(help="Go this fraction past coalescence (rule).", rich_help_panel=_METHOD),
+    ] = 0.0,
+    zeta_target: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="Closed-loop damping to place, one or one per target [0.08].",
+            rich_help_panel=_METHOD,
+        ),
+    ] = None,
+    fs: Annotated[
+        float,
+        typer.Option(
+            help="Sampling rate of the loop (optimize; Nyquist check), Hz.", rich_help_panel=_METHOD
+        ),
+    ] = 2500.0,
+    frequency_tolerance: Annotated[
+        float,
+        typer.Option(
+            help="optimize: the objective also covers every plant frequency scaled by 1 -+ this.",
+            rich_help_panel=_METHOD,
+        ),
+    ] = 0.03,
+    plant: Annotated[
+        str,
+        typer.Option(
+            help="identified (from /identify) or model (the analytic /model).",
+            rich_help_panel=_METHOD,
+        ),
+    ] = "identified",
+    min_gain_margin: Annotated[
+        float, typer.Option(help="Refuse designs with less gain margin.", rich_help_panel=_CERT)
+    ] = 1.5,
+    allow_unstable: Annotated[
+        bool,
+        typer.Option(
+            "--allow-unstable",
+            help="Write unstable or low-margin designs anyway.",
+            rich_help_panel=_CERT,
+        ),
+    ] = False,
+    output: OutputOpt = "-",
+):
+    """Tune PPF filters (top-down on the root locus, by placement, or optimized) and write /design.
+
+    Example: ppftool identify frf.h5 | ppftool design --target 33 --target 75 -o d.h5
+    """
+    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    from ppftool import design as ppf
+
+    # record the defaults actually used, not None (the ratio once the design has chosen it)
+    parameters["zeta_f"] = zeta_f or [ppf.DEFAULT_ZETA_F]
+    parameters["zeta_target"] = zeta_target or [ppf.DEFAULT_ZETA_TARGET]
+
+    check_output(output)
+    if not target:
+        raise ParameterError("target", "give at least one mode to control, e.g. --target 33")
+    source = read_input(file)
+    working_plant = design_plant(source, plant)
+    result = ppf.design_filters(
+        working_plant,
+        target,
+        method=method,
+        ratio=ratio,
+        zeta_f=zeta_f,
+        gains=gain,
+        past=past,
+        zeta_target=zeta_target,
+        fs=fs,
+        frequency_tolerance=frequency_tolerance,
+        min_gain_margin=min_gain_margin,
+        allow_unstable=allow_unstable,
+    )
+    # the searched ratio is one value for every filter; placement uses none
+    parameters["ratio"] = ratio or list(result.ratios[:1]) or None
+    for note in result.notes:
+        sys.stderr.write(f"design: {note}\n")
+    write_stage(source, "design", ppf.design_record(result, plant), parameters, output)
+
+
+_OUTPUTS = "Outputs"
+
+
+def discretize(
+    file: InputArg = "-",
+    fs: Annotated[float, typer.Option(help="Loop rate, Hz.")] = 2500.0,
+    method: Annotated[str, typer.Option(help="tustin (as the thesis), zoh or matched.")] = "tustin",
+    prewarp: Annotated[
+        bool, typer.Option("--prewarp", help="Prewarp each Tustin filter at its own frequency.")
+    ] = False,
+    delay: Annotated[
+        float, typer.Option(help="Computational delay, samples (a fraction, or whole samples).")
+    ] = 0.0,
+    sweep_fs: Annotated[
+        str | None,
+        typer.Option(help="LO:HI:N: the sampled loop across N rates (chapter 3's study)."),
+    ] = None,
+    emit_c: Annotated[
+        str | None,
+        typer.Option(
+            help="Write the coefficients as a C header (Afd11 ... Dfd).", rich_help_panel=_OUTPUTS
+        ),
+    ] = None,
+    emit_mat: Annotated[
+        str | None,
+        typer.Option(
+            help="Write the matrices as a MATLAB/Octave .mat file.", rich_help_panel=_OUTPUTS
+        ),
+    ] = None,
+    allow_unstable: Annotated[
+        bool, typer.Option("--allow-unstable", help="Write an unstable sampled loop anyway.")
+    ] = False,
+    output: OutputOpt = "-",
+):
+    """Map the PPF filters to the z-plane (parallel 2x2 blocks) and predict the sampled loop.
+
+    Example: ppftool design ... | ppftool discretize --fs 2500 --emit-c ppf_filters.h -o z.h5
+    """
+    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    from ppftool import discretize as dz
+    from ppftool import emit
+    from ppftool.design import filters_from_record
+
+    check_output(output)
+    settings = dz.DiscretizeSettings(
+        fs=fs, method=method, prewarp=prewarp, delay=delay, allow_unstable=allow_unstable
+    )
+    sweep_spec = dz.parse_sweep(sweep_fs) if sweep_fs is not None else None
+    for path, option in ((emit_c, "emit_c"), (emit_mat, "emit_mat")):
+        if path is not None and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+            raise ParameterError(option, f"the folder of {path} does not exist")
+    source = read_input(file)
+    d = source.require("design", "discretize")
+    identified = group_system(source.groups["identify"]) if "identify" in source.groups else None
+    truth = group_system(source.groups["model"]) if "model" in source.groups else None
+    filters = filters_from_record(d)
+    result = dz.discretize_filters(
+        filters, d["sign"], identified, truth, d["closed_loop"], settings
+    )
+    sweep = None
+    if sweep_spec is not None:
+        lo, hi, n = sweep_spec
+        sweep = dz.sweep_fs(filters, d["sign"], identified or truth, lo, hi, n, settings=settings)
+    record = dz.discretize_record(result, sweep)
+    from ppftool.stagefile import write_atomically
+
+    if emit_c is not None:
+        provenance = f"{' '.join(command_line())}; input {source.name} sha256 {source.sha256}"
+        write_atomically(emit_c, emit.emit_c_header(result, provenance).encode())
+    if emit_mat is not None:
+        import io
+
+        import scipy.io
+
+        buffer = io.BytesIO()
+        scipy.io.savemat(buffer, emit.mat_dict(result))
+        write_atomically(emit_mat, buffer.getvalue())
+    write_stage(source, "discretize", record, parameters, output)
+
+
+_LOOP = "Loop"
+_CONVERTERS = "Converters"
+
+
+def run(
+    file: InputArg = "-",
+    disturbance: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="sine:FREQ_HZ:AMP_V, random:RMS_V[:FMAX_HZ], chirp:F0:F1:AMP_V or "
+            "file:PATH (repeatable, summed).",
+            rich_help_panel=_LOOP,
+        ),
+    ] = None,
+    duration: Annotated[
+        float, typer.Option(help="Simulated time, s.", rich_help_panel=_LOOP)
+    ] = 8.0,
+    t_on: Annotated[
+        str, typer.Option(help="Controller switch-on time, s, or 'never'.", rich_help_panel=_LOOP)
+    ] = "2.0",
+    fs: Annotated[
+        float | None,
+        typer.Option(
+            help="Loop rate, Hz; must equal /discretize's [its fs].", rich_help_panel=_LOOP
+        ),
+    ] = None,
+    plant: Annotated[
+        str, typer.Option(help="truth (/model) or identified (/identify).", rich_help_panel=_LOOP)
+    ] = "truth",
+    seed: Annotated[int, typer.Option(help="Random seed.", rich_help_panel=_LOOP)] = 0,
+    oversample: Annotated[
+        int, typer.Option(help="Disturbance points per loop step.", rich_help_panel=_LOOP)
+    ] = 8,
+    delay: Annotated[
+        float | None,
+        typer.Option(
+            help="Computational delay, samples [the one /discretize predicted with].",
+            rich_help_panel=_LOOP,
+        ),
+    ] = None,
+    saturation: Annotated[
+        str, typer.Option(help="|u| limit, V, or 'none'.", rich_help_panel=_CONVERTERS)
+    ] = "1.2",
+    adc_bits: Annotated[
+        int, typer.Option(help="ADC bits; 0 = ideal.", rich_help_panel=_CONVERTERS)
+    ] = 12,
+    dac_bits: Annotated[
+        int, typer.Option(help="DAC bits; 0 = ideal.", rich_help_panel=_CONVERTERS)
+    ] = 12,
+    noise: Annotated[
+        float, typer.Option(help="Sensor noise, V RMS.", rich_help_panel=_CONVERTERS)
+    ] = 0.0,
+    decimate: Annotated[
+        int, typer.Option(help="Store every n-th sample.", rich_help_panel=_LOOP)
+    ] = 1,
+    store_fine: Annotated[
+        bool, typer.Option("--store-fine", help="Also store the response at the fine rate.")
+    ] = False,
+    output: OutputOpt = "-",
+):
+    """Run the sampled closed loop as the real-time C loop ran it and write /run.
+
+    Exit status 4 when the loop is unstable (the run stops at divergence and writes what it has).
+    Example: ppftool discretize d.h5 | ppftool run --disturbance sine:33:0.3 -o r.h5
+    """
+    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    import numpy as np
+
+    from ppftool import run as loop_run
+    from ppftool.model import model_from_record
+    from ppftool.numerics.plant import plant_from_state_space
+    from ppftool.units import parse_number
+
+    check_output(output)
+    if not disturbance:
+        raise ParameterError("disturbance", f"give at least one; {loop_run.DISTURBANCE_GRAMMAR}")
+    switch_on = (
+        None if t_on.strip().lower() == "never" else parse_number(t_on, "t_on", finite=False)
+    )
+    limit = (
+        None
+        if saturation.strip().lower() == "none"
+        else parse_number(saturation, "saturation", finite=False)
+    )
+    disturbances = [_load_signal(loop_run.parse_disturbance(spec)) for spec in disturbance]
+    source = read_input(file)
+    z = source.require("discretize", "run")
+    model = source.require("model", "run")
+    loop_fs = float(z["fs"])
+    if fs is not None and not np.isclose(fs, loop_fs, rtol=1e-12):
+        raise ParameterError(
+            "fs", f"{fs:g} Hz differs from the controller's {loop_fs:g} Hz in {source.name}"
+        )
+    if plant == "truth":
+        run_plant = plant_from_state_space(group_system(model))
+    elif plant == "identified":
+        # no disturbance path identified: as in design, the control path's modal part (no D)
+        run_plant = plant_from_state_space(
+            group_system(source.require("identify", "run --plant identified"))
+        )
+    else:
+        raise ParameterError("plant", f"must be truth or identified (got {plant!r})")
+    settings = loop_run.RunSettings(
+        duration=duration,
+        t_on=switch_on,
+        saturation=limit,
+        adc_bits=adc_bits,
+        dac_bits=dac_bits,
+        noise=noise,
+        adc_gain=model_from_record(model).parameters.adc_gain,
+        delay=float(z["delay"]) if delay is None else delay,
+        oversample=oversample,
+        seed=seed,
+        store_fine=store_fine,
+        decimate=decimate,
+    )
+    settings.validate()
+    parameters["delay"] = settings.delay
+    c = z["controller"]
+    result = loop_run.simulate(
+        run_plant,
+        (c["A"], c["B"], c["C"], c["D"]),
+        fs=loop_fs,
+        sign=float(z["sign"]),
+        disturbances=disturbances,
+        settings=settings,
+        mode_freq_hz=model["freq_hz"],
+    )
+    write_stage(source, "run", loop_run.run_record(result), parameters, output)
+    _report_run(result)
+    if not result.stable:
+        sys.exit(4)
+
+
+def _load_signal(item):
+    """Read the samples of a file: disturbance (.npy, or a one-column CSV)."""
+    from ppftool.run import FileSignal
+
+    if not isinstance(item, FileSignal):
+        return item
+    import numpy as np
+
+    try:
+        if item.path.endswith(".npy"):
+            samples = np.load(item.path, allow_pickle=False)
+        else:
+            samples = np.loadtxt(item.path, delimiter=",", ndmin=1)
+    except (OSError, ValueError) as exc:
+        raise ParameterError("disturbance", f"cannot read {item.path}: {exc}") from None
+    if samples.ndim != 1:
+        raise ParameterError(
+            "disturbance", f"{item.path} must hold one column (got shape {samples.shape})"
+        )
+    return item.with_samples(samples)
+
+
+def _report_run(result) -> None:
+    """The run's headline on stderr: reductions, RMS, stability."""
+    m = result.metrics
+    for sine in m.sines:
+        if sine.reduction_db is not None:
+            sys.stderr.write(
+                f"run: {sine.freq_hz:g} Hz sine: {sine.amplitude_before:.4g} V before, "
+                f"{sine.amplitude_after:.4g} V after, reduction {sine.reduction_db:.2f} dB\n"
+            )
+    if m.rms_before is not None and m.rms_after is not None:
+        sys.stderr.write(f"run: RMS {m.rms_before:.4g} V before, {m.rms_after:.4g} V after\n")
+    if not m.stable:
+        sys.stderr.write("run: the loop is UNSTABLE" + (" (diverged)" if m.diverged else "") + "\n")

@@ -1,0 +1,285 @@
+"""The plant's commands: ``model`` builds it, ``measure`` tests it, ``identify`` fits it."""
+
+import sys
+from dataclasses import asdict
+from typing import Annotated
+
+import typer
+
+from ppftool.cli.common import (
+    InputArg,
+    OutputOpt,
+    Progress,
+    check_output,
+    load_config,
+    read_input,
+    write_stage,
+)
+
+_MODEL = "Beam"
+_PATCH = "Patches and sensor"
+_CHAIN = "Signal chain"
+
+
+def model(
+    length: Annotated[
+        str | None, typer.Option(help="Span between supports [37in].", rich_help_panel=_MODEL)
+    ] = None,
+    width: Annotated[
+        str | None, typer.Option(help="Beam width [3in].", rich_help_panel=_MODEL)
+    ] = None,
+    thickness: Annotated[
+        str | None, typer.Option(help="Beam thickness [1/8 in].", rich_help_panel=_MODEL)
+    ] = None,
+    youngs: Annotated[
+        float | None, typer.Option(help="Young's modulus, Pa [70e9].", rich_help_panel=_MODEL)
+    ] = None,
+    density: Annotated[
+        float | None, typer.Option(help="Density, kg/m^3 [2700].", rich_help_panel=_MODEL)
+    ] = None,
+    modes: Annotated[
+        int | None, typer.Option(help="Number of modes kept [20].", rich_help_panel=_MODEL)
+    ] = None,
+    zeta: Annotated[
+        str | None,
+        typer.Option(
+            help="Modal damping: one value, or a comma list for modes 1..k (others 0.01) "
+            "[thesis: 0.01,0.0078,0.0141,0.0117,0.0085,0.0030].",
+            rich_help_panel=_MODEL,
+        ),
+    ] = None,
+    support_stiffness: Annotated[
+        float | None,
+        typer.Option(
+            help="Rotational spring at each end, N m/rad: 0 pinned, large = clamped [0].",
+            rich_help_panel=_MODEL,
+        ),
+    ] = None,
+    actuator_at: Annotated[
+        str | None,
+        typer.Option(help="Control patch centre from the left end [6in].", rich_help_panel=_PATCH),
+    ] = None,
+    disturbance_at: Annotated[
+        str | None,
+        typer.Option(help="Disturbance patch centre [length - 14in].", rich_help_panel=_PATCH),
+    ] = None,
+    sensor_at: Annotated[
+        str | None,
+        typer.Option(help="Strain bridge centre [actuator centre].", rich_help_panel=_PATCH),
+    ] = None,
+    patch_length: Annotated[
+        str | None, typer.Option(help="PZT patch length [1in].", rich_help_panel=_PATCH)
+    ] = None,
+    patch_width: Annotated[
+        str | None, typer.Option(help="PZT patch width [beam width].", rich_help_panel=_PATCH)
+    ] = None,
+    patch_thickness: Annotated[
+        str | None, typer.Option(help="PZT patch thickness [0.19mm].", rich_help_panel=_PATCH)
+    ] = None,
+    patch_youngs: Annotated[
+        float | None, typer.Option(help="PZT Young's modulus, Pa [66e9].", rich_help_panel=_PATCH)
+    ] = None,
+    d31: Annotated[
+        float | None,
+        typer.Option(help="PZT strain constant d31, m/V [-190e-12].", rich_help_panel=_PATCH),
+    ] = None,
+    gauge_length: Annotated[
+        str | None,
+        typer.Option(
+            help="Length the bridge averages strain over; 0 = point [patch length].",
+            rich_help_panel=_PATCH,
+        ),
+    ] = None,
+    gauge_factor: Annotated[
+        float | None, typer.Option(help="Strain-gauge factor [2.165].", rich_help_panel=_PATCH)
+    ] = None,
+    bridge_volts: Annotated[
+        float | None, typer.Option(help="Bridge excitation, V [5].", rich_help_panel=_CHAIN)
+    ] = None,
+    strain_gain: Annotated[
+        float | None, typer.Option(help="Strain amplifier gain [1000].", rich_help_panel=_CHAIN)
+    ] = None,
+    adc_gain: Annotated[
+        float | None, typer.Option(help="A/D board gain [3.005].", rich_help_panel=_CHAIN)
+    ] = None,
+    amp_gain: Annotated[
+        float | None,
+        typer.Option(help="Power amplifier and transformer, V/V [30].", rich_help_panel=_CHAIN),
+    ] = None,
+    smoothing_hz: Annotated[
+        float | None,
+        typer.Option(
+            help="2nd-order smoothing low-pass after the DAC, Hz [off].", rich_help_panel=_CHAIN
+        ),
+    ] = None,
+    smoothing_zeta: Annotated[
+        float | None,
+        typer.Option(help="Smoothing filter damping [0.7071].", rich_help_panel=_CHAIN),
+    ] = None,
+    config: Annotated[
+        str | None, typer.Option(help="TOML file of these options ([model] table); options win.")
+    ] = None,
+    output: OutputOpt = "-",
+):
+    """Build the analytic simply-supported beam model and write /model.
+
+    Example: ppftool model --modes 30 --support-stiffness 50 -o beam.h5
+    """
+    given = {k: v for k, v in locals().items() if k not in ("config", "output") and v is not None}
+    from ppftool.model import BeamParameters, build_model, model_record
+    from ppftool.stagefile import new_stage_file
+
+    check_output(output)
+    params = BeamParameters.from_options({**load_config(config, "model"), **given})
+    beam = build_model(params)
+    write_stage(new_stage_file(), "model", model_record(beam), asdict(beam.parameters), output)
+
+
+_EXCITE = "Excitation"
+_ANALYZER = "Analyzer"
+
+
+def measure(
+    file: InputArg = "-",
+    excitation: Annotated[
+        str | None,
+        typer.Option(
+            help="random (as the thesis), multisine or chirp [random].", rich_help_panel=_EXCITE
+        ),
+    ] = None,
+    excitation_rms: Annotated[
+        float | None,
+        typer.Option(help="Excitation RMS at the control input, V [1].", rich_help_panel=_EXCITE),
+    ] = None,
+    fmax: Annotated[
+        float | None,
+        typer.Option(help="Top of the excited band, Hz [0.4 fs].", rich_help_panel=_EXCITE),
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option(help="Record length, s [800].", rich_help_panel=_EXCITE)
+    ] = None,
+    seed: Annotated[
+        int | None,
+        typer.Option(help="Random seed: same seed, same numbers [1993].", rich_help_panel=_EXCITE),
+    ] = None,
+    fs: Annotated[
+        float | None, typer.Option(help="Sampling rate, Hz [2500].", rich_help_panel=_ANALYZER)
+    ] = None,
+    nperseg: Annotated[
+        int | None,
+        typer.Option(
+            help="Welch segment, samples [131072: 0.019 Hz]; the thesis's 5120 (0.4883 Hz) "
+            "biases lightly damped modes.",
+            rich_help_panel=_ANALYZER,
+        ),
+    ] = None,
+    overlap: Annotated[
+        float | None,
+        typer.Option(help="Segment overlap fraction [0.5].", rich_help_panel=_ANALYZER),
+    ] = None,
+    window: Annotated[
+        str | None,
+        typer.Option(help="Welch window, a scipy name [hann].", rich_help_panel=_ANALYZER),
+    ] = None,
+    estimator: Annotated[
+        str | None, typer.Option(help="H1 or H2 [H1].", rich_help_panel=_ANALYZER)
+    ] = None,
+    noise: Annotated[
+        float | None, typer.Option(help="Sensor noise, V RMS [0.001].", rich_help_panel=_ANALYZER)
+    ] = None,
+    adc_bits: Annotated[
+        int | None,
+        typer.Option(help="ADC bits on the response; 0 = ideal [12].", rich_help_panel=_ANALYZER),
+    ] = None,
+    adc_range: Annotated[
+        float | None,
+        typer.Option(help="ADC range +-V at the converter [10].", rich_help_panel=_ANALYZER),
+    ] = None,
+    adc_gain: Annotated[
+        float | None,
+        typer.Option(
+            help="Board gain before the ADC [the model's adc_gain].", rich_help_panel=_ANALYZER
+        ),
+    ] = None,
+    oversample: Annotated[
+        int | None,
+        typer.Option(
+            help="Internal rate of the held excitation, x fs [4].", rich_help_panel=_ANALYZER
+        ),
+    ] = None,
+    save_time: Annotated[
+        bool, typer.Option("--save-time", help="Also store the time records.")
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    output: OutputOpt = "-",
+):
+    """Simulate the random-excitation FRF test (loop open) and write /measure: H1 and coherence.
+
+    Example: ppftool model | ppftool measure --duration 200 -o frf.h5
+    """
+    given = {
+        k: v for k, v in locals().items() if k not in ("file", "quiet", "output") and v is not None
+    }
+    from dataclasses import replace
+
+    from ppftool.measure import MeasureSettings, measure_frf, measure_record
+    from ppftool.model import model_from_record
+
+    check_output(output)
+    if "adc_range" in given:
+        given["adc_range_v"] = given.pop("adc_range")
+    settings = replace(MeasureSettings(), **given)
+    settings.validate()
+    source = read_input(file)
+    plant = model_from_record(source.require("model", "measure"))
+    if adc_gain is None:
+        settings = replace(settings, adc_gain=plant.parameters.adc_gain)
+    with Progress("measure", quiet) as report:
+        result = measure_frf((plant.A, plant.B, plant.C, plant.D), settings, progress=report)
+    if result.clipped_fraction > 0:
+        sys.stderr.write(
+            f"measure: warning: the ADC clipped {result.clipped_fraction:.3%} of samples\n"
+        )
+    write_stage(source, "measure", measure_record(result), asdict(settings), output)
+
+
+def identify(
+    file: InputArg = "-",
+    fmin: Annotated[
+        float | None, typer.Option(help="Bottom of the fitted band, Hz [first coherent line].")
+    ] = None,
+    fmax: Annotated[
+        float | None, typer.Option(help="Top of the fitted band, Hz [last coherent line].")
+    ] = None,
+    prominence_db: Annotated[
+        float | None,
+        typer.Option(help="How far a peak must stand above its local baseline, dB [1]."),
+    ] = None,
+    min_coherence: Annotated[
+        float | None, typer.Option(help="Peaks count only where coherence is at least this [0.9].")
+    ] = None,
+    max_modes: Annotated[int | None, typer.Option(help="Most pole pairs to identify [60].")] = None,
+    residual: Annotated[
+        bool, typer.Option("--residual/--no-residual", help="Allow a quasi-static residual term.")
+    ] = True,
+    refine: Annotated[
+        bool, typer.Option("--refine/--no-refine", help="Global nonlinear refinement.")
+    ] = True,
+    output: OutputOpt = "-",
+):
+    """Peel pole/zero pairs from the measured FRF, automatically, and write /identify.
+
+    Example: ppftool model | ppftool measure | ppftool identify -o id.h5
+    """
+    given = {k: v for k, v in locals().items() if k not in ("file", "output") and v is not None}
+    from dataclasses import replace
+
+    from ppftool.identify import IdentifySettings, identify_modes, identify_record
+
+    check_output(output)
+    settings = replace(IdentifySettings(), **given)
+    settings.validate()
+    source = read_input(file)
+    m = source.require("measure", "identify")
+    result = identify_modes(m["freq_hz"], m["H"], m["coherence"], settings)
+    write_stage(source, "identify", identify_record(result), asdict(settings), output)

@@ -1,0 +1,89 @@
+"""The commands that look at a stage file: ``show`` its tables, ``plot`` its figure."""
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ppftool.cli.common import InputArg, design_plant, read_input
+from ppftool.errors import ParameterError, PpfError
+
+
+def show(
+    file: InputArg = "-",
+    json: Annotated[
+        bool, typer.Option("--json", help="Print a machine-readable JSON object.")
+    ] = False,
+):
+    """Summarise a stage file: the stages it holds and their key tables.
+
+    Example: ppftool model | ppftool show - --json
+    """
+    from ppftool.summary import render_text, summarize, to_json
+
+    stage_file = read_input(file)
+    sys.stdout.write(to_json(summarize(stage_file)) + "\n" if json else render_text(stage_file))
+
+
+def plot(
+    file: InputArg = "-",
+    output: Annotated[
+        str, typer.Option("--output", "-o", help="Figure file: .png, .pdf or .svg.")
+    ] = ...,
+    with_model: Annotated[
+        bool,
+        typer.Option("--with-model", help="Overlay the analytic model's FRF on a measured one."),
+    ] = False,
+):
+    """Draw the standard figure of the last stage in a stage file.
+
+    Example: ppftool plot beam.h5 -o beam.png
+    """
+    from ppftool import plots
+    from ppftool.stagefile import write_atomically
+
+    fmt = Path(output).suffix.lower().lstrip(".")
+    if fmt not in plots.FORMATS:
+        raise ParameterError("output", f"expected a .png, .pdf or .svg file name (got {output!r})")
+    stage_file = read_input(file)
+    if not stage_file.stages:
+        raise PpfError(f"{stage_file.name} holds no ppftool stage to plot")
+    figure = _figure_of(stage_file, stage_file.stages[-1], with_model=with_model)
+    write_atomically(output, plots.figure_bytes(figure, fmt))
+
+
+def _figure_of(stage_file, stage: str, with_model: bool = False):
+    from ppftool import plots
+    from ppftool.model import model_figure_data, model_from_record
+
+    groups = stage_file.groups
+    if stage == "model":
+        return plots.draw_model(model_figure_data(model_from_record(groups["model"])))
+    if stage == "measure":
+        m = groups["measure"]
+        model_H = None
+        if with_model:
+            model_H = model_from_record(stage_file.require("model", "plot --with-model")).frf(
+                m["freq_hz"]
+            )[:, 0]
+        return plots.draw_measure(m["freq_hz"], m["H"], m["coherence"], model_H)
+    if stage == "identify":
+        m, i = groups["measure"], groups["identify"]
+        return plots.draw_identify(
+            m["freq_hz"], m["H"], i["H_fit"], i["poles"], i["zeros"], i["fmin"], i["fmax"]
+        )
+    if stage == "design":
+        from ppftool.design import design_figure_data
+
+        record = groups["design"]
+        plant = design_plant(stage_file, record["plant"])
+        return plots.draw_design(design_figure_data(plant, record))
+    if stage == "discretize":
+        z = groups["discretize"]
+        return plots.draw_discretize(z[z["plant"]], z["fs"], z.get("sweep"))
+    if stage == "run":
+        r = groups["run"]
+        frf = (r["frf"]["freq_hz"], r["frf"]["open"], r["frf"]["closed"]) if "frf" in r else None
+        return plots.draw_run(r["t"], r["y"], r["u"], r.get("t_on"), frf)
+    raise PpfError(f"no figure for /{stage} yet")

@@ -1,0 +1,470 @@
+"""The compiled real-time loop: the thesis's PPF_T8.C on the continuous plant, sample by sample.
+
+This module owns how ``ppftool run`` steps the sampled loop (appendix B, PPF_T8.C). The plant is in
+modal form and sampled exactly (:mod:`ppftool.numerics.modal_sampling`); its response to the
+disturbance is computed before the loop, so only the control path runs in the compiled per-sample
+loop (:func:`loop_kernel`): sample, ADC, ``u = sign (Cd x + Dd y)``, switch-on, saturation, DAC,
+``x = Ad x + Bd y``, and the zero-order hold of ``u``, split at the computational delay's
+fraction of a sample, into the modal states.
+
+The kernel reads one structured argument, :class:`LoopInput` (built by :func:`loop_input`: the
+modal control path, the controller, the precomputed disturbance response and sensor noise, the
+converters as a :class:`Converters` record, the switch-on step, the delay and the divergence
+bound) and returns one :class:`LoopOutput`. :func:`reference_loop` runs the same equations on the
+same argument as a plain numpy per-step loop (the test oracle and the benchmark's baseline), and
+:func:`loop_spectral_radius` linearises the loop that argument describes.
+
+``LoopInput`` and ``Converters`` are named tuples: numba compiles functions of them (and caches
+them, ``cache=True``) as it does of plain arrays and scalars, one signature for every call since
+:func:`loop_input` fixes every field's type.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ppftool.errors import DataError
+from ppftool.numerics.modal_sampling import ModalPlant, SampledModes
+from ppftool.numerics.system import as_system
+
+
+class Converters(NamedTuple):
+    """The converters and limits of the loop, in the kernel's terms (0 or inf = ideal / none).
+
+    Attributes
+    ----------
+    adc_step : float
+        Sensor volts per ADC code (0 = ideal).
+    adc_lo, adc_hi : float
+        Lowest and highest ADC codes.
+    saturation : float
+        ``|u|`` limit, V (``inf`` = none).
+    dac_scale, dac_offset, dac_max : float
+        ``code = round(dac_scale u + dac_offset)`` clipped to ``0..dac_max`` (``dac_scale`` 0 =
+        ideal).
+
+    Examples
+    --------
+    >>> Converters(saturation=1.2).adc_step  # an ideal ADC
+    0.0
+    """
+
+    adc_step: float = 0.0
+    adc_lo: float = 0.0
+    adc_hi: float = 0.0
+    saturation: float = np.inf
+    dac_scale: float = 0.0
+    dac_offset: float = 0.0
+    dac_max: float = 0.0
+
+
+class LoopInput(NamedTuple):
+    """Everything the loop kernel reads: the one argument of :func:`loop_kernel`.
+
+    Build it with :func:`loop_input`, which fixes each field's type (float64 arrays, C order;
+    float and int scalars).
+
+    Attributes
+    ----------
+    phi_re, phi_im : ndarray, shape (modes,)
+        ``e^{lam T}`` of the modes the control reaches, real and imaginary parts.
+    gamma_a_re, gamma_a_im, gamma_b_re, gamma_b_im : ndarray, shape (modes,)
+        The held control's weights before and after the delay's fraction of a step
+        (:class:`ppftool.numerics.modal_sampling.SampledModes`).
+    d_control : float
+        The plant's control -> sensor feedthrough.
+    Ad : ndarray, shape (nc, nc)
+    Bd, Cd : ndarray, shape (nc,)
+    Dd : float
+        The discrete SISO controller.
+    sign : float
+        +1 or -1: ``u = sign (Cd x + Dd y)``.
+    disturbance_response : ndarray, shape (K,)
+        The sensor's response to the disturbance alone at each sample; ``K`` is the number of
+        loop steps.
+    noise : ndarray, shape (K,) or (0,)
+        Sensor noise added before the ADC (empty: none).
+    converters : Converters
+    switch_on_step : int
+        The first step whose control is applied.
+    delay_whole : int
+        Whole samples of computational delay.
+    divergence_bound : float
+        The loop stops when the sensor or the unclipped control exceeds it, V.
+    """
+
+    phi_re: np.ndarray
+    phi_im: np.ndarray
+    gamma_a_re: np.ndarray
+    gamma_a_im: np.ndarray
+    gamma_b_re: np.ndarray
+    gamma_b_im: np.ndarray
+    d_control: float
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Cd: np.ndarray
+    Dd: float
+    sign: float
+    disturbance_response: np.ndarray
+    noise: np.ndarray
+    converters: Converters
+    switch_on_step: int
+    delay_whole: int
+    divergence_bound: float
+
+
+class LoopOutput(NamedTuple):
+    """What the loop kernel returns.
+
+    Attributes
+    ----------
+    y : ndarray, shape (n_steps,)
+        The sensor as the ADC read it, V.
+    u : ndarray, shape (n_steps,)
+        The control as the DAC wrote it, V.
+    sensor : ndarray, shape (n_steps,)
+        The true sensor at the samples (before noise and ADC), V.
+    n_steps : int
+        Steps done (fewer than asked when the loop diverged).
+    n_clipped : int
+        Steps whose control was clipped (saturation or the DAC's range).
+    diverged : bool
+        The loop passed the divergence bound and stopped.
+    """
+
+    y: np.ndarray
+    u: np.ndarray
+    sensor: np.ndarray
+    n_steps: int
+    n_clipped: int
+    diverged: bool
+
+
+def _real(a) -> np.ndarray:
+    return np.ascontiguousarray(np.real(a), dtype=np.float64)
+
+
+def _imag(a) -> np.ndarray:
+    return np.ascontiguousarray(np.imag(a), dtype=np.float64)
+
+
+def loop_input(
+    plant: ModalPlant,
+    modes: SampledModes,
+    controller,
+    *,
+    sign: float,
+    disturbance_response: np.ndarray,
+    noise: np.ndarray,
+    converters: Converters,
+    switch_on_step: int,
+    divergence_bound: float,
+) -> LoopInput:
+    """The kernel's argument: the loop of ``controller`` on ``plant``, typed for the kernel.
+
+    Only the modes the control reaches take part.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    modes : SampledModes
+        ``plant`` sampled at the loop rate with the loop's delay.
+    controller : System, control.StateSpace, scipy.signal system or (Ad, Bd, Cd, Dd)
+        The discrete SISO controller at the loop rate, sensor in, control out.
+    sign : float
+        +1 or -1.
+    disturbance_response : ndarray, shape (K,)
+        The sensor's response to the disturbance alone
+        (:func:`ppftool.numerics.modal_sampling.disturbance_response`).
+    noise : ndarray, shape (K,) or (0,)
+        Sensor noise, V (empty: none).
+    converters : Converters
+    switch_on_step : int
+        First step whose control is applied (``K``: never).
+    divergence_bound : float
+        V.
+
+    Returns
+    -------
+    LoopInput
+
+    Raises
+    ------
+    DataError
+        When the controller is not SISO.
+    """
+    Ad, Bd, Cd, Dd = as_system(controller, "controller")
+    if Dd.shape != (1, 1):
+        raise DataError(
+            f"the controller must have 1 input and 1 output, got {Dd.shape[1]} input(s) and "
+            f"{Dd.shape[0]} output(s)"
+        )
+    used = plant.r_control != 0
+    phi, ga, gb = modes.phi[used], modes.gamma_a[used], modes.gamma_b[used]
+    f64 = np.float64
+    return LoopInput(
+        phi_re=_real(phi),
+        phi_im=_imag(phi),
+        gamma_a_re=_real(ga),
+        gamma_a_im=_imag(ga),
+        gamma_b_re=_real(gb),
+        gamma_b_im=_imag(gb),
+        d_control=f64(plant.d_control),
+        Ad=np.ascontiguousarray(np.atleast_2d(Ad), dtype=f64).reshape(Bd.size, Bd.size),
+        Bd=np.ascontiguousarray(np.ravel(Bd), dtype=f64),
+        Cd=np.ascontiguousarray(np.ravel(Cd), dtype=f64),
+        Dd=f64(Dd[0, 0]),
+        sign=f64(sign),
+        disturbance_response=np.ascontiguousarray(disturbance_response, dtype=f64),
+        noise=np.ascontiguousarray(noise, dtype=f64),
+        converters=Converters(*(f64(value) for value in converters)),
+        switch_on_step=np.int64(switch_on_step),
+        delay_whole=np.int64(modes.delay_whole),
+        divergence_bound=f64(divergence_bound),
+    )
+
+
+def loop_kernel(p: LoopInput) -> LoopOutput:
+    """The compiled per-sample loop: the equations of :func:`reference_loop`.
+
+    Modal states are kept as real and imaginary parts, i.e. 2x2 rotation-scaling blocks
+    ``[[phi_re, -phi_im], [phi_im, phi_re]]``.
+
+    Parameters
+    ----------
+    p : LoopInput
+
+    Returns
+    -------
+    LoopOutput
+    """
+    K = p.disturbance_response.size
+    # the records come from numpy's allocator: it asks for huge pages for large arrays, which
+    # the loop fills measurably faster than memory numba allocates
+    return _loop_kernel(p, np.empty(K), np.empty(K), np.empty(K))
+
+
+@njit(cache=True)
+def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
+    """:func:`loop_kernel` compiled, writing the records into ``y_out, u_out, sensor_out``.
+
+    Every entry up to the last step is written before it is read (``u[k - m - 1]``, ``m >= 0``),
+    so the records need no initial value.
+    """
+    phr = p.phi_re
+    phi_im = p.phi_im
+    gar = p.gamma_a_re
+    gai = p.gamma_a_im
+    gbr = p.gamma_b_re
+    gbi = p.gamma_b_im
+    du = p.d_control
+    Ad = p.Ad
+    Bd = p.Bd
+    Cd = p.Cd
+    Dd = p.Dd
+    sign = p.sign
+    yd = p.disturbance_response
+    noise = p.noise
+    adc_step = p.converters.adc_step
+    adc_lo = p.converters.adc_lo
+    adc_hi = p.converters.adc_hi
+    saturation = p.converters.saturation
+    dac_scale = p.converters.dac_scale
+    dac_offset = p.converters.dac_offset
+    dac_max = p.converters.dac_max
+    k_on = p.switch_on_step
+    m_delay = p.delay_whole
+    bound = p.divergence_bound
+    nm = phr.size
+    nc = Bd.size
+    K = yd.size
+    zr = np.zeros(nm)
+    zi = np.zeros(nm)
+    x = np.zeros(nc)
+    xn = np.zeros(nc)
+    has_noise = noise.size > 0
+    has_a = False
+    for i in range(nm):
+        if gar[i] != 0.0 or gai[i] != 0.0:
+            has_a = True
+    n_sat = 0
+    for k in range(K):
+        # 1. sample: the sensor sees the input held since the previous step
+        ia = k - m_delay - 1
+        ua = u_out[ia] if ia >= 0 else 0.0
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        i = 0
+        while i + 4 <= nm:
+            s0 += zr[i]
+            s1 += zr[i + 1]
+            s2 += zr[i + 2]
+            s3 += zr[i + 3]
+            i += 4
+        while i < nm:
+            s0 += zr[i]
+            i += 1
+        ytrue = yd[k] + ((s0 + s1) + (s2 + s3)) + du * ua
+        ym = ytrue
+        if has_noise:
+            ym += noise[k]
+        if adc_step > 0.0:
+            code = np.floor(ym / adc_step + 0.5)
+            if code > adc_hi:
+                code = adc_hi
+            elif code < adc_lo:
+                code = adc_lo
+            ym = code * adc_step
+        # 2. control
+        v = Dd * ym
+        for j in range(nc):
+            v += Cd[j] * x[j]
+        v = sign * v
+        diverged = not (abs(ytrue) <= bound and abs(v) <= bound)
+        if k < k_on:
+            v = 0.0
+        clipped = False
+        if v > saturation:
+            v = saturation
+            clipped = True
+        elif v < -saturation:
+            v = -saturation
+            clipped = True
+        if dac_scale > 0.0:
+            code = np.floor(dac_scale * v + dac_offset + 0.5)
+            if code > dac_max:
+                code = dac_max
+                clipped = True
+            elif code < 0.0:
+                code = 0.0
+                clipped = True
+            v = (code - dac_offset) / dac_scale
+        if clipped:
+            n_sat += 1
+        y_out[k] = ym
+        u_out[k] = v
+        sensor_out[k] = ytrue
+        if diverged:
+            n = k + 1
+            return LoopOutput(y_out[:n], u_out[:n], sensor_out[:n], n, n_sat, True)
+        # 3. controller state
+        for j in range(nc):
+            acc = Bd[j] * ym
+            for m in range(nc):
+                acc += Ad[j, m] * x[m]
+            xn[j] = acc
+        for j in range(nc):
+            x[j] = xn[j]
+        # 4. the held (and delayed) control into the plant over the step
+        ib = k - m_delay
+        ub = u_out[ib] if ib >= 0 else 0.0
+        if has_a:
+            for i in range(nm):
+                a = zr[i]
+                b = zi[i]
+                zr[i] = phr[i] * a - phi_im[i] * b + gar[i] * ua + gbr[i] * ub
+                zi[i] = phi_im[i] * a + phr[i] * b + gai[i] * ua + gbi[i] * ub
+        else:
+            for i in range(nm):
+                a = zr[i]
+                b = zi[i]
+                zr[i] = phr[i] * a - phi_im[i] * b + gbr[i] * ub
+                zi[i] = phi_im[i] * a + phr[i] * b + gbi[i] * ub
+    return LoopOutput(y_out, u_out, sensor_out, K, n_sat, False)
+
+
+def reference_loop(p: LoopInput) -> LoopOutput:
+    """The loop's equations as a plain numpy per-step loop, on the kernel's argument.
+
+    Per step ``k`` (PPF_T8.C's order: the ADC reads before the DAC writes)::
+
+        y    = y_d[k] + Re sum_i s_i + Du u[k-m-1]      sensor, held input before the sample
+        y    = ADC(y + noise[k])                        round to the code, clip to the range
+        u    = sign (Cd x + Dd y);  0 when k < k_on;  clip to +-saturation;  DAC(u)
+                                                        (a sample is "clipped" by either limit)
+        x    = Ad x + Bd y
+        s    = phi s + gamma_a u[k-m-1] + gamma_b u[k-m]
+
+    It takes the :class:`LoopInput` :func:`loop_kernel` takes and returns the
+    :class:`LoopOutput` it returns, the same to rounding.
+    """
+    c = p.converters
+    m_delay, yd, noise = p.delay_whole, p.disturbance_response, p.noise
+    K = yd.size
+    y_out, u_out, sensor_out = np.zeros(K), np.zeros(K), np.zeros(K)
+    z = np.zeros(p.phi_re.size, dtype=complex)
+    phi = p.phi_re + 1j * p.phi_im
+    ga = p.gamma_a_re + 1j * p.gamma_a_im
+    gb = p.gamma_b_re + 1j * p.gamma_b_im
+    x = np.zeros(p.Bd.size)
+    n_sat = 0
+    for k in range(K):
+        ua = u_out[k - m_delay - 1] if k - m_delay - 1 >= 0 else 0.0
+        ytrue = yd[k] + z.real.sum() + p.d_control * ua
+        ym = ytrue + (noise[k] if noise.size else 0.0)
+        if c.adc_step > 0:
+            ym = np.clip(np.floor(ym / c.adc_step + 0.5), c.adc_lo, c.adc_hi) * c.adc_step
+        v = p.sign * (p.Cd @ x + p.Dd * ym)
+        diverged = not (abs(ytrue) <= p.divergence_bound and abs(v) <= p.divergence_bound)
+        if k < p.switch_on_step:
+            v = 0.0
+        clipped = abs(v) > c.saturation
+        v = float(np.clip(v, -c.saturation, c.saturation))
+        if c.dac_scale > 0:
+            code = np.floor(c.dac_scale * v + c.dac_offset + 0.5)
+            clipped = clipped or not 0.0 <= code <= c.dac_max
+            v = (np.clip(code, 0.0, c.dac_max) - c.dac_offset) / c.dac_scale
+        n_sat += bool(clipped)
+        y_out[k], u_out[k], sensor_out[k] = ym, v, ytrue
+        if diverged:
+            n = k + 1
+            return LoopOutput(y_out[:n], u_out[:n], sensor_out[:n], n, n_sat, True)
+        x = p.Ad @ x + p.Bd * ym
+        ub = u_out[k - m_delay] if k - m_delay >= 0 else 0.0
+        z = phi * z + ga * ua + gb * ub
+    return LoopOutput(y_out, u_out, sensor_out, K, n_sat, False)
+
+
+def loop_spectral_radius(p: LoopInput) -> float:
+    """Spectral radius of the loop the kernel runs, linearised (no clipping, ideal converters).
+
+    State ``[Re s, Im s, x, u[k-1], ..., u[k-m-1]]`` over the modes the control reaches; the
+    plant's other modes are open-loop poles the loop cannot move. Below 1: the linear loop is
+    stable. A loop above 1 diverges unless clipping (saturation, converter ranges) bounds it in a
+    limit cycle, which is why :func:`ppftool.run.simulate` reports it beside divergence.
+
+    Parameters
+    ----------
+    p : LoopInput
+
+    Returns
+    -------
+    float
+    """
+    nm, m, nc = p.phi_re.size, int(p.delay_whole), p.Bd.size
+    ix, ip = 2 * nm, 2 * nm + nc  # offsets of x and of the past inputs p_j = u[k-j], j=1..m+1
+    N = ip + m + 1
+    y_row = np.zeros(N)  # y_k = Re sum s + Du u[k-m-1]
+    y_row[:nm] = 1.0
+    y_row[ip + m] += p.d_control
+    u_row = p.sign * p.Dd * y_row  # u_k = sign (Cd x + Dd y)
+    u_row[ix:ip] += p.sign * p.Cd
+    ua = np.zeros(N)
+    ua[ip + m] = 1.0
+    ub = u_row if m == 0 else np.eye(N)[ip + m - 1]
+    T = np.zeros((N, N))
+    T[:nm, :nm] = np.diag(p.phi_re)
+    T[:nm, nm:ix] = -np.diag(p.phi_im)
+    T[nm:ix, :nm] = np.diag(p.phi_im)
+    T[nm:ix, nm:ix] = np.diag(p.phi_re)
+    T[:nm] += np.outer(p.gamma_a_re, ua) + np.outer(p.gamma_b_re, ub)
+    T[nm:ix] += np.outer(p.gamma_a_im, ua) + np.outer(p.gamma_b_im, ub)
+    T[ix:ip, ix:ip] = p.Ad
+    T[ix:ip] += np.outer(p.Bd, y_row)
+    T[ip] = u_row
+    for j in range(1, m + 1):
+        T[ip + j, ip + j - 1] = 1.0
+    return float(np.max(np.abs(np.linalg.eigvals(T))))

@@ -1,0 +1,80 @@
+"""The public API: `help(ppftool)` lists it, and examples/api_pipeline.py run in-process gives the
+command line's numbers."""
+
+import contextlib
+import importlib.util
+import io
+import pydoc
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ppftool
+from ppftool.stagefile import read_stage_file
+
+EXAMPLE = Path(__file__).parents[1] / "examples" / "api_pipeline.py"
+SMALL = {"modes": 12, "duration": 120.0, "nperseg": 32768, "run_duration": 4.0}
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("api_pipeline", EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _cli(folder: Path) -> dict:
+    from ppftool.cli import main
+
+    commands = [
+        ["model", "--modes", "12", "-o", "beam.h5"],
+        ["measure", "beam.h5", "--duration", "120", "--nperseg", "32768", "--quiet", "-o", "f.h5"],
+        ["identify", "f.h5", "-o", "id.h5"],
+        ["design", "id.h5", "--target", "33", "-o", "d.h5"],
+        ["discretize", "d.h5", "--fs", "2500", "-o", "z.h5"],
+        ["run", "z.h5", "--disturbance", "sine:33.2:0.3", "--duration", "4", "-o", "r.h5"],
+    ]
+    with contextlib.chdir(folder), contextlib.redirect_stderr(io.StringIO()):
+        for argv in commands:
+            with pytest.raises(SystemExit) as stop:
+                main(argv)
+            assert stop.value.code == 0, argv
+    return read_stage_file(str(folder / "r.h5")).groups
+
+
+def _same(api, cli, what):
+    api, cli = np.asarray(api), np.asarray(cli)
+    scale = max(float(np.max(np.abs(cli))), 1e-300)
+    assert api.shape == cli.shape, what
+    assert np.max(np.abs(api - cli)) <= 1e-12 * scale, what
+
+
+def test_the_api_pipeline_gives_the_command_lines_numbers(tmp_path):
+    stages = _example().pipeline(**SMALL)
+    files = _cli(tmp_path)
+    _same(stages["model"].A, files["model"]["A"], "model A")
+    _same(stages["measure"].H, files["measure"]["H"], "measured FRF")
+    _same(stages["identify"].A, files["identify"]["A"], "identified A")
+    _same(stages["identify"].modes.freq_hz, files["identify"]["modes"]["freq_hz"], "modes")
+    gains = [f.gain for f in stages["design"].filters]
+    _same(gains, files["design"]["filters"]["gain"], "filter gains")
+    for m in "ABCD":
+        _same(getattr(stages["discretize"].controller, m), files["discretize"]["controller"][m], m)
+    _same(stages["run"].y, files["run"]["y"], "run y")
+    _same(stages["run"].u, files["run"]["u"], "run u")
+    sine = stages["run"].metrics.sines[0]
+    _same(sine.reduction_db, files["run"]["reduction_db"], "reduction")
+    assert sine.reduction_db > 6.0  # the one-filter design really reduces the mode
+
+
+def test_help_lists_the_api_and_every_name_has_a_docstring():
+    text = pydoc.render_doc(ppftool, renderer=pydoc.plaintext)
+    for name in ("build_model", "measure_frf", "identify_modes", "design_filters",
+                 "discretize_filters", "simulate", "System"):  # fmt: skip
+        assert name in text
+    for name in ppftool.__all__:
+        if name != "__version__":
+            assert getattr(ppftool, name).__doc__, name
+    with pytest.raises(AttributeError):
+        ppftool.no_such_name  # noqa: B018

@@ -1,0 +1,199 @@
+"""The optimiser (ppftool.design_optimize): its loop-algebra objective against the state-space
+sampled loop, and its designs against the rule, each objective recomputed independently on the
+state-space sampled loop; the identified beam's design checked on the truth plant, drifted too."""
+
+import numpy as np
+import pytest
+
+from ppftool import design as d
+from ppftool import design_optimize
+from ppftool.model import BeamParameters, build_model
+from ppftool.numerics.discrete_loop import sampled_loop
+from ppftool.numerics.plant import plant_from_state_space
+from ppftool.numerics.statespace import pole_frequency_damping
+from ppftool.units import db
+
+THREE = [33.0, 75.0, 133.0]
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_model(BeamParameters())
+
+
+@pytest.fixture(scope="module")
+def beam(model):
+    return plant_from_state_space(model.system)
+
+
+@pytest.fixture(scope="module")
+def one_filter(beam):
+    return d.design_filters(beam, [33.0])
+
+
+@pytest.fixture(scope="module")
+def three_filters(beam):
+    return d.design_filters(beam, THREE)
+
+
+@pytest.fixture(scope="module")
+def identified_beam(model):
+    from ppftool.identify import identify_modes
+    from ppftool.measure import MeasureSettings, measure_frf
+
+    frf = measure_frf(model.system, MeasureSettings(duration=200, nperseg=65536))
+    ident = identify_modes(frf.freq_hz, frf.H, frf.coherence)
+    return plant_from_state_space(ident.system)
+
+
+def targeted_grid(plant, targets):
+    """Each targeted mode's band: between the geometric midpoints to its neighbouring modes."""
+    modes, _ = pole_frequency_damping(plant.modes())
+    grids = []
+    for t in targets:
+        k = int(np.argmin(np.abs(modes - t)))
+        grids.append(
+            np.geomspace(np.sqrt(modes[k - 1] * modes[k]), np.sqrt(modes[k] * modes[k + 1]), 3000)
+        )
+    return np.concatenate(grids)
+
+
+def sampled_peak_db(plant, filters, sign, grid, fs=2500.0):
+    """Largest |disturbance -> sensor| of the state-space sampled loop on a grid, dB."""
+    loop = sampled_loop(plant, filters, sign, fs)
+    return float(db(loop.frequency_response(grid)).max())
+
+
+def worst_peak_db(plant, filters, sign, targets, tolerance):
+    """The objective recomputed: worst over the nominal and frequency-scaled plants' bands."""
+    scales = [1.0] if tolerance == 0 else [1.0, 1 - tolerance, 1 + tolerance]
+    return max(
+        sampled_peak_db(
+            plant.frequency_scaled(k),
+            filters,
+            sign,
+            targeted_grid(plant.frequency_scaled(k), [k * t for t in targets]),
+        )
+        for k in scales
+    )
+
+
+@pytest.fixture(scope="module")
+def optimized_one(beam, one_filter):
+    return [33.0], d.design_filters(beam, [33.0], method="optimize"), one_filter
+
+
+@pytest.fixture(scope="module")
+def optimized_three(beam, three_filters):
+    return THREE, d.design_filters(beam, THREE, method="optimize"), three_filters
+
+
+@pytest.fixture(scope="module")
+def optimized_three_nominal(beam, three_filters):
+    """The issue's literal objective: the nominal plant only."""
+    result = d.design_filters(beam, THREE, method="optimize", frequency_tolerance=0)
+    return THREE, result, three_filters
+
+
+@pytest.mark.parametrize("prewarp", [False, True])
+def test_objective_is_the_state_space_sampled_loop_by_loop_algebra(beam, three_filters, prewarp):
+    poles = d.select_targets(beam, THREE, 2500.0)
+    obj = design_optimize.SampledObjective(beam, three_filters.sign, poles, 2500.0, prewarp)
+    filters = list(three_filters.filters)
+    fast = obj.response(filters)
+    slow = sampled_loop(
+        beam, filters, three_filters.sign, 2500.0, prewarp, plant_d=obj.plant_d
+    ).frequency_response(obj.grid)
+    np.testing.assert_allclose(fast, slow, rtol=1e-8)
+    # the open loop is the sampled plant's disturbance path
+    opened = [f.with_gain(0.0) for f in filters]
+    np.testing.assert_allclose(obj.response(None), obj.response(opened), rtol=1e-12)
+    # each targeted band holds its mode, each untargeted window its own
+    freq, _ = pole_frequency_damping(poles)
+    for f, sl in zip(freq, obj.target_slices):
+        assert obj.grid[sl][0] < f < obj.grid[sl][-1]
+    for f, sl in zip(obj.window_hz, obj.window_slices):
+        assert obj.grid[sl][0] < f < obj.grid[sl][-1]
+
+
+@pytest.mark.parametrize("case", ["optimized_one", "optimized_three", "optimized_three_nominal"])
+def test_optimize_beats_the_rule_by_3_db_within_its_constraints(beam, case, request):
+    targets, result, rule = request.getfixturevalue(case)
+    report = result.objective
+    tolerance = report.frequency_tolerance
+    expected = 0.0 if case.endswith("nominal") else design_optimize.DEFAULT_FREQUENCY_TOLERANCE
+    assert tolerance == expected
+    # both objectives, recomputed independently on the state-space sampled loop
+    assert report.improved
+    assert report.rule_objective_db == pytest.approx(
+        worst_peak_db(beam, rule.filters, rule.sign, targets, tolerance), abs=0.02
+    )
+    assert report.objective_db == pytest.approx(
+        worst_peak_db(beam, result.filters, result.sign, targets, tolerance), abs=0.02
+    )
+    assert report.objective_db <= report.rule_objective_db - 3.0
+    # the constraints: gain margin 2 (continuous and sampled), no untargeted peak up > 1 dB
+    assert result.gain_margin >= design_optimize.OPTIMIZE_GAIN_MARGIN * (1 - 1e-9)
+    assert sampled_loop(beam, result.filters, result.sign, 2500.0).gain_margin() >= 2.0 * (1 - 1e-9)
+    assert report.max_untargeted_excess_db <= design_optimize.OPTIMIZE_MAX_RISE_DB
+    for hz, open_db, rule_db, peak in zip(
+        report.untargeted_hz,
+        report.open_loop_untargeted_peaks_db,
+        report.rule_untargeted_peaks_db,
+        report.untargeted_peaks_db,
+    ):
+        assert peak <= max(open_db, rule_db) + 1.0 + 1e-6, hz
+    assert result.stable and result.dc_loop_gain <= 0.5 * (1 + 1e-6)
+    # the design's steps draw the loci of the optimised filters
+    assert [s.filter for s in result.steps] == list(result.filters)
+
+
+def test_optimize_checks_every_untargeted_mode_below_nyquist(beam, optimized_one):
+    report = optimized_one[1].objective
+    modes, _ = pole_frequency_damping(beam.modes())
+    expected = [f for f in modes if f < 1250.0 and abs(f - 33.2) > 1]
+    assert report.untargeted_hz == pytest.approx(expected)
+    # below every filter PPF lifts the sensor by about 1 / (1 - dc_loop_gain): mode 1 rises under
+    # the rule as well, and the optimiser may not add more than 1 dB to that
+    assert report.rule_untargeted_peaks_db[0] - report.open_loop_untargeted_peaks_db[0] > 3
+
+
+def test_optimize_record_holds_the_report(optimized_one):
+    record = d.design_record(optimized_one[1], "model")["objective"]
+    report = optimized_one[1].objective
+    assert record["objective_db"] == report.objective_db and record["improved"] is True
+    np.testing.assert_array_equal(record["target_peaks_db"], report.target_peaks_db)
+
+
+def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
+    identified_beam, beam
+):
+    # the chapter 6 sine test: reduction at each open-loop resonance of the *truth* plant, through
+    # the disturbance patch, by the sampled loop at 2500 Hz (|y_closed / y_open| at that
+    # frequency); the truth beam also 3 % softer and stiffer (Young's modulus), as a drifting
+    # structure would be
+    def reduction_db(result, shift):
+        m = build_model(BeamParameters(youngs=70e9 * (1 + shift) ** 2))
+        truth = plant_from_state_space(m.system)
+        modes, _ = pole_frequency_damping(truth.modes())
+        freq = np.array([modes[np.argmin(np.abs(modes - t * (1 + shift)))] for t in THREE])
+        closed = sampled_loop(truth, result.filters, result.sign, 2500.0)
+        opened = sampled_loop(truth, [f.with_gain(0) for f in result.filters], result.sign, 2500.0)
+        return -db(closed.frequency_response(freq) / opened.frequency_response(freq))
+
+    rule = d.design_filters(identified_beam, THREE)
+    best = d.design_filters(identified_beam, THREE, method="optimize")  # frequency tolerance 3 %
+    nominal_only = d.design_filters(
+        identified_beam, THREE, method="optimize", frequency_tolerance=0
+    )
+    assert best.objective.improved
+    assert best.objective.objective_db <= best.objective.rule_objective_db - 3
+    assert best.gain_margin >= 2 * (1 - 1e-9)
+    gain = {r: [] for r in ("best", "nominal_only")}
+    for shift in (-0.03, 0.0, 0.03):
+        rule_db = reduction_db(rule, shift)
+        for name, result in (("best", best), ("nominal_only", nominal_only)):
+            gain[name].append(reduction_db(result, shift) - rule_db)
+    assert np.all(gain["best"][1] >= 0.5), gain  # nominal truth: better at every target
+    assert np.min(gain["best"]) >= -0.5, gain  # 3 % off: never more than 0.5 dB behind
+    assert np.min(gain["nominal_only"]) <= -1.0, gain  # why the tolerance: without it, > 1 dB

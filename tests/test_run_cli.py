@@ -1,0 +1,26 @@
+"""``ppftool run`` on the command line (in-process): it reads the ADC's board gain from /model."""
+
+import numpy as np
+from helpers import run_cli
+
+from ppftool.stagefile import read_stage_file
+
+
+def test_the_run_quantizes_on_the_models_adc_gain(tmp_path):
+    steps = [
+        ("model", "--modes", "4", "--adc-gain", "12", "-o", "m.h5"),
+        ("design", "m.h5", "--plant", "model", "--target", "33", "-o", "d.h5"),
+        ("discretize", "d.h5", "--fs", "2500", "-o", "z.h5"),
+        ("run", "z.h5", "--disturbance", "sine:33.2:0.3", "--duration", "1", "--t-on", "0.5",
+         "-o", "r.h5"),
+    ]  # fmt: skip
+    for args in steps:
+        result = run_cli(*args, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr.decode()
+    y = read_stage_file(str(tmp_path / "r.h5")).groups["run"]["y"]
+    step = 20 / 4096 / 12.0  # +-10 V over 12 bits, behind a board gain of 12
+    codes = y / step
+    assert np.allclose(codes, np.round(codes), atol=1e-6)
+    assert np.unique(np.round(codes)).size > 20
+    thesis = 20 / 4096 / 3.005  # not on the default board's grid
+    assert not np.allclose(y / thesis, np.round(y / thesis), atol=1e-6)

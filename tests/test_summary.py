@@ -1,0 +1,263 @@
+"""ppftool.summary on small hand-built groups: the published keys, strict JSON, the text tables."""
+
+import json
+
+import numpy as np
+import pytest
+
+from ppftool import summary
+from ppftool.stagefile import StageFile, parse_stage_bytes, stage_file_bytes
+
+
+def pole(freq_hz, zeta):
+    """The upper s-plane pole of a resonance at ``freq_hz`` with damping ``zeta``."""
+    w = 2 * np.pi * freq_hz
+    return complex(-zeta * w, w * np.sqrt(1 - zeta**2))
+
+
+PARAMETERS = {
+    "modes": 2,
+    "length": 0.9398,
+    "width": 0.0762,
+    "thickness": 0.003175,
+    "youngs": 70e9,
+    "density": 2700.0,
+    "support_stiffness": 0.0,
+    "actuator_at": 0.1524,
+    "disturbance_at": 0.5842,
+    "sensor_at": 0.1524,
+}
+
+
+def model_group():
+    return {
+        "mode_n": np.array([1, 2]),
+        "freq_hz": np.array([8.3, 33.2]),
+        "zeta": np.array([0.01, 0.0078]),
+        "zeros": np.array([pole(20.0, 0.01)]),
+        "parameters": json.dumps(PARAMETERS),
+        "dc_gain": np.array([-0.1165, 2e-18]),
+        "static_correction": np.array([-0.097, 0.01]),
+    }
+
+
+def closed_loop_columns(**extra):
+    return {
+        "freq_hz": np.array([33.0, 48.0]),
+        "zeta": np.array([0.06, 0.1]),
+        "kind": np.array(["structure", "filter"]),
+        "open_loop_freq_hz": np.array([33.2, 48.1]),
+        "open_loop_zeta": np.array([0.0078, 0.15]),
+        **extra,
+    }
+
+
+def design_group(objective=False):
+    group = {
+        "method": "rule",
+        "plant": "identified",
+        "sign": 1,
+        "filters": {
+            "target_hz": np.array([33.0]),
+            "freq_hz": np.array([48.1]),
+            "zeta": np.array([0.15]),
+            "gain": np.array([0.42]),
+            "gain_fraction": np.array([0.7]),
+        },
+        "closed_loop": closed_loop_columns(),
+        "stable": np.bool_(True),
+        "gain_margin": 2.5,
+        "dc_loop_gain": 0.4,
+        "negative_imaginary": True,
+        "notes": "ratio 1.3, not the default 1.45\nsecond note",
+    }
+    if objective:
+        group["objective"] = {
+            "fs": 2500.0,
+            "objective_db": -3.0,
+            "rule_objective_db": 1.0,
+            "open_loop_objective_db": 20.0,
+            "improved": True,
+        }
+    return group
+
+
+def prediction(stable=True):
+    return {
+        "closed_loop": closed_loop_columns(
+            undersampled=np.array([False, True]),
+            s_plane_freq_hz=np.array([33.1, np.nan]),
+            s_plane_zeta=np.array([0.061, np.nan]),
+        ),
+        "stable": stable,
+        "max_abs_z": 0.999,
+        "gain_margin": 2.0,
+    }
+
+
+def run_record():
+    """A ``/run`` record as ``run_record`` makes it: numpy scalars, NaN in the sine table."""
+    return {
+        "fs": np.float64(2500.0),
+        "duration": 4.0,
+        "t_on": 2.0,
+        "disturbance": ["sine:33.2:0.3"],
+        "reduction_db": np.float64(12.5),
+        "amplitude_before": 0.5,
+        "amplitude_after": 0.12,
+        "rms_before": None,
+        "rms_after": None,
+        "stable": np.bool_(True),
+        "saturated_fraction": np.float64(0.0),
+        "diverged": False,
+        "spectral_radius": np.float64(0.9995),
+        "sines": {
+            "freq_hz": np.array([33.2, 74.7]),
+            "amplitude_before": np.array([0.5, np.nan]),
+            "amplitude_after": np.array([0.12, np.nan]),
+            "reduction_db": np.array([12.5, np.nan]),
+        },
+    }
+
+
+def test_model_summary_keys_and_pole_pairs():
+    s = summary.model_summary(model_group())
+    assert set(s) == {
+        "modes",
+        "zeros",
+        "parameters",
+        "dc_gain",
+        "disturbance_dc_gain",
+        "static_correction",
+    }
+    assert s["modes"] == [
+        {"n": 1, "freq_hz": 8.3, "zeta": 0.01},
+        {"n": 2, "freq_hz": 33.2, "zeta": 0.0078},
+    ]
+    assert s["zeros"][0] == pytest.approx({"freq_hz": 20.0, "zeta": 0.01}, rel=1e-12)
+    assert s["dc_gain"] == -0.1165 and s["disturbance_dc_gain"] == 2e-18
+    assert s["parameters"] == PARAMETERS
+
+
+def test_design_summary_rows_follow_the_columns_and_the_objective_is_optional():
+    s = summary.design_summary(design_group())
+    assert s["filters"] == [
+        {"target_hz": 33.0, "freq_hz": 48.1, "zeta": 0.15, "gain": 0.42, "gain_fraction": 0.7}
+    ]
+    assert [row["kind"] for row in s["closed_loop"]] == ["structure", "filter"]
+    assert list(s["closed_loop"][0]) == [
+        "freq_hz",
+        "zeta",
+        "kind",
+        "open_loop_freq_hz",
+        "open_loop_zeta",
+    ]
+    assert s["stable"] is True and s["objective"] is None
+    assert s["notes"] == ["ratio 1.3, not the default 1.45", "second note"]
+    optimized = summary.design_summary(design_group(objective=True))["objective"]
+    assert optimized["improved"] is True and optimized["frequency_tolerance"] == 0.0
+
+
+def test_discretize_summary_reports_the_identified_plant_and_the_truth_beside():
+    record = {
+        "fs": 2500.0,
+        "method": "tustin",
+        "prewarp": False,
+        "delay": 0.0,
+        "identified": prediction(),
+        "truth": prediction(stable=False),
+    }
+    s = summary.discretize_summary(record)
+    assert s["plant"] == "identified" and s["stable"] is True and s["truth"]["stable"] is False
+    row = s["closed_loop"][1]
+    assert row["undersampled"] is True and row["s_plane_freq_hz"] is None  # NaN: no s-plane pole
+    only_truth = summary.discretize_summary({k: v for k, v in record.items() if k != "identified"})
+    assert only_truth["plant"] == "truth" and "truth" not in only_truth
+
+
+def test_run_summary_is_the_same_from_the_record_and_from_the_file_read_back():
+    record = run_record()
+    direct = summary.run_summary(record)
+    stage_file = StageFile("x", {"run": record})
+    read_back = summary.run_summary(
+        parse_stage_bytes(stage_file_bytes(stage_file), "x").groups["run"]
+    )
+    assert json.dumps(direct) == json.dumps(read_back)
+    assert type(direct["stable"]) is bool and type(direct["fs"]) is float
+    assert direct["sines"][1] == {
+        "freq_hz": 74.7,
+        "amplitude_before": None,
+        "amplitude_after": None,
+        "reduction_db": None,
+    }
+    assert direct["mode_peak_change_db"] is None
+    one = summary.run_summary({**record, "disturbance": "random:0.3"})
+    assert one["disturbance"] == ["random:0.3"]
+
+
+def test_to_json_is_strict_json_with_nan_and_infinity_as_null():
+    def refuse(constant):
+        raise AssertionError(f"{constant} in the output")
+
+    text = summary.to_json({"a": float("nan"), "b": [1.0, float("-inf")], "c": {"d": np.inf}})
+    assert json.loads(text, parse_constant=refuse) == {
+        "a": None,
+        "b": [1.0, None],
+        "c": {"d": None},
+    }
+
+
+def test_summarize_and_render_text_of_a_two_stage_file():
+    groups = {"model": model_group(), "design": design_group()}
+    stage_file = StageFile("two.h5", groups)
+    whole = summary.summarize(stage_file)
+    assert whole["stages"] == ["model", "design"] and set(whole) == {"stages", "model", "design"}
+    text = summary.render_text(stage_file)
+    assert text.startswith("two.h5: stages model, design\n\nmodel: 2-mode beam, 939.8 x 76.2")
+    assert "  note: second note" in text and text.endswith("\n")
+    # the damping table: 0.06 / 0.0078 = 7.69 times the open-loop damping
+    structure = next(line for line in text.splitlines() if line.lstrip().startswith("structure"))
+    assert structure.split() == ["structure", "33.20", "0.0078", "33.00", "0.0600", "7.69"]
+
+
+def test_text_tables_align_every_column_right_under_its_header():
+    text = summary.model_text(summary.model_summary(model_group()))
+    header, rule, *rows = text.splitlines()[3:]
+    assert header.split() == ["mode", "freq", "Hz", "zeta", "zero", "Hz", "zero", "zeta"]
+    assert set(rule) <= {"-", " "} and len(rule) == len(header)
+    assert all(len(row) == len(header) for row in rows)
+    assert rows[1].split() == ["2", "33.20", "0.0078"]  # one zero: the second row has none
+    assert rows[0].split() == ["1", "8.30", "0.0100", "20.00", "0.0100"]
+
+
+def test_identify_text_puts_each_pole_beside_the_nearest_model_mode():
+    group = {
+        "poles": np.array([pole(33.3, 0.008)]),
+        "zeros": np.array([pole(40.0, 0.01)]),
+        "gain": 1.0,
+        "dc_gain": -0.11,
+        "fit_error_db": 0.05,
+        "fmin": 5.0,
+        "fmax": 500.0,
+        "residual": 0.01,
+        "modes": {
+            "freq_hz": np.array([33.3]),
+            "zeta": np.array([0.008]),
+            "band_lo_hz": np.array([30.0]),
+            "band_hi_hz": np.array([36.0]),
+            "band_fit_error_db": np.array([0.02]),
+        },
+    }
+    s = summary.identify_summary(group)
+    assert s["modes"][0]["band_hz"] == [30.0, 36.0]
+    row = summary.identify_text(s, summary.model_summary(model_group())).splitlines()[-1]
+    # pole, its damping, the model's 33.2 Hz mode, the error in %, the zero, the model's zero
+    assert row.split()[:7] == [
+        "33.300",
+        "0.00800",
+        "33.200",
+        "0.00780",
+        "+0.301",
+        "40.000",
+        "20.000",
+    ]
