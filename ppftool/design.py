@@ -104,6 +104,16 @@ class PpfDesign:
         What the user should know (the negative-imaginary check, the ratio search, fall-backs).
     ratios : tuple of float
         The filter-to-mode ratios the rule used, in design order (empty for placement).
+
+    Examples
+    --------
+    >>> w = 2 * np.pi * 10.0
+    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+    >>> d = design_filters(mode, [10.0], fs=1000.0)
+    >>> len(d.filters), d.controller.n_states, d.stable
+    (1, 2, True)
+    >>> d.filter_rows()[0]["freq_hz"] == d.filters[0].freq_hz
+    True
     """
 
     method: str

@@ -76,6 +76,16 @@ class Discretization:
         The bank in parallel (``Ad`` block diagonal), sensor in, the filters' sum out.
     identified, truth : LoopPrediction or None
         The sampled loop on the identified plant and on the ``/model`` truth plant.
+
+    Examples
+    --------
+    >>> from ppftool.numerics.continuous_loop import PpfFilter
+    >>> w = 2 * np.pi * 10.0
+    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+    >>> z = discretize_filters([PpfFilter(10.0, 14.5, 0.15, 0.3)], 1, identified_plant=mode,
+    ...                        settings=DiscretizeSettings(fs=500.0))
+    >>> len(z.blocks), z.controller.is_discrete, z.truth is None
+    (1, True, True)
     """
 
     settings: DiscretizeSettings

@@ -7,7 +7,17 @@ status 2 (a usage error: an option's value is wrong) and every other ``PpfError`
 
 
 class PpfError(Exception):
-    """Base class of every error ppftool reports to its user."""
+    """Base class of every error ppftool reports to its user.
+
+    Examples
+    --------
+    >>> import ppftool
+    >>> try:
+    ...     ppftool.System([[float("nan")]], [[1.0]], [[1.0]], [[0.0]])
+    ... except ppftool.PpfError as error:
+    ...     print(type(error).__name__, error)
+    DataError a system's matrices hold NaN or infinite entries
+    """
 
 
 class ParameterError(PpfError, ValueError):
@@ -37,12 +47,36 @@ class ParameterError(PpfError, ValueError):
 
 
 class DataError(PpfError, ValueError):
-    """The data cannot support the computation (NaN in an FRF, no resonance in a band, ...)."""
+    """The data cannot support the computation (NaN in an FRF, no resonance in a band, ...).
+
+    Examples
+    --------
+    >>> issubclass(DataError, ValueError), issubclass(DataError, PpfError)
+    (True, True)
+    """
 
 
 class StageFileError(PpfError, OSError):
-    """A stage file is missing, unreadable, not a ppftool file, or lacks a needed group."""
+    """A stage file is missing, unreadable, not a ppftool file, or lacks a needed group.
+
+    Examples
+    --------
+    >>> from ppftool.stagefile import read_stage_file
+    >>> try:
+    ...     read_stage_file("/nonexistent/beam.h5")
+    ... except StageFileError as error:
+    ...     print("cannot read" if "beam.h5" in str(error) else error)
+    cannot read
+    """
 
 
 class UnstableError(PpfError):
-    """A design or a sampled loop is unstable and the user did not allow it."""
+    """A design or a sampled loop is unstable and the user did not allow it.
+
+    The command line exits 1 with its message, which names the option that allows it.
+
+    Examples
+    --------
+    >>> issubclass(UnstableError, PpfError), issubclass(UnstableError, ValueError)
+    (True, False)
+    """

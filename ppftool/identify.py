@@ -192,6 +192,15 @@ class Identification:
         Whether the global refinement was kept.
     initial_fit_error_db : float
         ``fit_error_db`` before the global refinement.
+
+    Examples
+    --------
+    >>> f = np.arange(1, 2001) * 0.25
+    >>> s = 2j * np.pi * f
+    >>> H = 1e4 / (s**2 + 0.02 * 628.3 * s + 628.3**2)
+    >>> ident = identify_modes(f, H, np.ones_like(f))
+    >>> ident.system.inputs, ident.system.outputs, ident.A.shape
+    (('control',), ('sensor',), (2, 2))
     """
 
     poles: np.ndarray

@@ -113,6 +113,12 @@ class MeasureSettings:
         for bit.
     save_time : bool
         Keep the sampled records ``x`` (excitation) and ``y`` (response) in the result.
+
+    Examples
+    --------
+    >>> s = MeasureSettings(duration=100.0, nperseg=16384)
+    >>> s.fs, round(s.fs / s.nperseg, 4)  # the analyzer's line spacing, Hz
+    (2500.0, 0.1526)
     """
 
     fs: float = 2500.0
@@ -256,6 +262,14 @@ class MeasureResult:
         Fraction of response samples the ADC clipped (at most ``MAX_CLIPPED_FRACTION``).
     x, y : ndarray or None
         The sampled excitation and response records, V, when ``save_time`` was set.
+
+    Examples
+    --------
+    >>> from ppftool.model import BeamParameters, build_model
+    >>> beam = build_model(BeamParameters(modes=4))
+    >>> r = measure_frf(beam.system, MeasureSettings(duration=20.0, nperseg=8192))
+    >>> r.H.shape == r.freq_hz.shape == r.coherence.shape, bool(r.freq_hz[1] > r.freq_hz[0])
+    (True, True)
     """
 
     freq_hz: np.ndarray

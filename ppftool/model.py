@@ -282,6 +282,12 @@ class BeamModel:
     A, B, C, D : ndarray
         The state space, inputs ``INPUT_NAMES``, output ``OUTPUT_NAMES``; :attr:`system` is the
         same as a :class:`~ppftool.numerics.system.System`.
+
+    Examples
+    --------
+    >>> m = build_model(BeamParameters(modes=3))
+    >>> m.system.inputs, m.A.shape, [round(float(f), 1) for f in m.freq_hz]
+    (('control', 'disturbance'), (6, 6), [8.3, 33.2, 74.7])
     """
 
     parameters: BeamParameters

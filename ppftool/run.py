@@ -97,6 +97,12 @@ class RunSettings:
         four averages.
     divergence_bound : float
         The run stops, unstable, when the sensor or the unclipped controller output exceeds it, V.
+
+    Examples
+    --------
+    >>> s = RunSettings(duration=3.0, t_on=1.0, saturation=None)
+    >>> s.adc_bits, s.oversample, s.t_on
+    (12, 8, 1.0)
     """
 
     duration: float = 8.0
@@ -213,6 +219,18 @@ class RunResult:
     metrics : RunMetrics
     disturbances : tuple of Disturbance
     settings : RunSettings
+
+    Examples
+    --------
+    See :func:`simulate`, whose example runs a loop; the result's arrays share one time base:
+
+    >>> w = 2 * np.pi * 10.0
+    >>> plant = ([[0, 1], [-w**2, -0.02 * w]], [[0, 0], [w**2, w**2]], [[1, 0]], [[0, 0]])
+    >>> no_control = ([[0.0]], [[0.0]], [[0.0]], [[0.0]], 1e-3)
+    >>> r = simulate(plant, no_control, fs=1000.0, sign=1.0, disturbances=[Sine(10.0, 0.01)],
+    ...              settings=RunSettings(duration=1.0, t_on=None))
+    >>> r.t.shape == r.y.shape == r.u.shape, float(np.abs(r.u).max())
+    (True, 0.0)
     """
 
     fs: float

@@ -81,6 +81,16 @@ def read_stage_file(path: str) -> StageFile:
 
     Raises StageFileError for a missing file, empty stdin, a file that is not HDF5, is truncated
     or damaged, is not a ppftool file, or has a newer ``schema_version`` than this ppftool reads.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "stage.h5")
+    >>> record = {"freq_hz": np.array([8.3, 33.2]), "note": "two modes"}
+    >>> write_stage_file(with_stage(new_stage_file(), "model", record), path)
+    >>> back = read_stage_file(path).groups["model"]
+    >>> back["freq_hz"].tolist(), back["note"]
+    ([8.3, 33.2], 'two modes')
     """
     name = "stdin" if path == "-" else path
     if path == "-":
@@ -174,6 +184,16 @@ def write_stage_file(stage_file: StageFile, output: str) -> None:
     The bytes are built in memory first; a file is written to a temporary name in the destination
     folder and moved into place with ``os.replace``, so an error or Ctrl-C at any point leaves the
     old file (if any) as it was and no partial file behind.
+
+    Examples
+    --------
+    See :func:`read_stage_file`; an existing file is replaced whole or not at all:
+
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "stage.h5")
+    >>> write_stage_file(with_stage(new_stage_file(), "model", {"x": np.zeros(3)}), path)
+    >>> sorted(os.listdir(os.path.dirname(path)))  # no temporary file left beside it
+    ['stage.h5']
     """
     data = stage_file_bytes(stage_file)
     if output == "-":
