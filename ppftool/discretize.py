@@ -79,13 +79,7 @@ class Discretization:
 
     Examples
     --------
-    >>> from ppftool.numerics.continuous_loop import PpfFilter
-    >>> w = 2 * np.pi * 10.0
-    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
-    >>> z = discretize_filters([PpfFilter(10.0, 14.5, 0.15, 0.3)], 1, identified_plant=mode,
-    ...                        settings=DiscretizeSettings(fs=500.0))
-    >>> len(z.blocks), z.controller.is_discrete, z.truth is None
-    (1, True, True)
+    :func:`discretize_filters` returns one; its example shows the controller it holds.
     """
 
     settings: DiscretizeSettings

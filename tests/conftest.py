@@ -1,7 +1,7 @@
 """Shared fixtures: how tests run the command line, in-process or in a real subprocess."""
 
 import pytest
-from helpers import run_cli, run_subprocess
+from helpers import THREE_TARGETS_HZ, run_cli, run_subprocess
 
 
 @pytest.fixture
@@ -14,3 +14,50 @@ def ppftool():
 def ppftool_subprocess():
     """Run ``python -m ppftool ARGS`` in a subprocess; for the tests of real pipes and signals."""
     return run_subprocess
+
+
+# The thesis beam and its designs, shared by the design tests (frozen objects, built once).
+
+
+@pytest.fixture(scope="session")
+def model():
+    """The analytic thesis beam (``model`` with its defaults)."""
+    from ppftool.model import BeamParameters, build_model
+
+    return build_model(BeamParameters())
+
+
+@pytest.fixture(scope="session")
+def beam(model):
+    """The thesis beam as a design plant: control and disturbance patches."""
+    from ppftool.numerics.plant import plant_from_state_space
+
+    return plant_from_state_space(model.system)
+
+
+@pytest.fixture(scope="session")
+def one_filter(beam):
+    """The rule's one-filter design on the 33 Hz mode."""
+    from ppftool.design import design_filters
+
+    return design_filters(beam, [33.0])
+
+
+@pytest.fixture(scope="session")
+def three_filters(beam):
+    """The rule's three-filter design (no ratio: it steps down from 1.45 to the margin)."""
+    from ppftool.design import design_filters
+
+    return design_filters(beam, THREE_TARGETS_HZ)
+
+
+@pytest.fixture(scope="session")
+def identified_beam(model):
+    """The thesis beam as the pipeline sees it: measured (200 s record) and identified."""
+    from ppftool.identify import identify_modes
+    from ppftool.measure import MeasureSettings, measure_frf
+    from ppftool.numerics.plant import plant_from_state_space
+
+    frf = measure_frf(model.system, MeasureSettings(duration=200, nperseg=65536))
+    ident = identify_modes(frf.freq_hz, frf.H, frf.coherence)
+    return plant_from_state_space(ident.system)

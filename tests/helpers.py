@@ -9,6 +9,9 @@ import traceback
 
 import numpy as np
 
+#: The three modes the thesis controls with three filters, Hz.
+THREE_TARGETS_HZ = [33.0, 75.0, 133.0]
+
 
 def run_cli(*args, stdin: bytes | None = None, cwd=None) -> subprocess.CompletedProcess:
     """Run ``ppftool ARGS`` in this process, as a subprocess would run it.
@@ -85,3 +88,14 @@ def two_mode_plant(feedthrough=0.05):
         B[2 * k + 1] = [w[k] ** 2 * 0.3, w[k] ** 2 * (0.5 if k == 0 else -0.2)]
         C[0, 2 * k] = 1.0
     return A, B, C, np.array([[feedthrough, 0.02]])
+
+
+def ppf_block(freq_hz, zeta, gain):
+    """A PPF filter g w^2 / (s^2 + 2 zeta w s + w^2), controllable form (not the design's own)."""
+    w = 2 * np.pi * freq_hz
+    return (
+        np.array([[0.0, 1.0], [-(w**2), -2 * zeta * w]]),
+        np.array([[0.0], [1.0]]),
+        np.array([[gain * w**2, 0.0]]),
+        np.zeros((1, 1)),
+    )

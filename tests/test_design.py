@@ -7,6 +7,7 @@ optimiser in test_design_optimize.py, the certificates in test_continuous_loop.p
 import control
 import numpy as np
 import pytest
+from helpers import THREE_TARGETS_HZ as THREE
 
 from ppftool import design as d
 from ppftool.errors import DataError, ParameterError, UnstableError
@@ -15,8 +16,6 @@ from ppftool.numerics.continuous_loop import certify, filter_gains
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.system import System
 
-THREE = [33.0, 75.0, 133.0]
-
 
 def single_mode_plant(freq_hz=10.0, zeta=0.01, static_gain=1.0):
     """Chapter 3's normalised mode: static_gain * w^2 / (s^2 + 2 zeta w s + w^2)."""
@@ -24,38 +23,6 @@ def single_mode_plant(freq_hz=10.0, zeta=0.01, static_gain=1.0):
     return plant_from_state_space(
         ([[0.0, 1.0], [-(w**2), -2 * zeta * w]], [[0.0], [w**2]], [[static_gain, 0.0]], [[0.0]])
     )
-
-
-@pytest.fixture(scope="module")
-def model():
-    return build_model(BeamParameters())
-
-
-@pytest.fixture(scope="module")
-def beam(model):
-    return plant_from_state_space(model.system)
-
-
-@pytest.fixture(scope="module")
-def one_filter(beam):
-    return d.design_filters(beam, [33.0])
-
-
-@pytest.fixture(scope="module")
-def three_filters(beam):
-    # no ratio: the rule steps the ratio down from 1.45 until the gain margin reaches 1.5
-    return d.design_filters(beam, THREE)
-
-
-@pytest.fixture(scope="module")
-def identified_beam(model):
-    """The thesis beam as the pipeline sees it: measured (200 s record) and identified."""
-    from ppftool.identify import identify_modes
-    from ppftool.measure import MeasureSettings, measure_frf
-
-    frf = measure_frf(model.system, MeasureSettings(duration=200, nperseg=65536))
-    ident = identify_modes(frf.freq_hz, frf.H, frf.coherence)
-    return plant_from_state_space(ident.system)
 
 
 def fold(result, target_hz):

@@ -4,6 +4,7 @@ state-space sampled loop; the identified beam's design checked on the truth plan
 
 import numpy as np
 import pytest
+from helpers import THREE_TARGETS_HZ as THREE
 
 from ppftool import design as d
 from ppftool import design_optimize
@@ -12,38 +13,6 @@ from ppftool.numerics.discrete_loop import sampled_loop
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.units import db
-
-THREE = [33.0, 75.0, 133.0]
-
-
-@pytest.fixture(scope="module")
-def model():
-    return build_model(BeamParameters())
-
-
-@pytest.fixture(scope="module")
-def beam(model):
-    return plant_from_state_space(model.system)
-
-
-@pytest.fixture(scope="module")
-def one_filter(beam):
-    return d.design_filters(beam, [33.0])
-
-
-@pytest.fixture(scope="module")
-def three_filters(beam):
-    return d.design_filters(beam, THREE)
-
-
-@pytest.fixture(scope="module")
-def identified_beam(model):
-    from ppftool.identify import identify_modes
-    from ppftool.measure import MeasureSettings, measure_frf
-
-    frf = measure_frf(model.system, MeasureSettings(duration=200, nperseg=65536))
-    ident = identify_modes(frf.freq_hz, frf.H, frf.coherence)
-    return plant_from_state_space(ident.system)
 
 
 def targeted_grid(plant, targets):

@@ -5,7 +5,7 @@ inputs, the discrete gain margin, and the sampled loop of a design."""
 
 import numpy as np
 import pytest
-from helpers import two_mode_plant
+from helpers import ppf_block, two_mode_plant
 
 from ppftool.errors import ParameterError
 from ppftool.numerics import discrete_loop, sampling
@@ -15,17 +15,6 @@ from ppftool.numerics.rootlocus import discrete_stable
 from ppftool.numerics.system import System
 
 FS = 2500.0
-
-
-def ppf_block(freq_hz, zeta, gain):
-    """A PPF filter g w^2 / (s^2 + 2 zeta w s + w^2), controllable form (not the design's own)."""
-    w = 2 * np.pi * freq_hz
-    return (
-        np.array([[0.0, 1.0], [-(w**2), -2 * zeta * w]]),
-        np.array([[0.0], [1.0]]),
-        np.array([[gain * w**2, 0.0]]),
-        np.zeros((1, 1)),
-    )
 
 
 def simulate(plant_d, controller_d, sign, x0, xc0, h0, steps, w=None):

@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
-from helpers import two_mode_plant
+from helpers import ppf_block, two_mode_plant
 from scipy.signal import cont2discrete, lsim
 
 from ppftool.errors import ParameterError
@@ -19,17 +19,6 @@ from ppftool.numerics.system import System
 FS = 2500.0
 #: The thesis's Table 6.1 filters (two-mode controller).
 THESIS_FILTERS = (PpfFilter(73.4, 95.4, 0.18, 0.34), PpfFilter(31.7, 46.0, 0.15, 0.2362))
-
-
-def ppf_block(freq_hz, zeta, gain):
-    """A PPF filter g w^2 / (s^2 + 2 zeta w s + w^2), controllable form (not the design's own)."""
-    w = 2 * np.pi * freq_hz
-    return (
-        np.array([[0.0, 1.0], [-(w**2), -2 * zeta * w]]),
-        np.array([[0.0], [1.0]]),
-        np.array([[gain * w**2, 0.0]]),
-        np.zeros((1, 1)),
-    )
 
 
 def continuous_response(A, B, C, D, freq_hz):
