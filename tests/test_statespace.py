@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from ppftool.errors import DataError, ParameterError
+from ppftool.errors import ParameterError
 from ppftool.numerics import statespace as ss
 
 
@@ -98,15 +98,6 @@ def test_pole_frequency_and_damping_in_closed_form():
 def test_upper_half_keeps_one_of_each_pair_by_magnitude():
     values = np.array([-1 + 5j, -1 - 5j, -3.0, -0.2 + 1j, -0.2 - 1j, -0.1 + 1e-12j])
     np.testing.assert_array_equal(ss.upper_half(values, tol=1e-9), [-0.2 + 1j, -1 + 5j])
-
-
-def test_check_state_space_names_the_system():
-    A, B, C, D = ss.as_matrices(np.eye(2), np.ones((2, 1)), np.ones((1, 2)), 0.0)
-    ss.check_state_space(A, B, C, D, 1, 1, "the plant")
-    with pytest.raises(DataError, match="the plant must have 2 input"):
-        ss.check_state_space(A, B, C, D, 2, 1, "the plant")
-    with pytest.raises(DataError, match="NaN"):
-        ss.check_state_space(A * np.nan, B, C, D, 1, 1, "the plant")
 
 
 def test_sampled_frequency_response_agrees_with_python_control():

@@ -104,3 +104,11 @@ def test_bad_values_name_the_parameter():
         System([[0.5]], [[1.0]], [[1.0]], [[0.0]], dt=-1.0)
     with pytest.raises(DataError, match="names"):
         System([[0.5]], [[1.0]], [[1.0]], [[0.0]], inputs=("a", "b"))
+
+
+def test_zeros_agree_with_python_control():
+    s = System(*_two_mode()).select(inputs=[0])
+    ours, theirs = s.zeros(), control.zeros(s.to_control())
+    assert ours.size == theirs.size == 4  # the feedthrough makes it biproper
+    for z in ours:  # each zero has its counterpart (a conjugate pair: order does not matter)
+        assert np.min(np.abs(theirs - z)) < 1e-9 * abs(z)

@@ -7,7 +7,7 @@ polynomial roots, which lose accuracy on a 40-state beam and at fast sampling.
 import numpy as np
 import scipy.linalg
 
-from ppftool.errors import DataError, ParameterError
+from ppftool.errors import ParameterError
 
 
 def as_matrices(*matrices) -> tuple:
@@ -19,24 +19,6 @@ def as_matrices(*matrices) -> tuple:
     [(1, 1), (1, 2)]
     """
     return tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in matrices)
-
-
-def check_state_space(A, B, C, D, inputs: int, outputs: int, what: str) -> None:
-    """Raise ``DataError`` unless A, B, C, D are consistent with that many inputs and outputs
-    and hold only finite numbers; ``what`` names the system in the message."""
-    n = A.shape[0]
-    if (
-        A.shape != (n, n)
-        or B.shape != (n, inputs)
-        or C.shape != (outputs, n)
-        or D.shape != (outputs, inputs)
-    ):
-        raise DataError(
-            f"{what} must have {inputs} input(s) and {outputs} output(s), got "
-            f"A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape}"
-        )
-    if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
-        raise DataError(f"{what} holds NaN or infinite entries")
 
 
 def pole_frequency_damping(poles):

@@ -11,7 +11,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ppftool.errors import DataError, ParameterError
-from ppftool.numerics.statespace import frequency_response, sampled_frequency_response
+from ppftool.numerics.statespace import (
+    frequency_response,
+    sampled_frequency_response,
+    transmission_zeros,
+)
 
 
 def _matrix(value) -> np.ndarray:
@@ -148,6 +152,17 @@ class System:
     def poles(self) -> np.ndarray:
         """Eigenvalues of ``A`` (rad/s for a continuous system, z for a sampled one)."""
         return np.linalg.eigvals(self.A)
+
+    def zeros(self) -> np.ndarray:
+        """Finite transmission zeros of a square system (the Rosenbrock pencil).
+
+        Examples
+        --------
+        >>> s = System([[0.0, 1.0], [-4.0, -0.4]], [[0.0], [1.0]], [[3.0, 1.0]], [[0.0]])
+        >>> np.round(s.zeros().real, 12)  # (s + 3) / (s^2 + 0.4 s + 4)
+        array([-3.])
+        """
+        return transmission_zeros(self.A, self.B, self.C, self.D)
 
     def dc_gain(self) -> np.ndarray:
         """Gain at s = 0 (continuous) or z = 1 (sampled), shape (outputs, inputs).
