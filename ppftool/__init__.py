@@ -15,7 +15,8 @@ design      :func:`plant_from_state_space` -> :class:`Plant`; :func:`design_filt
             :class:`PpfDesign` (its :class:`PpfFilter` s, its certificate: :func:`certify`)
 discretize  :class:`DiscretizeSettings`, :func:`discretize_filters` -> :class:`Discretization`
 run         :func:`parse_disturbance`, :class:`RunSettings`, :func:`simulate` -> :class:`RunResult`
-files       :func:`read_stage_file`, :func:`write_stage_file`
+files       :func:`read_stage_file`, :func:`new_stage_file`, :func:`with_stage`,
+            :func:`write_stage_file`
 systems     :class:`System` (plants and controllers, continuous and sampled), :func:`as_system`
 errors      :class:`PpfError` and its kinds :class:`ParameterError`, :class:`DataError`,
             :class:`StageFileError`, :class:`UnstableError`
@@ -32,12 +33,13 @@ Examples
 33.2
 """
 
-from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
+from importlib import import_module as _import_module
+from importlib.metadata import PackageNotFoundError as _PackageNotFoundError
+from importlib.metadata import version as _version
 
 try:
-    __version__ = version("ppftool")
-except PackageNotFoundError:  # running from a source tree that was never installed
+    __version__ = _version("ppftool")
+except _PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0.0.0"
 
 # public name -> the module that defines it
@@ -68,6 +70,8 @@ _API = {
     "simulate": "ppftool.run",
     "read_stage_file": "ppftool.stagefile",
     "write_stage_file": "ppftool.stagefile",
+    "new_stage_file": "ppftool.stagefile",
+    "with_stage": "ppftool.stagefile",
     "PpfError": "ppftool.errors",
     "ParameterError": "ppftool.errors",
     "DataError": "ppftool.errors",
@@ -82,7 +86,7 @@ def __getattr__(name: str):
     """Import a public name's module on first use (PEP 562)."""
     if name not in _API:
         raise AttributeError(f"module 'ppftool' has no attribute {name!r}")
-    value = getattr(import_module(_API[name]), name)
+    value = getattr(_import_module(_API[name]), name)
     globals()[name] = value
     return value
 

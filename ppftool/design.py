@@ -28,7 +28,7 @@ from ppftool.design_rule import (
     rule_with_ratio_search,
     top_down,
 )
-from ppftool.errors import DataError, ParameterError, UnstableError
+from ppftool.errors import DataError, Hint, ParameterError, UnstableError
 from ppftool.numerics.continuous_loop import (
     Certificate,
     ClosedLoopPole,
@@ -52,12 +52,10 @@ __all__ = [
     "METHODS",
     "ORDERS",
     "TARGET_TOLERANCE",
-    "DesignFigureData",
     "DesignStep",
     "OptimizeReport",
     "PpfDesign",
     "check_design",
-    "design_figure_data",
     "design_filters",
     "design_record",
     "filters_from_record",
@@ -178,25 +176,41 @@ class PpfDesign:
         return min(rows, key=lambda p: abs(p.open_loop_freq_hz - target_hz))
 
 
+# The parameters a refusal suggests, spelled by the error for Python or for the command line.
+_HINTS = {
+    "allow": Hint("allow_unstable", "True"),
+    "min_gain_margin": Hint("min_gain_margin"),
+    "zeta_target": Hint("zeta_target"),
+    "ratio": Hint("ratio"),
+    "past": Hint("past"),
+    "past_example": Hint("past", "-0.2", "-0.2"),
+}
+
+
 def check_design(
     result: PpfDesign, min_gain_margin: float = DEFAULT_MIN_GAIN_MARGIN, remedy: str = ""
 ) -> None:
     """Raise a one-line :class:`UnstableError` for an unstable design or one short of margin.
 
-    ``remedy`` is what the message suggests first (it depends on the method and the options).
+    ``remedy`` is what the message suggests first (it depends on the method and the options);
+    it may name parameters as the ``{fields}`` of ``_HINTS``.
     """
     c = result.certificate
-    remedy = f"{remedy}, or pass --allow-unstable" if remedy else "pass --allow-unstable"
+    remedy = f"{remedy}, or pass {{allow}}" if remedy else "pass {allow}"
     if not c.stable:
         worst = c.eigenvalues[np.argmax(c.eigenvalues.real)]
         raise UnstableError(
             f"the {result.method} design is unstable (pole at {worst.real:.4g}{worst.imag:+.4g}j "
-            f"rad/s, gain margin {c.gain_margin:.3g}, dc_loop_gain {c.dc_loop_gain:.3g}); " + remedy
+            f"rad/s, gain margin {c.gain_margin:.3g}, dc_loop_gain {c.dc_loop_gain:.3g}); "
+            + remedy,
+            **_HINTS,
         )
     if c.gain_margin < min_gain_margin:
         raise UnstableError(
             f"the {result.method} design's gain margin {c.gain_margin:.3g} is below "
-            f"--min-gain-margin {min_gain_margin:g} (dc_loop_gain {c.dc_loop_gain:.3g}); " + remedy
+            f"{{min_gain_margin}} {min_gain_margin:g} (dc_loop_gain {c.dc_loop_gain:.3g}); "
+            + remedy,
+            **_HINTS,
         )
 
 
@@ -205,15 +219,16 @@ def _remedy(method: str, gains_given: bool, ratio_searched: bool) -> str:
     if gains_given:
         return "lower the gains"
     if method == "placement":
-        return "ask for less damping (--zeta-target)"
+        return "ask for less damping ({zeta_target})"
     if ratio_searched:
         return (
             f"no ratio from {DEFAULT_RATIO_STEPS[0]:g} down to {DEFAULT_RATIO_STEPS[-1]:g} "
-            "reaches the margin: target fewer modes or stop short of coalescence (e.g. --past -0.2)"
+            "reaches the margin: target fewer modes or stop short of coalescence "
+            "(e.g. {past_example})"
         )
     return (
-        "lower --ratio or --past (filters nearer their modes spend less of the DC budget), or "
-        "leave --ratio out: the rule then steps it down until the margin is reached"
+        "lower {ratio} or {past} (filters nearer their modes spend less of the DC budget), or "
+        "leave {ratio} out: the rule then steps it down until the margin is reached"
     )
 
 
@@ -268,7 +283,7 @@ def select_targets(plant, targets_hz, fs: float) -> np.ndarray:
     >>> [round(float(abs(p)) / (2 * np.pi), 3) for p in select_targets(mode, [10.2], 1000.0)]
     [10.0]
     """
-    plant = plant_from_state_space(plant)
+    plant = plant_from_state_space(plant, parameter="plant")
     modes = plant.modes()
     if modes.size == 0:
         raise DataError("the plant has no oscillatory pole to target")
@@ -393,7 +408,7 @@ def design_filters(
     targets_hz = [float(t) for t in np.atleast_1d(targets_hz)]
     if not targets_hz:
         raise ParameterError("targets_hz", "give at least one target frequency")
-    plant = plant_from_state_space(plant)
+    plant = plant_from_state_space(plant, parameter="plant")
     count = len(targets_hz)
     ratios = _per_target(ratio, count, "ratio", DEFAULT_RATIO)
     # without a ratio (and gains, which fix the thesis's table as given) the ratio is searched
@@ -560,38 +575,3 @@ def filters_from_record(record: dict) -> tuple:
         PpfFilter(float(a), float(b), float(c), float(d))
         for a, b, c, d in zip(t["target_hz"], t["freq_hz"], t["zeta"], t["gain"])
     )
-
-
-@dataclass(frozen=True)
-class DesignFigureData:
-    """What the design figure draws: each step's locus and open vs closed-loop FRFs."""
-
-    steps: tuple  # of dicts as in _step_record
-    freq_hz: np.ndarray
-    open_loop: np.ndarray  # disturbance -> sensor
-    closed_loop: np.ndarray
-    disturbance: str  # what the disturbance is, for the axis label
-
-
-def design_figure_data(plant, record: dict, points: int = 3000) -> DesignFigureData:
-    """Disturbance -> sensor with the loop open and closed, y = G_d d / (1 - sign G_u K).
-
-    ``plant`` is the design's (a :class:`~ppftool.numerics.plant.Plant` or what
-    :func:`~ppftool.numerics.plant.plant_from_state_space` takes), ``record`` its ``/design``
-    group (:func:`design_record`).
-    """
-    plant = plant_from_state_space(plant)
-    filters = filters_from_record(record)
-    f_hi = 1.3 * max(f.freq_hz for f in filters)
-    modes_hz, _ = pole_frequency_damping(plant.modes())
-    f_hi = max(f_hi, 1.1 * float(modes_hz[min(len(modes_hz), 6) - 1]))
-    grid = np.geomspace(0.5 * float(modes_hz[0]), f_hi, points)
-    s = 2j * np.pi * grid
-    both = plant.frequency_response(grid)[:, 0, :]
-    K = sum(f.response(s) for f in filters)
-    closed = both[:, 1] / (1 - record["sign"] * both[:, 0] * K)
-    steps = tuple(record["steps"][k] for k in sorted(record["steps"], key=lambda k: int(k[4:])))
-    disturbance = (
-        "disturbance" if plant.separate_disturbance else "disturbance (control path's modal part)"
-    )
-    return DesignFigureData(steps, grid, both[:, 1], closed, disturbance)

@@ -137,7 +137,7 @@ class SampledObjective:
     Pu, Pw : ndarray of complex
         The sampled plant's control -> sensor and disturbance -> sensor responses on ``grid``.
     open_target_peaks, open_window_peaks : ndarray
-        The open loop's peaks (dB), as :meth:`measure` returns them.
+        The open loop's peaks (dB), as :meth:`SampledObjective.measure` returns them.
     """
 
     def __init__(self, plant: Plant, sign: float, target_poles, fs: float, prewarp: bool):

@@ -35,7 +35,9 @@ from ppftool.discretize_sweep import (
     pole_map,
     sweep_fs,
 )
-from ppftool.errors import DataError, ParameterError, UnstableError
+from ppftool.errors import Hint, ParameterError, UnstableError, require_instance
+from ppftool.numerics.continuous_loop import PpfFilter
+from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.sampling import filter_bank
 from ppftool.numerics.system import System
 
@@ -149,15 +151,24 @@ def discretize_filters(
     (2, 0.002, True)
     """
     settings = DiscretizeSettings() if settings is None else settings
+    require_instance(settings, DiscretizeSettings, "settings")
     filters = tuple(filters)
     if not filters:
-        raise DataError("the /design group holds no filter to discretize")
+        raise ParameterError("filters", "give at least one PpfFilter to discretize")
+    if not all(isinstance(f, PpfFilter) for f in filters):
+        raise ParameterError("filters", "expected PpfFilter objects (a design's filters)")
     if identified_plant is None and truth_plant is None:
         raise ParameterError(
             "identified_plant", "discretize needs the identified plant, the truth plant or both"
         )
+    if not (isinstance(sign, int | float | np.integer | np.floating) and abs(sign) == 1):
+        raise ParameterError("sign", f"must be +1 or -1, the design's sign (got {sign!r})")
     settings.check_filters(filters)
-    sign = int(np.sign(sign)) or 1
+    sign = int(sign)
+    if identified_plant is not None:
+        identified_plant = plant_from_state_space(identified_plant, parameter="identified_plant")
+    if truth_plant is not None:
+        truth_plant = plant_from_state_space(truth_plant, parameter="truth_plant")
     blocks, controller = filter_bank(filters, settings.fs, settings.method, settings.prewarp)
     identified = truth = None
     if identified_plant is not None:
@@ -180,8 +191,10 @@ def discretize_filters(
                 raise UnstableError(
                     f"the sampled loop on the {name} plant is unstable at {settings.fs:g} Hz "
                     f"(|z| = {abs(z):.6g} for a {kind} pole, gain margin "
-                    f"{prediction.gain_margin:.3g}); lower the gains, change --fs, "
-                    "or pass --allow-unstable"
+                    f"{prediction.gain_margin:.3g}); lower the gains, change {{fs}}, "
+                    "or pass {allow}",
+                    fs=Hint("fs"),
+                    allow=Hint("allow_unstable", "True"),
                 )
     return result
 

@@ -238,7 +238,7 @@ def predict_loop(
     """
     fs = settings.fs if fs is None else float(fs)
     ts = 1.0 / fs
-    p = plant_from_state_space(plant)
+    p = plant_from_state_space(plant, parameter="plant")
     filters = list(filters)
     blocks, controller = filter_bank(filters, fs, settings.method, settings.prewarp)
     plant_d = zoh_with_delay(p, fs, settings.delay)

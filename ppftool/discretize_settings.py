@@ -32,7 +32,8 @@ class DiscretizeSettings:
         Computational delay between the ADC read and the DAC write, samples (``--delay``;
         whole samples and/or a fraction, >= 0).
     allow_unstable : bool
-        Return an unstable sampled loop instead of raising :class:`UnstableError`.
+        Return an unstable sampled loop instead of raising
+        :class:`~ppftool.errors.UnstableError`.
 
     Examples
     --------

@@ -94,7 +94,7 @@ def pole_map(plant, filters, sign: float, settings: DiscretizeSettings, fs: floa
     >>> m.open_loop.size, m.zeros.size, m.filter_poles.size, bool(abs(m.closed_loop).max() < 1)
     (2, 1, 2, True)
     """
-    p = plant_from_state_space(plant)
+    p = plant_from_state_space(plant, parameter="plant")
     blocks, controller = filter_bank(filters, fs, settings.method, settings.prewarp)
     plant_d = zoh_with_delay(p, fs, settings.delay)
     loop = causal_loop(plant_d, controller, sign, control_input=0, disturbance_input=1)
@@ -115,7 +115,8 @@ class FsSweep:
     ----------
     fs : ndarray (N,)
     kind : ndarray of str (P,)
-        Per pole row (as :attr:`LoopPrediction.poles`), ``structure`` or ``filter``.
+        Per pole row (as :attr:`~ppftool.discretize_prediction.LoopPrediction.poles`),
+        ``structure`` or ``filter``.
     open_loop_freq_hz, open_loop_zeta : ndarray (P,)
     freq_hz, zeta : ndarray (N, P)
         Equivalent continuous frequency (true, above Nyquist too) and damping.
@@ -189,7 +190,7 @@ def sweep_fs(
         raise ParameterError("sweep_fs", f"needs n >= 2 rates (got {n})")
     filters = list(filters)
     settings.check_filters(filters, "sweep_fs", lo)
-    p = plant_from_state_space(plant)
+    p = plant_from_state_space(plant, parameter="plant")
     rates = np.linspace(lo, hi, int(n))
     runs = [predict_loop(p, filters, sign, settings, fs=f, design_poles=(), margin=margins)
             for f in rates]  # fmt: skip

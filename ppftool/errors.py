@@ -5,6 +5,32 @@ status 2 (a usage error: an option's value is wrong) and every other ``PpfError`
 (the data or a file is wrong).
 """
 
+from typing import NamedTuple
+
+
+class Hint(NamedTuple):
+    """A parameter a message names, spelled as Python passes it or as the command line does.
+
+    Examples
+    --------
+    >>> h = Hint("allow_unstable", python="True")
+    >>> h.for_python(), h.for_command_line(lambda name: "--" + name.replace("_", "-"))
+    ('allow_unstable=True', '--allow-unstable')
+    """
+
+    parameter: str
+    python: str | None = None
+    command_line: str | None = None
+
+    def for_python(self) -> str:
+        """``parameter`` or ``parameter=python``."""
+        return self.parameter if self.python is None else f"{self.parameter}={self.python}"
+
+    def for_command_line(self, flag_for) -> str:
+        """The flag ``flag_for(parameter)`` gives, followed by ``command_line`` when set."""
+        flag = flag_for(self.parameter)
+        return flag if self.command_line is None else f"{flag} {self.command_line}"
+
 
 class PpfError(Exception):
     """Base class of every error ppftool reports to its user.
@@ -17,7 +43,29 @@ class PpfError(Exception):
     ... except ppftool.PpfError as error:
     ...     print(type(error).__name__, error)
     DataError a system's matrices hold NaN or infinite entries
+
+    A message that suggests a parameter names it as a ``{field}`` filled from ``hints``
+    (:class:`Hint`): ``str(error)`` spells it as Python passes it, :meth:`worded` as the command
+    line does.
+
+    >>> error = UnstableError("gain margin 1.2; pass {allow}", allow=Hint("allow_unstable", "True"))
+    >>> str(error), error.worded(lambda name: "--" + name.replace("_", "-"))
+    ('gain margin 1.2; pass allow_unstable=True', 'gain margin 1.2; pass --allow-unstable')
     """
+
+    def __init__(self, message: str = "", **hints: Hint):
+        self.template = message
+        self.hints = hints
+        spelled = {k: h.for_python() for k, h in hints.items()}
+        super().__init__(message.format(**spelled) if hints else message)
+
+    def worded(self, flag_for) -> str:
+        """The message with each parameter it names spelled by ``flag_for`` (name -> flag)."""
+        if not self.hints:
+            return str(self)
+        return self.template.format(
+            **{k: h.for_command_line(flag_for) for k, h in self.hints.items()}
+        )
 
 
 class ParameterError(PpfError, ValueError):
@@ -40,10 +88,14 @@ class ParameterError(PpfError, ValueError):
     'fs: must be positive (got -1)'
     """
 
-    def __init__(self, parameter: str, message: str):
+    def __init__(self, parameter: str, message: str, **hints: Hint):
         self.parameter = parameter
-        self.message = message
-        super().__init__(f"{parameter}: {message}")
+        super().__init__(f"{parameter}: {message}", **hints)
+        self.message = str(self)[len(parameter) + 2 :]
+
+    def worded_message(self, flag_for) -> str:
+        """:attr:`message` with the parameters it suggests spelled by ``flag_for``."""
+        return self.worded(flag_for)[len(self.parameter) + 2 :]
 
 
 class DataError(PpfError, ValueError):
@@ -80,3 +132,22 @@ class UnstableError(PpfError):
     >>> issubclass(UnstableError, PpfError), issubclass(UnstableError, ValueError)
     (True, False)
     """
+
+
+def require_instance(value, kind: type, parameter: str):
+    """``value`` when it is a ``kind``; otherwise a :class:`ParameterError` naming ``parameter``.
+
+    Examples
+    --------
+    >>> require_instance(3, int, "modes")
+    3
+    >>> require_instance("x", int, "modes")
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.ParameterError: modes: expected int (got str 'x')
+    """
+    if not isinstance(value, kind):
+        raise ParameterError(
+            parameter, f"expected {kind.__name__} (got {type(value).__name__} {value!r:.40})"
+        )
+    return value

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.errors import DataError, ParameterError
+from ppftool.errors import DataError, ParameterError, require_instance
 from ppftool.identify_peeling import NOISE_GATE, Peeled, local_noise_db, peel, prominent_peaks
 from ppftool.identify_refine import ModalSum, fit_lines, fit_residues, log_cost, refine
 from ppftool.numerics.statespace import pole_frequency_damping, transmission_zeros, upper_half
@@ -275,7 +275,7 @@ def identify_modes(
     >>> round(float(ident.modes.freq_hz[0]), 6), round(float(ident.modes.zeta[0]), 6)
     (100.0, 0.01)
     """
-    settings = settings or IdentifySettings()
+    settings = require_instance(settings or IdentifySettings(), IdentifySettings, "settings")
     settings.validate()
     f, H, coherence = _checked(freq_hz, H, coherence)
     lo, hi = _band(f, H, coherence, settings)

@@ -52,11 +52,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from ppftool.errors import DataError, ParameterError
+from ppftool.errors import DataError, ParameterError, require_instance
 from ppftool.measure_chain import ANTI_ALIAS_PASSBAND, EXCITATIONS, analyzer_chain, analyzer_records
 from ppftool.numerics.converters import ADC_GAIN, ADC_RANGE_V, adc_step
 from ppftool.numerics.modal import modal_fractions
 from ppftool.numerics.system import as_system
+from ppftool.units import is_finite_number
 
 ESTIMATORS = ("H1", "H2")
 #: Highest fmax as a fraction of fs: above it the anti-aliasing filter could not protect the band.
@@ -206,9 +207,9 @@ class MeasureSettings:
             )
         if not (_is_int(self.nperseg) and self.nperseg >= 8):
             raise ParameterError("nperseg", f"must be a whole number >= 8 (got {self.nperseg!r})")
-        if not (_is_real(self.overlap) and 0 <= self.overlap < 1):
+        if not (is_finite_number(self.overlap) and 0 <= self.overlap < 1):
             raise ParameterError("overlap", f"must lie in [0, 1) (got {self.overlap!r})")
-        if not (_is_real(self.noise) and self.noise >= 0):
+        if not (is_finite_number(self.noise) and self.noise >= 0):
             raise ParameterError("noise", f"must be >= 0 V RMS (got {self.noise!r})")
         if not (_is_int(self.adc_bits) and (self.adc_bits == 0 or 2 <= self.adc_bits <= 32)):
             raise ParameterError(
@@ -328,7 +329,7 @@ def measure_frf(
     >>> round(float(abs(r.H[i])), 2), round(float(np.angle(r.H[i], deg=True))), r.n_averages
     (6.34, -91, 19)
     """
-    s = settings or MeasureSettings()
+    s = require_instance(settings or MeasureSettings(), MeasureSettings, "settings")
     s.validate()
     report = progress or (lambda fraction: None)
     fractions = _plant_fractions(plant)
@@ -368,17 +369,12 @@ def measure_frf(
 # --- validation helpers ---------------------------------------------------------------------
 
 
-def _is_real(value) -> bool:
-    numeric = isinstance(value, int | float | np.integer | np.floating)
-    return numeric and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _is_int(value) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
 def _require_positive(value, name: str) -> None:
-    if not (_is_real(value) and value > 0):
+    if not (is_finite_number(value) and value > 0):
         raise ParameterError(name, f"must be a positive number (got {value!r})")
 
 

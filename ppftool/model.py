@@ -27,13 +27,13 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
-from ppftool.errors import ParameterError
+from ppftool.errors import ParameterError, require_instance
 from ppftool.numerics.beam import Beam, ModeSet, modes_of, static_slope_change
 from ppftool.numerics.converters import ADC_GAIN
 from ppftool.numerics.modal import modal_blocks
 from ppftool.numerics.statespace import frequency_response, transmission_zeros, upper_half
 from ppftool.numerics.system import System
-from ppftool.units import LENGTH_UNITS_M, parse_length, parse_number
+from ppftool.units import LENGTH_UNITS_M, is_finite_number, parse_length, parse_number
 
 INCH = LENGTH_UNITS_M["in"]
 
@@ -69,6 +69,36 @@ class BeamParameters:
     Positions are measured from the left support. ``None`` means "derived": the disturbance pair
     14 in from the right end, the sensor at the actuator centre, the gauge length equal to the
     patch length, the patch width equal to the beam width. :meth:`resolved` fills them in.
+    Each field is the ``model`` option of the same name (``patch_length`` is ``--patch-length``).
+
+    Attributes
+    ----------
+    length, width, thickness : float
+        The aluminium beam, m (thesis: 37 in x 3 in x 1/8 in).
+    youngs, density : float
+        Its Young's modulus, Pa, and density, kg/m^3.
+    modes : int
+        Modes kept in the state space (1 to 2000); the others enter as the static correction.
+    zeta : float or tuple of float
+        Modal damping ratios: one for every mode, or one per mode from mode 1 (the thesis's
+        measured values by default; modes beyond the list take 0.01).
+    actuator_at, disturbance_at, sensor_at : float or None
+        Centres of the control patch pair, the disturbance patch pair and the strain gauge, m.
+    patch_length, patch_width, patch_thickness : float or None
+        Each PZT patch, m.
+    patch_youngs, d31 : float
+        The PZT's modulus, Pa, and strain coefficient, m/V (negative for PZT-5A).
+    gauge_length, gauge_factor : float
+        The length the bridge averages strain over, m, and the gauge factor.
+    support_stiffness : float
+        Rotational spring at each support, N m/rad (0: pinned; large: clamped).
+    bridge_volts, strain_gain : float
+        The bridge excitation, V, and the strain amplifier's gain.
+    adc_gain, amp_gain : float
+        The A/D board's gain before the converter, and the power amplifier's PZT volts per DAC
+        volt.
+    smoothing_hz, smoothing_zeta : float or None
+        A second-order low-pass after the DAC (``None``: off), Hz, and its damping ratio.
 
     Examples
     --------
@@ -154,15 +184,20 @@ class BeamParameters:
 
     def resolved(self) -> "BeamParameters":
         """A copy with the derived (``None``) fields filled in, validated."""
-        derived = dict(
-            disturbance_at=self.length - 14 * INCH
-            if self.disturbance_at is None
-            else self.disturbance_at,
-            sensor_at=self.actuator_at if self.sensor_at is None else self.sensor_at,
-            gauge_length=self.patch_length if self.gauge_length is None else self.gauge_length,
-            patch_width=self.width if self.patch_width is None else self.patch_width,
-        )
-        params = BeamParameters(**{**asdict(self), **derived, "zeta": tuple(self.zeta)})
+        try:
+            derived = dict(
+                disturbance_at=self.length - 14 * INCH
+                if self.disturbance_at is None
+                else self.disturbance_at,
+                sensor_at=self.actuator_at if self.sensor_at is None else self.sensor_at,
+                gauge_length=self.patch_length if self.gauge_length is None else self.gauge_length,
+                patch_width=self.width if self.patch_width is None else self.patch_width,
+            )
+        except TypeError:  # a field that is not a number: validate names it
+            self.validate()
+            raise
+        zeta = tuple(np.atleast_1d(self.zeta).tolist())  # one ratio for every mode, or one each
+        params = BeamParameters(**{**asdict(self), **derived, "zeta": zeta})
         params.validate()
         return params
 
@@ -186,7 +221,7 @@ class BeamParameters:
             "patch_width",
         ):
             value = getattr(self, name)
-            if value is not None and not (np.isfinite(value) and value > 0):
+            if value is not None and not (is_finite_number(value) and value > 0):
                 raise ParameterError(name, f"must be a positive number (got {value!r})")
         if not (isinstance(self.modes, int) and 1 <= self.modes <= 2000):
             raise ParameterError(
@@ -357,7 +392,7 @@ def build_model(params: BeamParameters | None = None) -> BeamModel:
     >>> round(float(m.freq_hz[19]))
     3320
     """
-    p = (params or BeamParameters()).resolved()
+    p = require_instance(params or BeamParameters(), BeamParameters, "params").resolved()
     beam = beam_of(p)
     modes = modes_of(beam, p.modes)
     h, tp = p.thickness, p.patch_thickness

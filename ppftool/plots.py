@@ -126,7 +126,7 @@ def draw_design(data) -> Figure:
 
     Parameters
     ----------
-    data : ppftool.design.DesignFigureData
+    data : ppftool.design_figure.DesignFigureData
         ``steps`` (each the ``/design/steps/step<k>`` record: the locus ``poles`` per gain and
         branch, their ``kinds``, the targeted branches, the ``chosen_poles`` and gains), and the
         open- and closed-loop FRFs on ``freq_hz``.

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.errors import ParameterError
+from ppftool.errors import Hint, ParameterError, require_instance
 from ppftool.numerics.converters import ADC_GAIN, DAC_RANGE_V, adc_step
 from ppftool.numerics.modal_sampling import (
     disturbance_response,
@@ -146,7 +146,8 @@ class RunSettings:
                 raise ParameterError(
                     "t_on",
                     f"{t_on} s is not before the end of the run (duration {self.duration} s); "
-                    "give t_on=None (never) to run with the controller off",
+                    "give {never} to run with the controller off",
+                    never=Hint("t_on", "None", "never"),
                 )
         sat = self.saturation
         if sat is not None and not sat > 0:
@@ -325,7 +326,7 @@ def simulate(
     >>> r.stable, round(r.metrics.reduction_db, 1)
     (True, 25.7)
     """
-    settings = settings or RunSettings()
+    settings = require_instance(settings or RunSettings(), RunSettings, "settings")
     settings.validate()
     if not (math.isfinite(fs) and fs > 0):
         raise ParameterError("fs", f"must be a positive sampling frequency in Hz (got {fs})")

@@ -287,7 +287,11 @@ def disturbance_signal(
             m = min(n, item.samples.size)
             w[:m] += item.samples[:m]
         else:
-            raise TypeError(f"not a disturbance: {item!r}")
+            raise ParameterError(
+                "disturbances",
+                f"expected Sine, RandomSignal, Chirp or FileSignal objects (got {item!r:.40}); "
+                "parse_disturbance turns a spec such as 'sine:33:0.3' into one",
+            )
     return w
 
 

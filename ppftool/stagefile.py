@@ -154,11 +154,31 @@ def provenance(command: list[str], parameters: dict, source: StageFile | None) -
     }
 
 
-def with_stage(source: StageFile, stage: str, record: Record) -> StageFile:
-    """A copy of ``source`` with ``stage`` set to ``record`` and every downstream stage dropped."""
+def with_stage(
+    source: StageFile,
+    stage: str,
+    record: Record,
+    parameters: dict | None = None,
+    command: list[str] | None = None,
+) -> StageFile:
+    """A copy of ``source`` with ``stage`` set to ``record`` and every downstream stage dropped.
+
+    The group gets the provenance every stage group carries (:func:`provenance`): the settings
+    used (``parameters``, stored as JSON), the command that made it (from Python, ``[]`` by
+    default) and the input's checksum.
+
+    Examples
+    --------
+    >>> from ppftool.model import BeamParameters, build_model, model_record
+    >>> beam = build_model(BeamParameters(modes=4))
+    >>> sf = with_stage(new_stage_file(), "model", model_record(beam), {"modes": 4})
+    >>> sf.stages, json.loads(sf.groups["model"]["parameters"])
+    (['model'], {'modes': 4})
+    """
     downstream = set(STAGES[STAGES.index(stage) :])
     groups = {k: v for k, v in source.groups.items() if k not in downstream}
-    groups[stage] = record
+    upstream = source if source.sha256 else None
+    groups[stage] = {**record, **provenance(command or [], parameters or {}, upstream)}
     return StageFile(source.name, groups, dict(source.attrs), "")
 
 

@@ -80,3 +80,17 @@ def db(value):
     20.0
     """
     return 20 * np.log10(np.abs(value))
+
+
+def is_finite_number(value) -> bool:
+    """True for a finite int or float (numpy's too), False for bools, strings, NaN and inf.
+
+    Examples
+    --------
+    >>> is_finite_number(2.5), is_finite_number(np.int64(3)), is_finite_number(True)
+    (True, True, False)
+    >>> is_finite_number("37in"), is_finite_number(float("nan"))
+    (False, False)
+    """
+    numeric = isinstance(value, int | float | np.integer | np.floating)
+    return numeric and not isinstance(value, bool) and bool(np.isfinite(value))

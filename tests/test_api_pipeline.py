@@ -78,3 +78,64 @@ def test_help_lists_the_api_and_every_name_has_a_docstring():
             assert getattr(ppftool, name).__doc__, name
     with pytest.raises(AttributeError):
         ppftool.no_such_name  # noqa: B018
+
+
+def test_a_stage_file_written_from_python_goes_on_through_the_command_line(tmp_path):
+    from dataclasses import asdict
+
+    from helpers import run_cli
+
+    from ppftool.model import model_record
+
+    beam = ppftool.build_model(ppftool.BeamParameters(modes=6))
+    stage_file = ppftool.with_stage(
+        ppftool.new_stage_file(), "model", model_record(beam), asdict(beam.parameters)
+    )
+    ppftool.write_stage_file(stage_file, str(tmp_path / "beam.h5"))
+    shown = run_cli("show", tmp_path / "beam.h5", "--json")
+    assert shown.returncode == 0, shown.stderr
+    measured = run_cli("measure", tmp_path / "beam.h5", "--duration", "20", "--nperseg", "8192",
+                       "-o", tmp_path / "frf.h5")  # fmt: skip
+    assert measured.returncode == 0, measured.stderr
+
+
+def test_errors_from_python_name_the_parameter_and_the_command_line_the_flag():
+    from helpers import run_cli
+
+    with pytest.raises(ppftool.ParameterError, match="^fs: must be a positive number"):
+        ppftool.MeasureSettings(fs=-1.0).validate()
+    out = run_cli("measure", "--fs", "-1")
+    assert out.returncode == 2
+    assert out.stderr.decode().startswith("Error: --fs: must be a positive number")
+
+
+_MODE = ([[0.0, 1.0], [-4.0, -0.1]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+
+
+@pytest.mark.parametrize(
+    "call, fragment",
+    [
+        (lambda: ppftool.build_model("x"), "params: expected BeamParameters"),
+        (lambda: ppftool.BeamParameters(length="37in").resolved(), "length: must be a positive"),
+        (lambda: ppftool.measure_frf(_MODE, "x"), "settings: expected MeasureSettings"),
+        (lambda: ppftool.identify_modes([1.0], [1.0], [1.0], "x"), "settings: expected Identify"),
+        (lambda: ppftool.design_filters("beam", [33.0]), "plant: expected a ppftool System"),
+        (lambda: ppftool.discretize_filters([], 1, identified_plant=_MODE), "filters: give"),
+        (lambda: ppftool.discretize_filters([ppftool.PpfFilter(1, 1.4, 0.1, 0.1)], 0,
+                                            identified_plant=_MODE), "sign: must be +1 or -1"),
+        (lambda: ppftool.discretize_filters([ppftool.PpfFilter(1, 1.4, 0.1, 0.1)], 1,
+                                            truth_plant="x"), "truth_plant: expected"),
+        (lambda: ppftool.simulate(_MODE, (*_MODE, 1e-3), fs=1e3, sign=1.0,
+                                  disturbances="sine:33:0.3"), "disturbances: expected Sine"),
+    ],
+)  # fmt: skip
+def test_bad_python_arguments_are_parameter_errors_naming_the_argument(call, fragment):
+    with pytest.raises(ppftool.ParameterError) as info:
+        call()
+    assert fragment in str(info.value)
+    assert "--" not in str(info.value)  # Python names, not command-line flags
+
+
+def test_a_scalar_damping_applies_to_every_mode():
+    beam = ppftool.build_model(ppftool.BeamParameters(modes=3, zeta=0.02))
+    np.testing.assert_array_equal(beam.zeta, [0.02, 0.02, 0.02])

@@ -72,7 +72,18 @@ def test_design_without_identify_names_the_missing_stage(ppftool, beam_bytes):
 def test_low_margin_design_is_refused_unless_allowed(ppftool, beam_bytes, tmp_path):
     args = ["design", "--plant", "model", "--target", "33", "--gain", "8"]
     out = tmp_path / "d.h5"
-    assert_one_line_error(ppftool(*args, "-o", out, stdin=beam_bytes), 1, "gain margin")
+    refused = ppftool(*args, "-o", out, stdin=beam_bytes)
+    # the remedies name flags here, as the same error raised from Python names parameters
+    assert_one_line_error(refused, 1, "below --min-gain-margin 1.5")
+    assert "lower the gains, or pass --allow-unstable" in refused.stderr.decode()
     assert not out.exists()
     allowed = ppftool(*args, "--allow-unstable", "-o", out, stdin=beam_bytes)
     assert allowed.returncode == 0 and out.exists()
+
+
+def test_a_three_filter_placement_refusal_names_the_flags(ppftool, beam_bytes):
+    args = ["--target", "33", "--target", "75", "--target", "133", "--method", "placement"]
+    result = ppftool("design", "--plant", "model", *args, "--zeta-target", "0.1", stdin=beam_bytes)
+    assert_one_line_error(
+        result, 1, "ask for less damping (--zeta-target), or pass --allow-unstable"
+    )

@@ -10,6 +10,7 @@ import pytest
 from helpers import THREE_TARGETS_HZ as THREE
 
 from ppftool import design as d
+from ppftool.design_figure import design_figure_data
 from ppftool.errors import DataError, ParameterError, UnstableError
 from ppftool.model import BeamParameters, build_model
 from ppftool.numerics.continuous_loop import certify, filter_gains
@@ -170,11 +171,15 @@ def test_target_error_lists_the_identified_poles(beam):
 
 
 def test_low_margin_design_is_refused_unless_allowed(beam):
-    with pytest.raises(UnstableError, match="gain margin .* below --min-gain-margin 1.5.*--ratio"):
+    with pytest.raises(
+        UnstableError, match="gain margin .* below min_gain_margin 1.5.*lower ratio or past"
+    ):
         d.design_filters(beam, THREE, ratio=1.45)  # the thesis's single-mode tuning on all three
     with pytest.raises(UnstableError, match="no ratio from 1.45 down to 1.1 reaches the margin"):
         d.design_filters(beam, [33.0], min_gain_margin=50)
-    with pytest.raises(UnstableError, match="--zeta-target"):
+    with pytest.raises(
+        UnstableError, match=r"less damping \(zeta_target\), or pass allow_unstable=True"
+    ):
         d.design_filters(beam, THREE, method="placement", zeta_target=0.1)  # margin 1.46
     unstable_gain = 1.2 / abs(beam.control_dc_gain())
     with pytest.raises(UnstableError, match="unstable"):
@@ -210,10 +215,10 @@ def test_record_holds_the_filters_the_controller_and_every_step(three_filters):
 
 
 def test_design_figure_says_which_disturbance_it_draws(beam, identified_beam, one_filter):
-    model_fig = d.design_figure_data(beam, d.design_record(one_filter, "model"), points=50)
+    model_fig = design_figure_data(beam, d.design_record(one_filter, "model"), points=50)
     assert model_fig.disturbance == "disturbance"
     ident = d.design_filters(identified_beam, [33.0])
-    fig = d.design_figure_data(identified_beam, d.design_record(ident, "identified"), points=50)
+    fig = design_figure_data(identified_beam, d.design_record(ident, "identified"), points=50)
     assert "modal part" in fig.disturbance
     # the open loop is the control path without its feedthrough; the closed loop is loop algebra
     expected = identified_beam.response(fig.freq_hz) - identified_beam.D[0, 0]

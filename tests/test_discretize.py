@@ -213,7 +213,7 @@ def test_gain_margin_scales_every_filter_gain_to_the_unit_circle(result):
 def test_unstable_sampled_loop_is_refused_in_one_line_unless_allowed(model, thesis_design):
     loud = [f.with_gain(2 * f.gain) for f in thesis_design.filters]
     args = (loud, thesis_design.sign, None, (model.A, model.B, model.C, model.D), None)
-    with pytest.raises(UnstableError, match="--allow-unstable") as info:
+    with pytest.raises(UnstableError, match="change fs, or pass allow_unstable=True") as info:
         dz.discretize_filters(*args, dz.DiscretizeSettings(fs=FS))
     assert "\n" not in str(info.value) and "truth" in str(info.value)
     res = dz.discretize_filters(*args, dz.DiscretizeSettings(fs=FS, allow_unstable=True))

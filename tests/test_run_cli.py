@@ -1,6 +1,7 @@
 """``ppftool run`` on the command line (in-process): it reads the ADC's board gain from /model."""
 
 import numpy as np
+import pytest
 from helpers import run_cli
 
 from ppftool.stagefile import read_stage_file
@@ -24,3 +25,15 @@ def test_the_run_quantizes_on_the_models_adc_gain(tmp_path):
     assert np.unique(np.round(codes)).size > 20
     thesis = 20 / 4096 / 3.005  # not on the default board's grid
     assert not np.allclose(y / thesis, np.round(y / thesis), atol=1e-6)
+
+
+def test_a_switch_on_after_the_end_suggests_never_in_each_spelling():
+    from ppftool.cli import flag_for
+    from ppftool.errors import ParameterError
+    from ppftool.run import RunSettings
+
+    with pytest.raises(ParameterError) as info:
+        RunSettings(duration=1.0, t_on=2.0).validate()
+    assert info.value.message.endswith("give t_on=None to run with the controller off")
+    assert info.value.worded_message(flag_for).endswith("give --t-on never to run with the "
+                                                         "controller off")  # fmt: skip

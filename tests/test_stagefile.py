@@ -48,7 +48,9 @@ def test_write_read_round_trip_keeps_every_value(tmp_path):
     back = read_stage_file(str(path))
     assert back.stages == ["model"]
     assert back.attrs["format"] == "ppftool" and back.attrs["schema_version"] == SCHEMA_VERSION
-    assert_same(RECORD, back.groups["model"])
+    provenance = {"created", "command", "parameters", "input_sha256"}
+    assert provenance <= set(back.groups["model"])  # every group carries its provenance
+    assert_same(RECORD, {k: v for k, v in back.groups["model"].items() if k not in provenance})
 
 
 def test_rerunning_a_stage_replaces_it_and_drops_downstream_groups():
@@ -58,7 +60,7 @@ def test_rerunning_a_stage_replaces_it_and_drops_downstream_groups():
     sf.groups["notes"] = {"kept": "yes"}  # a foreign group travels along
     again = with_stage(sf, "measure", {"v": 4})
     assert again.stages == ["model", "measure"]
-    assert again.groups["measure"] == {"v": 4}
+    assert again.groups["measure"]["v"] == 4
     assert "notes" in parse_stage_bytes(stage_file_bytes(again), "x").groups
 
 

@@ -121,11 +121,23 @@ def _flags(command) -> set[str]:
     }
 
 
+def _spelling(command):
+    """Parameter name -> its flag, or the bare name when no command has that flag (a function's
+    argument fed from a stage file, e.g. ``sign``)."""
+    flags = _flags(command)
+
+    def spell(parameter: str) -> str:
+        flag = flag_for(parameter)
+        return flag if flag in flags else parameter
+
+    return spell
+
+
 def _named(exc: ParameterError, command) -> str:
-    """The message of ``exc`` under the flag of its parameter, or under the bare name when no
-    command has that flag (a function's argument fed from a stage file, e.g. ``sign``)."""
-    flag = flag_for(exc.parameter)
-    return f"{flag if flag in _flags(command) else exc.parameter}: {exc.message}"
+    """The message of ``exc`` under the flag of its parameter, the parameters it suggests
+    spelled as flags too."""
+    spell = _spelling(command)
+    return f"{spell(exc.parameter)}: {exc.worded_message(spell)}"
 
 
 def _fail(message: str, status: int) -> None:
@@ -174,7 +186,7 @@ def main(argv: list[str] | None = None) -> None:
     except PpfError as exc:
         if _debug:
             raise
-        _fail(str(exc), 1)
+        _fail(exc.worded(_spelling(command)), 1)
     except Exception as exc:  # a bug: still one line, with the way to see more
         if _debug:
             raise

@@ -90,13 +90,9 @@ def write_stage(source, stage: str, content: dict, parameters: dict, output: str
     output : str
         The file to write; ``-`` writes stdout.
     """
-    from ppftool.stagefile import provenance, with_stage, write_stage_file
+    from ppftool.stagefile import with_stage, write_stage_file
 
-    record = {
-        **content,
-        **provenance(command_line(), parameters, source if source.sha256 else None),
-    }
-    write_stage_file(with_stage(source, stage, record), output)
+    write_stage_file(with_stage(source, stage, content, parameters, command_line()), output)
 
 
 def load_config(path: str | None, table: str) -> dict:

@@ -17,7 +17,7 @@ from ppftool.cli.common import (
     read_input,
     write_stage,
 )
-from ppftool.errors import ParameterError
+from ppftool.errors import DataError, ParameterError
 
 _METHOD = "Method"
 _CERT = "Certificates"
@@ -190,6 +190,8 @@ def discretize(
     identified = group_system(source.groups["identify"]) if "identify" in source.groups else None
     truth = group_system(source.groups["model"]) if "model" in source.groups else None
     filters = filters_from_record(d)
+    if not filters:
+        raise DataError(f"{source.name}: the /design group holds no filter to discretize")
     result = dz.discretize_filters(
         filters, d["sign"], identified, truth, d["closed_loop"], settings
     )

@@ -74,7 +74,7 @@ def _figure_of(stage_file, stage: str, with_model: bool = False):
             m["freq_hz"], m["H"], i["H_fit"], i["poles"], i["zeros"], i["fmin"], i["fmax"]
         )
     if stage == "design":
-        from ppftool.design import design_figure_data
+        from ppftool.design_figure import design_figure_data
 
         record = groups["design"]
         plant = design_plant(stage_file, record["plant"])

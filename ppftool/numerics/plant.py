@@ -131,7 +131,9 @@ def _input_column(system: System, port, parameter: str) -> int:
     )
 
 
-def plant_from_state_space(system, *, control_input=None, disturbance_input=None) -> Plant:
+def plant_from_state_space(
+    system, *, control_input=None, disturbance_input=None, parameter: str = "system"
+) -> Plant:
     """The design plant from a state space: the one place that assembles a :class:`Plant`.
 
     The disturbance is the system's other input when it has two (``/model``'s ``[control,
@@ -158,6 +160,8 @@ def plant_from_state_space(system, *, control_input=None, disturbance_input=None
         The disturbance's input. ``None``: the input named ``"disturbance"``, else the other
         input of a two-input system, else (one input) the control's modal part (its column,
         ``D = 0``). The control's own input asks for the modal part explicitly.
+    parameter : str
+        The caller's name for ``system`` in error messages (``"plant"``, ``"truth_plant"``).
 
     Returns
     -------
@@ -182,12 +186,12 @@ def plant_from_state_space(system, *, control_input=None, disturbance_input=None
     """
     if isinstance(system, Plant) and control_input is None and disturbance_input is None:
         return system
-    s = as_system(system, "system")
+    s = as_system(system, parameter)
     if s.dt is not None:
-        raise ParameterError("system", f"a design plant is continuous (got dt={s.dt})")
+        raise ParameterError(parameter, f"a design plant is continuous (got dt={s.dt})")
     if s.C.shape[0] != 1:
         raise ParameterError(
-            "system", f"a design plant has one output, the sensor (got {s.C.shape[0]})"
+            parameter, f"a design plant has one output, the sensor (got {s.C.shape[0]})"
         )
     if control_input is None:
         control_input = PLANT_INPUTS[0] if PLANT_INPUTS[0] in s.inputs else 0
