@@ -317,9 +317,9 @@ def simulate(
     >>> w = 2 * np.pi * 10.0
     >>> plant = ([[0, 1], [-w**2, -0.02 * w]], [[0, 0], [w**2, w**2]], [[1, 0]], [[0, 0]])
     >>> wf = 2 * np.pi * 15.0
-    >>> ppf = scipy.signal.StateSpace([[0, 1], [-wf**2, -0.3 * wf]], [[0], [0.5 * wf**2]],
-    ...                               [[1, 0]], [[0]])
-    >>> controller = ppf.to_discrete(1e-3, method="bilinear")  # a scipy dlti, dt = 1 ms
+    >>> filter_ = scipy.signal.StateSpace([[0, 1], [-wf**2, -0.3 * wf]], [[0], [0.5 * wf**2]],
+    ...                                   [[1, 0]], [[0]])
+    >>> controller = filter_.to_discrete(1e-3, method="bilinear")  # a scipy dlti, dt = 1 ms
     >>> settings = RunSettings(duration=3.0, t_on=1.0, saturation=None)
     >>> r = simulate(plant, controller, fs=1000.0, sign=1.0, disturbances=[Sine(10.0, 0.01)],
     ...              settings=settings)

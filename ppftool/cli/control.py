@@ -102,18 +102,18 @@ def design(
     Example: ppftool identify frf.h5 | ppftool design --target 33 --target 75 -o d.h5
     """
     parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
-    from ppftool import design as ppf
+    from ppftool import design as stage
 
     # record the defaults actually used, not None (the ratio once the design has chosen it)
-    parameters["zeta_f"] = zeta_f or [ppf.DEFAULT_ZETA_F]
-    parameters["zeta_target"] = zeta_target or [ppf.DEFAULT_ZETA_TARGET]
+    parameters["zeta_f"] = zeta_f or [stage.DEFAULT_ZETA_F]
+    parameters["zeta_target"] = zeta_target or [stage.DEFAULT_ZETA_TARGET]
 
     check_output(output)
     if not target:
         raise ParameterError("target", "give at least one mode to control, e.g. --target 33")
     source = read_input(file)
     working_plant = design_plant(source, plant)
-    result = ppf.design_filters(
+    result = stage.design_filters(
         working_plant,
         target,
         method=method,
@@ -131,7 +131,7 @@ def design(
     parameters["ratio"] = ratio or list(result.ratios[:1]) or None
     for note in result.notes:
         sys.stderr.write(f"design: {note}\n")
-    write_stage(source, "design", ppf.design_record(result, plant), parameters, output)
+    write_stage(source, "design", stage.design_record(result, plant), parameters, output)
 
 
 _OUTPUTS = "Outputs"
