@@ -6,7 +6,7 @@ python-control LTI system), a ``scipy.signal`` system (``lti``/``dlti``, state s
 function or zeros-poles-gain), or the plain matrices ``(A, B, C, D)`` (and ``dt``).
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -144,10 +144,6 @@ class System:
             tuple(self.inputs[k] for k in i),
             tuple(self.outputs[k] for k in o),
         )
-
-    def with_matrices(self, **changes) -> "System":
-        """A copy with some fields replaced (``A=...``, ``dt=...``, ...)."""
-        return replace(self, **changes)
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of ``A`` (rad/s for a continuous system, z for a sampled one)."""
