@@ -54,7 +54,7 @@ chapters-smoke:
 	  CH_RANDOM="--t-on 10 --duration 20" CH_SWEEP="1000:17500:5" \
 	  CH_SWEEP_LOW="250:1000:3" CH_BUILD=--fast \
 	  CH6_MODES_one=2 CH6_MODES_two=2 CH6_MODES_three=2 CH6_LITERAL= \
-	  CH6_DESIGNS="one_rule one_optimize two_rule three_rule"
+	  CH6_DESIGNS="one_rule one_optimize one_compensated two_rule three_rule"
 	@echo "chapters-smoke: OK (build/chapters-smoke)"
 
 # ---------------------------------------------------------------------------------------------
@@ -133,7 +133,8 @@ $(CH5)/README.md: $(CH5_FILES) ppftool/chapters/chapter5.py $(CH_CODE)
 # ---------------------------------------------------------------------------------------------
 # chapter 6: the one-, two- and three-filter controllers
 
-CH6_DESIGNS ?= one_rule one_optimize two_rule two_optimize three_rule three_optimize three_ppftool
+CH6_DESIGNS ?= one_rule one_optimize one_compensated two_rule two_optimize two_compensated \
+  three_rule three_optimize three_compensated three_ppftool
 CH6_MODES_one ?= 2 3
 CH6_MODES_two ?= 2 3 4
 CH6_MODES_three ?= 2 3 4
@@ -154,6 +155,9 @@ $(CH6)/%_rule.h5: $(CH6)/id.h5 $(CH_OPTS)
 	$(PPF) design $< $$($(CHX) options design $* $<) --min-gain-margin $(CH_THESIS_MARGIN) -o $@
 $(CH6)/%_optimize.h5: $(CH6)/id.h5 $(CH_OPTS)
 	$(PPF) design $< $$($(CHX) options design $* $<) --method optimize \
+	  --min-gain-margin $(CH_THESIS_MARGIN) -o $@
+$(CH6)/%_compensated.h5: $(CH6)/id.h5 $(CH_OPTS)
+	$(PPF) design $< $$($(CHX) options design $* $<) --feedthrough-compensation plant \
 	  --min-gain-margin $(CH_THESIS_MARGIN) -o $@
 $(CH6)/three_ppftool.h5: $(CH6)/id.h5 $(CH_OPTS)
 	$(PPF) design $< $$($(CHX) options targets three $<) $(CH_RECOMMENDED) -o $@

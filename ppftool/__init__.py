@@ -19,7 +19,7 @@ files       :func:`read_stage_file`, :func:`new_stage_file`, :func:`with_stage`,
             :func:`write_stage_file`
 systems     :class:`System` (plants and controllers, continuous and sampled), :func:`as_system`
 errors      :class:`PpfError` and its kinds :class:`ParameterError`, :class:`DataError`,
-            :class:`StageFileError`, :class:`UnstableError`
+            :class:`StageFileError`, :class:`UnstableError`, :class:`HarmfulDesignError`
 ==========  ========================================================================================
 
 ``examples/api_pipeline.py`` runs the whole pipeline this way; docs/API.md describes it. Names are
@@ -77,6 +77,7 @@ _API = {
     "DataError": "ppftool.errors",
     "StageFileError": "ppftool.errors",
     "UnstableError": "ppftool.errors",
+    "HarmfulDesignError": "ppftool.errors",
 }
 
 __all__ = ["__version__", *_API]

@@ -17,6 +17,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ppftool.design_checks import (
+    COMPENSATIONS,
+    check_design,
+    check_harm,
+    check_negative_imaginary,
+    mode_directions,
+    remedy,
+    resolve_compensation,
+    spillover_record,
+)
 from ppftool.design_optimize import DEFAULT_FREQUENCY_TOLERANCE, OptimizeReport, optimized_design
 from ppftool.design_placement import placement_filters
 from ppftool.design_rule import (
@@ -28,7 +38,8 @@ from ppftool.design_rule import (
     rule_with_ratio_search,
     top_down,
 )
-from ppftool.errors import DataError, Hint, ParameterError, UnstableError
+from ppftool.design_targets import TARGET_TOLERANCE, per_target, select_targets
+from ppftool.errors import ParameterError
 from ppftool.numerics.continuous_loop import (
     Certificate,
     ClosedLoopPole,
@@ -38,10 +49,12 @@ from ppftool.numerics.continuous_loop import (
     reference_gain,
 )
 from ppftool.numerics.plant import plant_from_state_space
+from ppftool.numerics.spillover import Spillover, continuous_spillover
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.numerics.system import System
 
 __all__ = [
+    "COMPENSATIONS",
     "DEFAULT_FREQUENCY_TOLERANCE",
     "DEFAULT_FS",
     "DEFAULT_MIN_GAIN_MARGIN",
@@ -58,6 +71,7 @@ __all__ = [
     "check_design",
     "design_filters",
     "design_record",
+    "spillover_record",
     "filters_from_record",
     "select_targets",
 ]
@@ -69,8 +83,6 @@ ORDERS = ("top-down", "bottom-up")
 DEFAULT_ZETA_TARGET = 0.08
 DEFAULT_FS = 2500.0
 DEFAULT_MIN_GAIN_MARGIN = 1.5
-#: A target must lie within this relative distance of an identified pole.
-TARGET_TOLERANCE = 0.05
 
 
 # --------------------------------------------------------------------------------------------
@@ -102,6 +114,17 @@ class PpfDesign:
         What the user should know (the negative-imaginary check, the ratio search, fall-backs).
     ratios : tuple of float
         The filter-to-mode ratios the rule used, in design order (empty for placement).
+    feedthrough_compensation : float
+        ``Dc``, V/V: the controller subtracts ``Dc * u_held`` from every sensor sample; the
+        design, its certificate and its report are of the compensated plant ``G - Dc``.
+    compensation : str
+        How ``Dc`` was chosen: ``none``, ``plant`` (the design plant's feedthrough) or ``value``.
+    spillover : Spillover or None
+        The whole-band report of the continuous loop
+        (:func:`ppftool.numerics.spillover.continuous_spillover`).
+    non_ni : bool
+        The plant is not negative-imaginary and ``allow_non_ni`` designed each filter with its
+        own mode's sign: certified by eigenvalues and gain margin only.
 
     Examples
     --------
@@ -123,6 +146,10 @@ class PpfDesign:
     objective: OptimizeReport | None = None
     notes: tuple = field(default=())
     ratios: tuple = field(default=())
+    feedthrough_compensation: float = 0.0
+    compensation: str = "none"
+    spillover: Spillover | None = None
+    non_ni: bool = False
 
     @property
     def stable(self) -> bool:
@@ -176,140 +203,8 @@ class PpfDesign:
         return min(rows, key=lambda p: abs(p.open_loop_freq_hz - target_hz))
 
 
-# The parameters a refusal suggests, spelled by the error for Python or for the command line.
-_HINTS = {
-    "allow": Hint("allow_unstable", "True"),
-    "min_gain_margin": Hint("min_gain_margin"),
-    "zeta_target": Hint("zeta_target"),
-    "ratio": Hint("ratio"),
-    "past": Hint("past"),
-    "past_example": Hint("past", "-0.2", "-0.2"),
-}
-
-
-def check_design(
-    result: PpfDesign, min_gain_margin: float = DEFAULT_MIN_GAIN_MARGIN, remedy: str = ""
-) -> None:
-    """Raise a one-line :class:`UnstableError` for an unstable design or one short of margin.
-
-    ``remedy`` is what the message suggests first (it depends on the method and the options);
-    it may name parameters as the ``{fields}`` of ``_HINTS``.
-    """
-    c = result.certificate
-    remedy = f"{remedy}, or pass {{allow}}" if remedy else "pass {allow}"
-    if not c.stable:
-        worst = c.eigenvalues[np.argmax(c.eigenvalues.real)]
-        raise UnstableError(
-            f"the {result.method} design is unstable (pole at {worst.real:.4g}{worst.imag:+.4g}j "
-            f"rad/s, gain margin {c.gain_margin:.3g}, dc_loop_gain {c.dc_loop_gain:.3g}); "
-            + remedy,
-            **_HINTS,
-        )
-    if c.gain_margin < min_gain_margin:
-        raise UnstableError(
-            f"the {result.method} design's gain margin {c.gain_margin:.3g} is below "
-            f"{{min_gain_margin}} {min_gain_margin:g} (dc_loop_gain {c.dc_loop_gain:.3g}); "
-            + remedy,
-            **_HINTS,
-        )
-
-
-def _remedy(method: str, gains_given: bool, ratio_searched: bool) -> str:
-    """What a refusal suggests: the knob that spends less of the DC loop-gain budget."""
-    if gains_given:
-        return "lower the gains"
-    if method == "placement":
-        return "ask for less damping ({zeta_target})"
-    if ratio_searched:
-        return (
-            f"no ratio from {DEFAULT_RATIO_STEPS[0]:g} down to {DEFAULT_RATIO_STEPS[-1]:g} "
-            "reaches the margin: target fewer modes or stop short of coalescence "
-            "(e.g. {past_example})"
-        )
-    return (
-        "lower {ratio} or {past} (filters nearer their modes spend less of the DC budget), or "
-        "leave {ratio} out: the rule then steps it down until the margin is reached"
-    )
-
-
 # --------------------------------------------------------------------------------------------
 # the stage
-
-
-def _per_target(values, count: int, parameter: str, default=None, positive=True):
-    """One value per target from one value or a sequence; ParameterError naming ``parameter``."""
-    if values is None:
-        if default is None:
-            return None
-        values = [default]
-    values = [float(v) for v in np.atleast_1d(values)]
-    if len(values) == 1:
-        values = values * count
-    if len(values) != count:
-        raise ParameterError(
-            parameter, f"give one value or one per target ({count} targets), got {len(values)}"
-        )
-    for v in values:
-        if positive and not (np.isfinite(v) and v > 0):
-            raise ParameterError(parameter, f"must be positive (got {v:g})")
-    return values
-
-
-def select_targets(plant, targets_hz, fs: float) -> np.ndarray:
-    """The identified (open-loop) pole nearest each requested frequency.
-
-    Parameters
-    ----------
-    plant : Plant or anything :func:`~ppftool.numerics.plant.plant_from_state_space` takes
-    targets_hz : sequence of float
-    fs : float
-        The loop rate, Hz: targets must lie below its Nyquist frequency.
-
-    Returns
-    -------
-    ndarray of complex
-        The targeted poles (upper half plane), in the order of ``targets_hz``.
-
-    Raises
-    ------
-    ParameterError
-        ``targets_hz`` not positive, above the Nyquist frequency of ``fs``, more than 5 % from
-        every identified pole (the message lists them), or two targets on one pole.
-
-    Examples
-    --------
-    >>> w = 2 * np.pi * 10.0
-    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
-    >>> [round(float(abs(p)) / (2 * np.pi), 3) for p in select_targets(mode, [10.2], 1000.0)]
-    [10.0]
-    """
-    plant = plant_from_state_space(plant, parameter="plant")
-    modes = plant.modes()
-    if modes.size == 0:
-        raise DataError("the plant has no oscillatory pole to target")
-    freq, _ = pole_frequency_damping(modes)
-    chosen = []
-    for t in targets_hz:
-        if not (np.isfinite(t) and t > 0):
-            raise ParameterError("targets_hz", f"must be positive frequencies in Hz (got {t:g})")
-        if t > fs / 2:
-            raise ParameterError(
-                "targets_hz",
-                f"{t:g} Hz is above the Nyquist frequency {fs / 2:g} Hz of the loop rate fs "
-                f"{fs:g} Hz",
-            )
-        k = int(np.argmin(np.abs(freq - t)))
-        if abs(freq[k] - t) > TARGET_TOLERANCE * t:
-            listed = ", ".join(f"{f:.1f}" for f in freq)
-            raise ParameterError(
-                "targets_hz",
-                f"{t:g} Hz is more than {TARGET_TOLERANCE:.0%} from every "
-                f"identified pole ({listed} Hz)",
-            )
-        if k in chosen:
-            raise ParameterError("targets_hz", f"two targets select the pole at {freq[k]:.2f} Hz")
-        chosen.append(k)
-    return modes[chosen]
 
 
 def design_filters(
@@ -329,6 +224,9 @@ def design_filters(
     allow_unstable: bool = False,
     order: str = "top-down",
     band_hz=None,
+    feedthrough_compensation="plant",
+    allow_non_ni: bool = False,
+    max_amplification_db: float | None = None,
 ) -> PpfDesign:
     """Design PPF filters for the targeted modes and certify the loop (the ``design`` stage).
 
@@ -366,6 +264,17 @@ def design_filters(
         The rule's design order; the thesis's is top-down (bottom-up is for comparison).
     band_hz : (float, float), optional
         Band of the negative-imaginary check; default a tenth of the lowest mode to Nyquist.
+    feedthrough_compensation : {"plant", "none"} or float
+        ``Dc`` the controller subtracts (times the held control) from every sensor sample:
+        ``"plant"`` the design plant's control feedthrough (``/identify``'s D), ``"none"``, or a
+        value in V/V. The quasi-static feedthrough of a strain pair otherwise spends about half
+        the DC loop-gain budget; subtracting a constant leaves the plant negative-imaginary.
+    allow_non_ni : bool
+        Design on a plant that is not negative-imaginary (rule only): each filter takes the sign
+        of its own mode's residue, and the loop is certified by eigenvalues and gain margin.
+    max_amplification_db : float, optional
+        Refuse a design whose sensitivity ``|1 / (1 - sign G K)|`` exceeds this anywhere in
+        ``0 .. min(fs/2, 1.2 x highest mode)``.
 
     Returns
     -------
@@ -377,6 +286,10 @@ def design_filters(
         A bad option (named as the parameter, e.g. ``"zeta_f"``).
     UnstableError
         The design is unstable or short of ``min_gain_margin`` (unless ``allow_unstable``).
+    HarmfulDesignError
+        A targeted mode ends less damped or a sine at it is not reduced, the amplification
+        exceeds ``max_amplification_db``, or the plant is not negative-imaginary (without
+        ``allow_non_ni``); unless ``allow_unstable``.
     DataError
         The plant has no oscillatory pole or no usable static gain.
 
@@ -408,13 +321,24 @@ def design_filters(
     targets_hz = [float(t) for t in np.atleast_1d(targets_hz)]
     if not targets_hz:
         raise ParameterError("targets_hz", "give at least one target frequency")
+    if max_amplification_db is not None and not np.isfinite(max_amplification_db):
+        raise ParameterError(
+            "max_amplification_db", f"must be a finite level in dB (got {max_amplification_db})"
+        )
     plant = plant_from_state_space(plant, parameter="plant")
+    dc, compensation = resolve_compensation(plant, feedthrough_compensation)
+    uncompensated, plant = plant, plant.compensated(dc)
+    if allow_non_ni and method != "rule":
+        raise ParameterError(
+            "allow_non_ni",
+            f"designs with the rule only, each filter with its mode's sign (got method {method})",
+        )
     count = len(targets_hz)
-    ratios = _per_target(ratio, count, "ratio", DEFAULT_RATIO)
+    ratios = per_target(ratio, count, "ratio", DEFAULT_RATIO)
     # without a ratio (and gains, which fix the thesis's table as given) the ratio is searched
     search_ratio = ratio is None and gains is None and method != "placement"
-    zetas = _per_target(zeta_f, count, "zeta_f", DEFAULT_ZETA_F)
-    zeta_targets = _per_target(zeta_target, count, "zeta_target", DEFAULT_ZETA_TARGET)
+    zetas = per_target(zeta_f, count, "zeta_f", DEFAULT_ZETA_F)
+    zeta_targets = per_target(zeta_target, count, "zeta_target", DEFAULT_ZETA_TARGET)
     if any(z >= 1 for z in zeta_targets):
         raise ParameterError("zeta_target", f"must lie in (0, 1) (got {max(zeta_targets):g})")
     if gains is not None:
@@ -427,12 +351,26 @@ def design_filters(
             raise ParameterError(
                 "gains", f"give one gain per target ({count} targets), got {len(gains)}"
             )
-        _per_target(gains, count, "gains")
+        per_target(gains, count, "gains")
     poles = select_targets(plant, targets_hz, fs)
     reference_gain(plant)  # a DataError when the plant has no usable static gain
     sign = 1 if plant.control_dc_gain() > 0 else -1
     lowest = float(pole_frequency_damping(plant.modes())[0].min())
     band = (lowest / 10, fs / 2) if band_hz is None else tuple(band_hz)
+    ni = check_negative_imaginary(plant, sign, band, allow_non_ni or allow_unstable)
+    non_ni = not ni.negative_imaginary
+    notes = []
+    if non_ni and compensation == "plant":
+        # compensation keeps a negative-imaginary plant so; off one, the fitted D of a
+        # non-collocated pair lumps out-of-band modes of both signs and is no feedthrough to
+        # cancel (on the issue's steel beam it left both targets undamped)
+        dc, compensation, plant = 0.0, "none", uncompensated
+        sign = 1 if plant.control_dc_gain() > 0 else -1
+        notes.append(
+            "feedthrough compensation not applied: the plant is not negative-imaginary, and "
+            "the feedthrough fitted to a non-collocated pair is not one to cancel (give a value "
+            "to apply one)"
+        )
 
     freq, _ = pole_frequency_damping(poles)
     seq = (
@@ -445,7 +383,7 @@ def design_filters(
 
     ratios, zetas = in_design_order(ratios), in_design_order(zetas)
     zeta_targets, gains = in_design_order(zeta_targets), in_design_order(gains)
-    notes = []
+    directions = mode_directions(plant, sign, poles) if non_ni and allow_non_ni else None
     objective = None
 
     if method == "placement":
@@ -456,11 +394,11 @@ def design_filters(
     elif search_ratio:
         # a margin below 1 would accept unstable loops: the search asks at least for stability
         ratios, filters, steps, note = rule_with_ratio_search(
-            plant, sign, poles, zetas, past, max(min_gain_margin, 1.0)
+            plant, sign, poles, zetas, past, max(min_gain_margin, 1.0), directions
         )
         notes += [note] if note else []
     else:
-        filters, steps = rule_design(plant, sign, poles, ratios, zetas, past, gains)
+        filters, steps = rule_design(plant, sign, poles, ratios, zetas, past, gains, directions)
         if gains is not None:
             notes.append("gains given: the coalescence search was skipped")
     if method == "optimize":
@@ -470,8 +408,14 @@ def design_filters(
         notes += extra
 
     certificate = certify(plant, filters, sign, band)
-    if not certificate.negative_imaginary.negative_imaginary:
+    if non_ni:
         notes.append(certificate.negative_imaginary.describe())
+    if directions is not None and np.any(directions < 0):
+        flipped = [f"{f.target_hz:.4g}" for f, d in zip(filters, directions) if d < 0]
+        notes.append(
+            f"allow_non_ni: the filters on {', '.join(flipped)} Hz feed back with the other "
+            "sign (their modes' residues have it); certified by eigenvalues and gain margin only"
+        )
     result = PpfDesign(
         method,
         sign,
@@ -482,9 +426,14 @@ def design_filters(
         objective,
         tuple(notes),
         () if method == "placement" else tuple(ratios),
+        dc,
+        compensation,
+        continuous_spillover(plant, filters, sign, certificate.poles, fs),
+        non_ni,
     )
     if not allow_unstable:
-        check_design(result, min_gain_margin, _remedy(method, gains is not None, search_ratio))
+        check_design(result, min_gain_margin, remedy(method, gains is not None, search_ratio))
+        check_harm(result.spillover, f"the {method} design", max_amplification_db)
     return result
 
 
@@ -510,6 +459,9 @@ def design_record(result: PpfDesign, plant_source: str) -> dict:
         "negative_imaginary": bool(c.negative_imaginary.negative_imaginary),
         "negative_imaginary_note": c.negative_imaginary.describe(),
         "notes": "\n".join(result.notes),
+        "feedthrough_compensation": float(result.feedthrough_compensation),
+        "feedthrough_compensation_mode": result.compensation,
+        "certified_by": "eigenvalues" if result.non_ni else "negative-imaginary",
         "filters": {key: np.array([r[key] for r in rows], dtype=float) for key in rows[0]},
         "controller": {
             "A": result.controller.A,
@@ -527,6 +479,8 @@ def design_record(result: PpfDesign, plant_source: str) -> dict:
         "eigenvalues": np.asarray(c.eigenvalues),
         "steps": {f"step{i}": _step_record(step) for i, step in enumerate(result.steps)},
     }
+    if result.spillover is not None:
+        record.update(spillover_record(result.spillover))
     if result.objective is not None:
         o = result.objective
         record["objective"] = {

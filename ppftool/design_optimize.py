@@ -9,7 +9,11 @@ tolerance the objective is the worst peak over the plant and the plant with ever
 frequency scaled by ``1 -+ tolerance`` (:meth:`ppftool.numerics.plant.Plant.frequency_scaled`): a
 filter tuned onto its mode must keep working when the structure drifts or was identified a little
 off. Constraints: the loop stays stable with every gain doubled (continuous and sampled), and no
-untargeted in-band mode's peak rises more than ``OPTIMIZE_MAX_RISE_DB``. The search starts from
+untargeted in-band mode's peak rises more than ``OPTIMIZE_MAX_RISE_DB``. With the ``band``
+objective (the default) the search also covers the whole band, 0 .. min(fs/2, 1.2 x the highest
+in-band mode): the amplification ``20 log10 |S|``, ``S = 1 / (1 - sign Pu K)`` the change of the
+sensor response at each frequency, may nowhere exceed the rule design's largest, so the targeted
+peaks cannot be bought with a rise between the modes or below the filters. The search starts from
 the rule design (SLSQP on the epigraph form) and never returns a design worse than it. This
 module owns the objective (:class:`SampledObjective`), the search and its report
 (:class:`OptimizeReport`).
@@ -21,6 +25,7 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from ppftool.design_rule import top_down
+from ppftool.errors import ParameterError
 from ppftool.numerics import sampling
 from ppftool.numerics.continuous_loop import (
     PpfFilter,
@@ -41,6 +46,16 @@ OPTIMIZE_MAX_RISE_DB = 1.0
 #: for the nominal plant alone it puts filters onto their modes with little damping, and a 3 %
 #: shift of the thesis beam then costs its 133 Hz filter about 3 dB (docs/CLI.md).
 DEFAULT_FREQUENCY_TOLERANCE = 0.03
+#: ``targeted``: the targeted peaks and the untargeted windows only; ``band``: the amplification
+#: over the whole band is held to the rule's too.
+OBJECTIVES = ("targeted", "band")
+DEFAULT_OBJECTIVE = "band"
+#: Slack (dB) the response constraints keep below their limits on the grid, for the peaks between.
+_GRID_SLACK_DB = 0.05
+#: The band constraint aggregates its grid in chunks by a smooth maximum (one SLSQP row per
+#: chunk, not per point): sharpness 1/dB and chunk length; the overestimate is at most
+#: ln(chunk) / rho, so its slack is smaller.
+_KS_RHO, _BAND_CHUNK, _KS_SLACK_DB = 50.0, 64, 0.02
 
 
 @dataclass(frozen=True)
@@ -75,6 +90,15 @@ class OptimizeReport:
         SLSQP's.
     frequency_tolerance : float
         The relative frequency shift the objective covers (0: the nominal plant only).
+    objective_kind : str
+        ``targeted`` or ``band`` (see :func:`optimized_design`).
+    max_amplification_db, max_amplification_hz : float
+        The returned design's largest amplification ``20 log10 |S|`` over the band (the nominal
+        plant, sampled loop; ``S`` the change of the sensor response) and where it is.
+    rule_max_amplification_db : float
+        The rule design's: with ``band`` the returned design's is at most this.
+    band_hz : tuple of float
+        The band the amplification covers, ``(lowest mode / 10, min(fs/2, 1.2 x highest))``.
     """
 
     fs: float
@@ -96,6 +120,11 @@ class OptimizeReport:
     iterations: int
     message: str
     frequency_tolerance: float = 0.0
+    objective_kind: str = "targeted"
+    max_amplification_db: float = float("nan")
+    max_amplification_hz: float = float("nan")
+    rule_max_amplification_db: float = float("nan")
+    band_hz: tuple = ()
 
 
 class SampledObjective:
@@ -109,6 +138,9 @@ class SampledObjective:
     Grids: each in-band mode (below Nyquist) owns the band between the geometric midpoints to its
     neighbours. A targeted mode's whole band is sampled (relative spacing 0.2 %); an untargeted
     mode's window is its band within +-15 %, sampled finer than a fifth of its half-power width.
+    The amplification's grid (``band_grid``) covers ``band_hz``, from a tenth of the lowest mode
+    (where ``|S|`` tends to ``1 / (1 - dc_loop_gain)``) to min(fs/2, 1.2 x the highest in-band
+    mode): log-spaced (0.5 %) and, within +-15 % of every mode in it, as fine as the windows.
 
     Parameters
     ----------
@@ -136,6 +168,10 @@ class SampledObjective:
         The untargeted in-band modes' frequencies.
     Pu, Pw : ndarray of complex
         The sampled plant's control -> sensor and disturbance -> sensor responses on ``grid``.
+    band_hz : tuple of float
+        The amplification's band.
+    band_grid, band_Pu : ndarray
+        Its grid (Hz, increasing) and the control -> sensor response there.
     open_target_peaks, open_window_peaks : ndarray
         The open loop's peaks (dB), as :meth:`SampledObjective.measure` returns them.
     """
@@ -171,6 +207,9 @@ class SampledObjective:
         self.grid = np.concatenate(grids)
         self.Pu, self.Pw = self._plant(self.grid)
         self.open_target_peaks, self.open_window_peaks = self.measure(None)
+        self.band_hz = (float(freq[0] / 10), float(min(fs / 2, 1.2 * freq[-1])))
+        self.band_grid = _band_grid(self.band_hz, freq, zeta)
+        self.band_Pu = self._plant(self.band_grid)[0]
 
     def _plant(self, freq_hz):
         return plant_response(self.plant_d, freq_hz, control_input=0, disturbance_input=1)
@@ -211,23 +250,86 @@ class SampledObjective:
             np.array([self.peak(filters, sl) for sl in self.window_slices]),
         )
 
+    def sensitivity(self, filters, freq_hz=None):
+        """``S = 1 / (1 - sign Pu K)`` on ``band_grid`` (or at ``freq_hz``): the change of the
+        sensor response by the loop, whatever the disturbance's input (this SISO loop's
+        disturbance -> sensor response is ``Pw S``). Ones for ``filters=None``."""
+        if freq_hz is None:
+            freq_hz, Pu = self.band_grid, self.band_Pu
+        else:
+            Pu = self._plant(freq_hz)[0]
+        if filters is None:
+            return np.ones(np.shape(freq_hz), dtype=complex)
+        K = np.zeros(np.shape(freq_hz), dtype=complex)
+        for f in filters:
+            K += f.response(
+                sampling.tustin_s(freq_hz, self.fs, f.freq_hz if self.prewarp else None)
+            )
+        return closed_loop_response(Pu, 1.0, K, self.sign)
+
+    def amplification(self, filters) -> tuple[float, float]:
+        """Largest ``20 log10 |S|`` over the band (dB) and its frequency (Hz), refined as
+        :meth:`peak` refines."""
+        values = db(self.sensitivity(filters))
+        grid = self.band_grid
+        k = int(np.argmax(values))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+        best = minimize_scalar(
+            lambda f: -float(db(self.sensitivity(filters, np.array([f]))[0])),
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-7 * lo},
+        )
+        if -float(best.fun) > values[k]:
+            return -float(best.fun), float(best.x)
+        return float(values[k]), float(grid[k])
+
+
+def _band_grid(band_hz, freq, zeta):
+    """The amplification's grid: log-spaced over ``band_hz`` at 0.5 %, and within +-15 % of each
+    mode in the band finer than a fifth of its half-power width (as the windows)."""
+    lo, hi = band_hz
+    parts = [np.geomspace(lo, hi, max(int(np.log(hi / lo) / 0.005), 50))]
+    for f, z in zip(freq, zeta):
+        a, b = max(lo, f / 1.15), min(hi, f * 1.15)
+        if a < b:
+            spacing = min(z, 0.01) / 5
+            parts.append(np.geomspace(a, b, int(np.clip(np.log(b / a) / spacing, 50, 2000))))
+    return np.unique(np.concatenate(parts))
+
 
 def _constraint_points(obj: SampledObjective, window_limit):
     """One objective's grid indices: the targeted bands', and the windows' with their limits."""
     index = np.arange(obj.grid.size)
     targeted = np.concatenate([index[sl] for sl in obj.target_slices])
     windows = [index[sl] for sl in obj.window_slices]
-    limits = [np.full(w.size, lim - 0.05) for w, lim in zip(windows, window_limit)]
+    limits = [np.full(w.size, lim - _GRID_SLACK_DB) for w, lim in zip(windows, window_limit)]
     return targeted, np.concatenate(windows + [np.zeros(0, int)]), np.concatenate(limits + [[]])
 
 
-def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
+def _smooth_max(values, jac, starts):
+    """Kreisselmeier-Steinhauser smooth maximum of each chunk ``values[starts[i]:starts[i+1]]``
+    and its Jacobian: ``m + ln(sum exp(rho (v - m))) / rho`` lies between the chunk's maximum
+    and ``ln(chunk size) / rho`` above it."""
+    if starts.size == 0:
+        return np.zeros(0), np.zeros((0, jac.shape[1]))
+    top = np.maximum.reduceat(values, starts)
+    which = np.repeat(np.arange(starts.size), np.diff(np.append(starts, values.size)))
+    weight = np.exp(_KS_RHO * (values - top[which]))
+    total = np.add.reduceat(weight, starts)
+    smooth_jac = np.add.reduceat(weight[:, None] * jac, starts) / total[:, None]
+    return top + np.log(total) / _KS_RHO, smooth_jac
+
+
+def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=None):
     """Minimise the largest targeted peak of the sampled loop from ``start`` (SLSQP).
 
     ``objs`` are the nominal plant's :class:`SampledObjective` first, then those of its
-    frequency-scaled copies; ``window_limits`` one array per objective. Epigraph form: minimise
+    frequency-scaled copies; ``window_limits`` one array per objective, ``band_limits`` (the
+    ``band`` objective) one amplification limit (dB) per objective. Epigraph form: minimise
     ``t`` subject to ``|T(f)|_dB <= t`` on every objective's targeted bands,
-    ``|T(f)|_dB <= window_limit`` on every untargeted in-band mode's window, and stability of the
+    ``|T(f)|_dB <= window_limit`` on every untargeted in-band mode's window,
+    ``|S(f)|_dB <= band_limit`` on every objective's band grid, and stability of the
     continuous and the sampled loop with every gain multiplied by 2 (plus ``2 dc_loop_gain < 1``,
     necessary for any stable positive-feedback loop of stable parts). Variables:
     ``ln(freq / target)``, ``ln zeta``, ``ln(g |G(0)|)`` per filter, and ``t``. The response
@@ -248,6 +350,17 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
     Pu = np.concatenate([o.Pu[i] for o, i in order])
     Pw = np.concatenate([o.Pw[i] for o, i in order])
     limits = np.concatenate([lim for _, _, lim in parts])
+    nr = freq_pts.size
+    starts, band_limit = np.zeros(0, int), np.zeros(0)
+    if band_limits is not None:  # |S| is the response with Pw = 1: the same algebra and Jacobian
+        freq_pts = np.concatenate([freq_pts] + [o.band_grid for o in objs])
+        Pu = np.concatenate([Pu] + [o.band_Pu for o in objs])
+        Pw = np.concatenate([Pw] + [np.ones(o.band_grid.size) for o in objs])
+        sizes = [o.band_grid.size for o in objs]
+        offsets = np.cumsum([0] + sizes[:-1])
+        chunks = [off + np.arange(0, size, _BAND_CHUNK) for off, size in zip(offsets, sizes)]
+        starts = np.concatenate(chunks)
+        band_limit = np.concatenate([np.full(c.size, b) for c, b in zip(chunks, band_limits)])
     nt = sum(t.size for t, _, _ in parts)
     n_points = freq_pts.size
     nominal_d = objs[0].plant_d
@@ -301,17 +414,25 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
             x, t = y[:-1], y[-1]
             peaks_db, jac = response_db(x)
             base = stability(x)
-            values = np.concatenate([t - peaks_db[:nt], limits - peaks_db[nt:], base])
+            ks, ks_jac = _smooth_max(peaks_db[nr:], jac[nr:], starts)
+            values = np.concatenate(
+                [t - peaks_db[:nt], limits - peaks_db[nt:nr], band_limit - _KS_SLACK_DB - ks, base]
+            )
             J = np.zeros((values.size, y.size))
-            J[:n_points, :-1] = -jac
+            J[:nr, :-1] = -jac[:nr]
+            J[nr : nr + ks.size, :-1] = -ks_jac
             J[:nt, -1] = 1.0
             for k in range(x.size):
                 step = np.zeros_like(x)
                 step[k] = 1e-6
-                J[n_points:, k] = (stability(x + step) - base) / 1e-6
+                J[nr + ks.size :, k] = (stability(x + step) - base) / 1e-6
             cache.clear()
             cache[key] = (values, J)
+            if values[nt:].min() >= -1e-6 and peaks_db[:nt].max() < best[0]:
+                best[:] = [float(peaks_db[:nt].max()), x.copy()]
         return cache[key]
+
+    best = [np.inf, None]  # the best point SLSQP visited that meets every other constraint
 
     ratio_hi = np.log(np.minimum(2.5, 0.9 * (fs / 2) / target_hz))
     lo = np.concatenate(
@@ -331,26 +452,58 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp):
         lo,
         hi,
     )
-    y0 = np.append(x0, float(np.max(response_db(x0)[0][:nt])))
-    result = minimize(
-        lambda y: y[-1],
-        y0,
-        jac=lambda y: np.eye(y.size)[-1],
-        method="SLSQP",
-        bounds=list(zip(np.append(lo, -np.inf), np.append(hi, np.inf))),
-        constraints=[
-            {"type": "ineq", "fun": lambda y: constraints(y)[0], "jac": lambda y: constraints(y)[1]}
-        ],
-        options={"maxiter": 200, "ftol": 1e-6},
-    )
+
+    def search(x_start):
+        return minimize(
+            lambda y: y[-1],
+            np.append(x_start, float(np.max(response_db(x_start)[0][:nt]))),
+            jac=lambda y: np.eye(y.size)[-1],
+            method="SLSQP",
+            bounds=list(zip(np.append(lo, -np.inf), np.append(hi, np.inf))),
+            constraints=[
+                {
+                    "type": "ineq",
+                    "fun": lambda y: constraints(y)[0],
+                    "jac": lambda y: constraints(y)[1],
+                }
+            ],
+            options={"maxiter": 200, "ftol": 1e-6},
+        )
+
+    result = search(x0)
+    # SLSQP can leave the stable region in one step (the eigenvalue constraints are only piecewise
+    # smooth) and not find its way back: search again from the best point it visited, and keep
+    # that point if the second search fails too
+    if not result.success and best[1] is not None:
+        result = search(best[1])
+    if not result.success and best[1] is not None:
+        return filters_of(best[1]), result
     return filters_of(result.x[:-1]), result
 
 
-def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, tolerance=0.0):
+def optimized_design(
+    plant,
+    sign,
+    rule_filters,
+    rule_steps,
+    poles,
+    fs,
+    prewarp,
+    tolerance=0.0,
+    objective: str = DEFAULT_OBJECTIVE,
+):
     """Run the optimiser from the rule design; keep its result only if feasible and better.
 
     Returns ``(filters, steps, report, notes)``: the optimised filters (or the rule's), the
     root locus steps of their design, the :class:`OptimizeReport` and notes for the user.
+
+    ``objective`` is ``band`` (default) or ``targeted``. Both minimise the largest targeted peak
+    under the constraints below; ``band`` adds the whole band: the amplification
+    ``20 log10 |S|`` on :attr:`SampledObjective.band_grid` may not exceed the rule design's
+    largest (on each plant the objective covers), so the returned design's
+    ``max_amplification_db`` is never above the rule's. ``targeted`` is the objective without it
+    (a design may then raise the sensor between the modes, below the filters, by more than the
+    rule does); the report gives the amplification either way.
 
     The untargeted windows may not rise more than 1 dB above the larger of their open-loop peak
     and the rule design's: below every filter the loop gain is nearly its DC value, so PPF lifts
@@ -361,6 +514,10 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, 
     the report's targeted peaks are then the worst over the three plants, its untargeted peaks
     the nominal plant's.
     """
+    if objective not in OBJECTIVES:
+        raise ParameterError(
+            "objective", f"must be one of {', '.join(OBJECTIVES)} (got {objective!r})"
+        )
     plant = plant_from_state_space(plant)
     scales = (1.0,) if tolerance == 0 else (1.0, 1.0 - tolerance, 1.0 + tolerance)
     objs = [
@@ -377,6 +534,8 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, 
     rule_peaks, rule_windows = measure(rule_filters)
     references = [np.maximum(o.open_window_peaks, w) for o, w in zip(objs, rule_windows)]
     limits = [r + OPTIMIZE_MAX_RISE_DB for r in references]
+    rule_amplification = [o.amplification(rule_filters)[0] for o in objs]
+    band_limits = rule_amplification if objective == "band" else None
 
     def margins(filters):
         return (
@@ -384,12 +543,16 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, 
             sampled_loop(plant, filters, sign, fs, prewarp, nominal.plant_d).gain_margin(),
         )
 
-    candidate, result = _optimize(objs, plant, sign, rule_filters, limits, fs, prewarp)
+    candidate, result = _optimize(objs, plant, sign, rule_filters, limits, fs, prewarp, band_limits)
     peaks, windows = measure(candidate)
     margin, d_margin = margins(candidate)
     feasible = min(margin, d_margin) >= OPTIMIZE_GAIN_MARGIN and all(
         bool(np.all(w <= lim + 1e-9)) for w, lim in zip(windows, limits)
     )
+    if band_limits is not None:
+        feasible = feasible and all(
+            o.amplification(candidate)[0] <= b + 1e-9 for o, b in zip(objs, band_limits)
+        )
     improved = feasible and peaks.max() < rule_peaks.max()
     notes = []
     if improved:
@@ -405,6 +568,7 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, 
             f"returned (SLSQP: {result.message})"
         )
     open_peaks = np.max([o.open_target_peaks for o in objs], axis=0)
+    amplification_db, amplification_hz = nominal.amplification(filters)
     rise = windows[0] - nominal.open_window_peaks
     report = OptimizeReport(
         fs=float(fs),
@@ -428,5 +592,10 @@ def optimized_design(plant, sign, rule_filters, rule_steps, poles, fs, prewarp, 
         iterations=int(result.nit),
         message=str(result.message),
         frequency_tolerance=float(tolerance),
+        objective_kind=objective,
+        max_amplification_db=float(amplification_db),
+        max_amplification_hz=float(amplification_hz),
+        rule_max_amplification_db=float(rule_amplification[0]),
+        band_hz=nominal.band_hz,
     )
     return filters, steps, report, notes

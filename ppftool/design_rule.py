@@ -85,6 +85,7 @@ def locus_step(
     target_pole: complex,
     past: float = 0.0,
     chosen_gain: float | None = None,
+    direction: float = 1.0,
 ) -> DesignStep:
     """One rule step: ``shape``'s gain on the root locus of the loop with ``closed`` closed.
 
@@ -104,6 +105,10 @@ def locus_step(
         The gain is ``coalescence gain * (1 + past)``.
     chosen_gain : float, optional
         Take this gain instead of the coalescence search (the locus is still drawn).
+    direction : float
+        +1, or -1 for a filter fed back with the other sign (a mode whose residue has the other
+        sign than the plant's DC gain: ``allow_non_ni``). The locus runs over the gain's
+        magnitude; the filter's gain is ``direction * chosen_gain``.
 
     Returns
     -------
@@ -124,7 +129,7 @@ def locus_step(
     g_closed = np.append(filter_gains(closed), 0.0)
     A_base = loop.matrix(g_closed)
     unit = np.zeros(len(filters))
-    unit[-1] = 1.0
+    unit[-1] = direction
     E = loop.derivative(unit)
     g_ref = reference_gain(plant)
     stable_gain = g_ref * stability_limit(lambda a: A_base + a * g_ref * E)
@@ -157,7 +162,7 @@ def locus_step(
     locus = locus.merged(tail)
     f0, _ = pole_frequency_damping(origin)
     return DesignStep(
-        shape.with_gain(gain),
+        shape.with_gain(direction * gain),
         locus,
         kinds,
         f0,
@@ -170,7 +175,9 @@ def locus_step(
     )
 
 
-def top_down(plant, sign: float, shapes, target_poles, past: float = 0.0, gains=None):
+def top_down(
+    plant, sign: float, shapes, target_poles, past: float = 0.0, gains=None, directions=None
+):
     """Design the filters in the given order, each on the loop closed with the ones before it.
 
     Parameters
@@ -184,7 +191,12 @@ def top_down(plant, sign: float, shapes, target_poles, past: float = 0.0, gains=
     past : float
         As in :func:`locus_step`.
     gains : sequence of float, optional
-        One per filter: take these gains instead of the coalescence search.
+        One per filter: take these gains (magnitudes) instead of the coalescence search.
+    directions : sequence of float, optional
+        One per filter, +1 or -1 (:func:`locus_step`), for a plant that is not
+        negative-imaginary: each filter is then also tried mirrored below its mode
+        (``target^2 / freq``), and the side that damps the mode more is kept. All +1 (and the
+        filter above its mode) by default.
 
     Returns
     -------
@@ -193,26 +205,63 @@ def top_down(plant, sign: float, shapes, target_poles, past: float = 0.0, gains=
     steps : list of DesignStep
     """
     closed, steps = [], []
+    either_side = directions is not None
+    directions = [1.0] * len(shapes) if directions is None else directions
     for k, (shape, pole) in enumerate(zip(shapes, target_poles)):
-        step = locus_step(
-            plant, sign, closed, shape, pole, past, None if gains is None else gains[k]
-        )
+        tries = [shape]
+        if either_side:
+            # off a negative-imaginary plant a mode's nearest zero may lie below it: its branch
+            # then runs down towards that zero and never meets a filter above, so the filter is
+            # also tried mirrored below the mode, and the side that damps the mode more is kept
+            below = shape.target_hz**2 / shape.freq_hz
+            tries.append(PpfFilter(shape.target_hz, below, shape.zeta, 0.0))
+        candidates = [
+            locus_step(
+                plant,
+                sign,
+                closed,
+                t,
+                pole,
+                past,
+                None if gains is None else abs(gains[k]),
+                directions[k],
+            )
+            for t in tries
+        ]
+        step = max(candidates, key=_target_damping)
         closed.append(step.filter)
         steps.append(step)
     return closed, steps
 
 
-def rule_design(plant, sign: float, target_poles, ratios, zetas, past: float = 0.0, gains=None):
+def _target_damping(step: DesignStep) -> float:
+    """Damping of the targeted structural branch at the step's chosen gain."""
+    return float(pole_frequency_damping(step.chosen_poles[[step.structure_branch]])[1][0])
+
+
+def rule_design(
+    plant,
+    sign: float,
+    target_poles,
+    ratios,
+    zetas,
+    past: float = 0.0,
+    gains=None,
+    directions=None,
+):
     """The rule's filters and steps: each filter at its ratio times its mode, then :func:`top_down`.
 
-    ``ratios`` and ``zetas`` hold one value per target, in design order.
+    ``ratios``, ``zetas`` (and ``gains``, ``directions``) hold one value per target, in design
+    order.
     """
     freq, _ = pole_frequency_damping(target_poles)
     shapes = [PpfFilter(float(f), float(r * f), z, 0.0) for f, r, z in zip(freq, ratios, zetas)]
-    return top_down(plant, sign, shapes, target_poles, past, gains)
+    return top_down(plant, sign, shapes, target_poles, past, gains, directions)
 
 
-def rule_with_ratio_search(plant, sign: float, target_poles, zetas, past, min_gain_margin):
+def rule_with_ratio_search(
+    plant, sign: float, target_poles, zetas, past, min_gain_margin, directions=None
+):
     """The rule at the first of :data:`DEFAULT_RATIO_STEPS` whose design reaches the margin.
 
     Returns
@@ -229,7 +278,9 @@ def rule_with_ratio_search(plant, sign: float, target_poles, zetas, past, min_ga
     count = len(target_poles)
     tried = []  # (ratio, filters, steps, gain margin)
     for r in DEFAULT_RATIO_STEPS:
-        filters, steps = rule_design(plant, sign, target_poles, [r] * count, zetas, past)
+        filters, steps = rule_design(
+            plant, sign, target_poles, [r] * count, zetas, past, directions=directions
+        )
         tried.append((r, filters, steps, gain_margin(plant, filters, sign)))
         if tried[-1][3] >= min_gain_margin:
             break

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ppftool.design_checks import check_harm, spillover_record
 from ppftool.discretize_prediction import LoopPrediction, SampledPole, predict_loop
 from ppftool.discretize_settings import DEFAULT_FS, METHODS, DiscretizeSettings
 from ppftool.discretize_sweep import (
@@ -77,7 +78,11 @@ class Discretization:
     controller : System
         The bank in parallel (``Ad`` block diagonal), sensor in, the filters' sum out.
     identified, truth : LoopPrediction or None
-        The sampled loop on the identified plant and on the ``/model`` truth plant.
+        The sampled loop on the identified plant and on the ``/model`` truth plant, each
+        compensated by ``feedthrough_compensation``, with its whole-band report.
+    feedthrough_compensation : float
+        ``Dc``, V/V (the design's): the controller subtracts ``Dc * u_held`` from every sensor
+        sample before the filters, ``u = sign * (Cd x + Dd (y - Dc u_held))``.
 
     Examples
     --------
@@ -91,6 +96,7 @@ class Discretization:
     controller: System
     identified: LoopPrediction | None
     truth: LoopPrediction | None
+    feedthrough_compensation: float = 0.0
 
     @property
     def primary(self) -> LoopPrediction:
@@ -105,6 +111,7 @@ def discretize_filters(
     truth_plant=None,
     design_poles=None,
     settings: DiscretizeSettings | None = None,
+    feedthrough_compensation: float = 0.0,
 ) -> Discretization:
     """Map the filters to the z-plane and predict the sampled closed loop (the stage).
 
@@ -128,6 +135,10 @@ def discretize_filters(
         continuous loop.
     settings : DiscretizeSettings, optional
         The defaults when not given (2500 Hz, Tustin, no delay).
+    feedthrough_compensation : float
+        The design's ``Dc`` (:attr:`ppftool.design.PpfDesign.feedthrough_compensation`, or
+        ``/design``'s attribute), applied to both plants: an identified D that differs from the
+        true one is predicted as it will run.
 
     Returns
     -------
@@ -139,6 +150,9 @@ def discretize_filters(
         ``fs`` not above twice the highest filter frequency, or no plant.
     UnstableError
         A sampled loop has a pole on or outside the unit circle (unless allowed).
+    HarmfulDesignError
+        A sampled loop leaves a targeted mode less damped or a sine at it not reduced, or
+        amplifies more than ``settings.max_amplification_db`` (unless allowed).
 
     Examples
     --------
@@ -165,15 +179,23 @@ def discretize_filters(
         raise ParameterError("sign", f"must be +1 or -1, the design's sign (got {sign!r})")
     settings.check_filters(filters)
     sign = int(sign)
+    dc = feedthrough_compensation
+    if not (isinstance(dc, int | float | np.integer | np.floating) and np.isfinite(dc)):
+        raise ParameterError(
+            "feedthrough_compensation", f"must be a finite number in V/V (got {dc!r})"
+        )
+    dc = float(dc)
     if identified_plant is not None:
-        identified_plant = plant_from_state_space(identified_plant, parameter="identified_plant")
+        identified_plant = plant_from_state_space(
+            identified_plant, parameter="identified_plant"
+        ).compensated(dc)
     if truth_plant is not None:
-        truth_plant = plant_from_state_space(truth_plant, parameter="truth_plant")
+        truth_plant = plant_from_state_space(truth_plant, parameter="truth_plant").compensated(dc)
     blocks, controller = filter_bank(filters, settings.fs, settings.method, settings.prewarp)
     identified = truth = None
     if identified_plant is not None:
         identified = predict_loop(
-            identified_plant, filters, sign, settings, design_poles=design_poles
+            identified_plant, filters, sign, settings, design_poles=design_poles, report=True
         )
     if truth_plant is not None:
         truth = predict_loop(
@@ -182,8 +204,9 @@ def discretize_filters(
             sign,
             settings,
             design_poles=design_poles if identified_plant is None else None,
+            report=True,
         )
-    result = Discretization(settings, filters, sign, blocks, controller, identified, truth)
+    result = Discretization(settings, filters, sign, blocks, controller, identified, truth, dc)
     if not settings.allow_unstable:
         for name, prediction in (("identified", identified), ("truth", truth)):
             if prediction is not None and not prediction.stable:
@@ -196,6 +219,13 @@ def discretize_filters(
                     fs=Hint("fs"),
                     allow=Hint("allow_unstable", "True"),
                 )
+        for name, prediction in (("identified", identified), ("truth", truth)):
+            if prediction is not None:
+                check_harm(
+                    prediction.spillover,
+                    f"the sampled loop on the {name} plant at {settings.fs:g} Hz",
+                    settings.max_amplification_db,
+                )
     return result
 
 
@@ -206,7 +236,8 @@ def discretize_filters(
 def _prediction_record(pred: LoopPrediction) -> dict:
     """One plant's prediction as its ``identified/`` or ``truth/`` group."""
     rows = pred.poles
-    return {
+    report = {} if pred.spillover is None else spillover_record(pred.spillover)
+    return report | {
         "stable": bool(pred.stable),
         "max_abs_z": float(pred.max_abs_z),
         "gain_margin": float(pred.gain_margin),
@@ -271,6 +302,7 @@ def discretize_record(result: Discretization, sweep: FsSweep | None = None) -> d
         "prewarp": bool(s.prewarp),
         "delay": float(s.delay),
         "sign": int(result.sign),
+        "feedthrough_compensation": float(result.feedthrough_compensation),
         "n_filters": len(result.filters),
         "plant": "identified" if result.identified is not None else "truth",
         "controller": {"A": c.A, "B": c.B, "C": c.C, "D": c.D},

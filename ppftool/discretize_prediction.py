@@ -19,6 +19,7 @@ from ppftool.numerics.discrete_loop import CausalLoop, causal_loop
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.rootlocus import root_locus
 from ppftool.numerics.sampling import filter_bank, zoh_with_delay
+from ppftool.numerics.spillover import Spillover, sampled_spillover
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.numerics.system import System
 
@@ -83,6 +84,9 @@ class LoopPrediction:
     max_abs_z : float
     gain_margin : float
         Factor all filter gains can be scaled by before a pole leaves the unit circle.
+    spillover : Spillover or None
+        The whole-band report of the sampled loop
+        (:func:`ppftool.numerics.spillover.sampled_spillover`), when asked for.
     """
 
     plant: System
@@ -92,6 +96,7 @@ class LoopPrediction:
     poles: tuple
     max_abs_z: float
     gain_margin: float
+    spillover: Spillover | None = None
 
     @property
     def stable(self) -> bool:
@@ -197,6 +202,7 @@ def predict_loop(
     fs: float | None = None,
     design_poles=None,
     margin: bool = True,
+    report: bool = False,
 ) -> LoopPrediction:
     """The causal sampled closed loop of a plant and the filters at ``fs``, with its pole table.
 
@@ -222,6 +228,8 @@ def predict_loop(
         loop (:func:`ppftool.numerics.continuous_loop.certify`) when None.
     margin : bool
         Compute the gain margin (NaN otherwise).
+    report : bool
+        Compute the whole-band report (:attr:`LoopPrediction.spillover`).
 
     Returns
     -------
@@ -300,4 +308,7 @@ def predict_loop(
         poles=poles,
         max_abs_z=float(np.max(np.abs(z))),
         gain_margin=float(loop.gain_margin()) if margin else np.nan,
+        spillover=sampled_spillover(p, plant_d, controller, filters, sign, poles)
+        if report
+        else None,
     )

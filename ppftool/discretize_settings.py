@@ -32,8 +32,11 @@ class DiscretizeSettings:
         Computational delay between the ADC read and the DAC write, samples (``--delay``;
         whole samples and/or a fraction, >= 0).
     allow_unstable : bool
-        Return an unstable sampled loop instead of raising
-        :class:`~ppftool.errors.UnstableError`.
+        Return an unstable or harmful sampled loop instead of raising
+        :class:`~ppftool.errors.UnstableError` or :class:`~ppftool.errors.HarmfulDesignError`.
+    max_amplification_db : float, optional
+        Refuse a sampled loop whose sensitivity exceeds this anywhere in
+        ``0 .. min(fs/2, 1.2 x highest mode)`` (``--max-amplification-db``).
 
     Examples
     --------
@@ -47,6 +50,7 @@ class DiscretizeSettings:
     prewarp: bool = False
     delay: float = 0.0
     allow_unstable: bool = False
+    max_amplification_db: float | None = None
 
     def __post_init__(self):
         fs = parse_number(self.fs, "fs")
@@ -65,6 +69,9 @@ class DiscretizeSettings:
             raise ParameterError("delay", f"must be a number of samples >= 0 (got {delay:g})")
         object.__setattr__(self, "fs", fs)
         object.__setattr__(self, "delay", delay)
+        if self.max_amplification_db is not None:
+            limit = parse_number(self.max_amplification_db, "max_amplification_db")
+            object.__setattr__(self, "max_amplification_db", limit)
 
     @property
     def ts(self) -> float:

@@ -56,10 +56,16 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
 
     Coefficients are ``#define``s under the thesis's names (:func:`coefficient_names`), float
     literals; ``FS_HZ``, ``PPF_N_FILTERS``, ``PPF_N_STATES`` and ``PPF_SIGN`` (the design's sign)
-    are defined too. ``ppf_step(x, y)`` is the reference per-sample step: it returns
-    ``Cd x + Dd y`` and then updates ``x = Ad x + Bd y`` from the *old* state (PPF_T8.C updated
-    ``x1`` before computing ``x2`` from it, a Gauss-Seidel slip this step does not copy). The sign
-    is NOT inside: the loop writes ``PPF_SIGN * ppf_step(x, y)`` to the DAC.
+    are defined too, and ``PPF_FEEDTHROUGH_COMPENSATION``, the feedthrough compensation Dc (V/V,
+    ``0.0f`` when the design has none; always defined, so the loop has one form).
+    ``ppf_step(x, y)`` is the reference per-sample step: it returns ``Cd x + Dd y`` and then
+    updates ``x = Ad x + Bd y`` from the *old* state (PPF_T8.C updated ``x1`` before computing
+    ``x2`` from it, a Gauss-Seidel slip this step does not copy). The sign is NOT inside.
+    ``ppf_compensate(y, u_prev)`` is the one extra line of the compensated loop,
+    ``y - PPF_FEEDTHROUGH_COMPENSATION * u_prev``, with ``u_prev`` the control the DAC holds while
+    the ADC samples (the previous sample's output); ``ppf_control(x, y, u_prev)`` is the whole
+    per-sample step, ``PPF_SIGN * ppf_step(x, ppf_compensate(y, u_prev))``, the DAC's next value:
+    ``u = sign * (Cd x + Dd yc)``, ``yc = y - Dc * u_prev``.
 
     Parameters
     ----------
@@ -81,10 +87,13 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
     >>> header = emit_c_header(z, "example")
     >>> "#define PPF_N_STATES 2" in header and "static inline float ppf_step" in header
     True
+    >>> "#define PPF_FEEDTHROUGH_COMPENSATION (0.0f)" in header
+    True
     """
     c = discretization.controller
     s = discretization.settings
     n = c.n_states
+    dc = float(discretization.feedthrough_compensation)
     names = coefficient_names(n)
     guard = "PPF_FILTERS_H"
     prov = provenance.replace("*/", "* /").splitlines() or [""]
@@ -102,9 +111,17 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
         )
         + ".",
         " *",
-        " * Per sample, after the ADC read y:   u = PPF_SIGN * ppf_step(x, y);   then the DAC",
-        " * write of u. ppf_step returns Cd x + Dd y and then sets x = Ad x + Bd y; the design's",
-        " * sign is NOT inside it. x holds PPF_N_STATES floats, zero at start.",
+        f" * Feedthrough compensation Dc {dc:.6g} V/V{' (none)' if dc == 0 else ''}.",
+        " *",
+        " * Per sample, after the ADC read y, while the DAC still holds u_prev (the u written at",
+        " * the previous sample, 0 at start):",
+        " *     yc = ppf_compensate(y, u_prev);    y - PPF_FEEDTHROUGH_COMPENSATION * u_prev",
+        " *     u = PPF_SIGN * ppf_step(x, yc);",
+        " *     then the DAC write of u, and u_prev = u.",
+        " * ppf_control(x, y, u_prev) is these lines in one call (u = ppf_control(x, y, u);).",
+        " * ppf_step returns Cd x + Dd yc and then sets x = Ad x + Bd yc; the design's sign is NOT",
+        " * inside it. x holds PPF_N_STATES floats, zero at start. With Dc = 0 (no compensation)",
+        " * yc is y and the loop is the uncompensated one.",
         " */",
         f"#ifndef {guard}",
         f"#define {guard}",
@@ -113,6 +130,8 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
         f"#define PPF_N_FILTERS {len(discretization.filters)}",
         f"#define PPF_N_STATES {n}",
         f"#define PPF_SIGN ({'+' if discretization.sign > 0 else '-'}1.0f)",
+        "/* Dc, V/V: times the control the DAC holds, subtracted from each ADC reading */",
+        f"#define PPF_FEEDTHROUGH_COMPENSATION ({_c_float(dc)})",
         "",
     ]
     for b in range(0, n, 2):
@@ -127,6 +146,12 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
     lines += [f"#define {names['D']} ({_c_float(c.D[0, 0])})", ""]
     output = " + ".join([f"{names['C'][i]} * x{i + 1}" for i in range(n)] + [f"{names['D']} * y"])
     lines += [
+        "/* yc = y - Dc * u_prev: the ADC reading less the feedthrough of the held control. */",
+        "static inline float ppf_compensate(float y, float u_prev)",
+        "{",
+        "    return y - PPF_FEEDTHROUGH_COMPENSATION * u_prev;",
+        "}",
+        "",
         "/* u = Cd x + Dd y; x = Ad x + Bd y (sign not applied: see above). */",
         "static inline float ppf_step(float x[PPF_N_STATES], float y)",
         "{",
@@ -140,15 +165,30 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
                 f"    x[{r}] = {names['A'][(r, i)]} * x{i + 1} + {names['A'][(r, k)]} * x{k + 1}"
                 f" + {names['B'][r]} * y;"
             )
-    lines += ["    return u;", "}", "", f"#endif /* {guard} */", ""]
+    lines += [
+        "    return u;",
+        "}",
+        "",
+        "/* The whole per-sample step: the DAC's next value for the ADC reading y, u_prev the",
+        " * value the DAC holds (this function's previous return, 0 at start). */",
+        "static inline float ppf_control(float x[PPF_N_STATES], float y, float u_prev)",
+        "{",
+        "    return PPF_SIGN * ppf_step(x, ppf_compensate(y, u_prev));",
+        "}",
+        "",
+        f"#endif /* {guard} */",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def mat_dict(discretization: Discretization) -> dict:
     """The controller and the sampled plant(s) for ``scipy.io.savemat`` (MATLAB/Octave names).
 
-    ``Ad, Bd, Cd, Dd`` (the bank, sign not applied), ``sign``, ``fs``, ``Ts``, ``method``,
-    ``prewarp``, ``delay``, the filters' ``filter_freq_hz, filter_zeta, filter_gain``, and per
+    ``Ad, Bd, Cd, Dd`` (the bank, sign not applied), ``sign``, ``feedthrough_compensation``
+    (Dc, V/V, 0 = none; the controller is ``u = sign * (Cd x + Dd yc)`` on ``yc = y - Dc u_prev``,
+    ``u_prev`` the control the DAC holds), ``fs``, ``Ts``, ``method``, ``prewarp``, ``delay``,
+    the filters' ``filter_freq_hz, filter_zeta, filter_gain``, and per
     plant ``Ap_identified, Bp_identified, ...`` (the ZOH plant, inputs [control, disturbance],
     the delay line included) with the closed loop's eigenvalues ``z_identified``; ``_truth`` the
     same for the model plant.
@@ -161,6 +201,7 @@ def mat_dict(discretization: Discretization) -> dict:
         "Cd": c.C,
         "Dd": c.D,
         "sign": float(d.sign),
+        "feedthrough_compensation": float(d.feedthrough_compensation),
         "fs": s.fs,
         "Ts": s.ts,
         "method": s.method,

@@ -134,6 +134,20 @@ class UnstableError(PpfError):
     """
 
 
+class HarmfulDesignError(PpfError):
+    """A design would harm the structure and the user did not allow it.
+
+    A targeted mode ends less damped or its peak is not reduced, the amplification exceeds the
+    limit asked for, or the plant is not negative-imaginary (so the certificate does not hold).
+    The command line exits 1 with its message, which names the mode and the option.
+
+    Examples
+    --------
+    >>> issubclass(HarmfulDesignError, PpfError), issubclass(HarmfulDesignError, UnstableError)
+    (True, False)
+    """
+
+
 def require_instance(value, kind: type, parameter: str):
     """``value`` when it is a ``kind``; otherwise a :class:`ParameterError` naming ``parameter``.
 

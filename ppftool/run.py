@@ -1,9 +1,10 @@
 """The ``run`` stage: the sampled PPF loop on the truth plant, as the thesis's real-time loop ran.
 
 This module owns the stage's settings (:class:`RunSettings`), the simulation driver
-(:func:`simulate`: the loop of appendix B's PPF_T8.C, ADC, ``u = sign (Cd x + Dd y)``, switch-on,
-saturation, DAC, ``x = Ad x + Bd y``, zero-order hold after the computational delay, the
-continuous plant integrated exactly between samples) and the ``/run`` group it writes
+(:func:`simulate`: the loop of appendix B's PPF_T8.C, ADC, feedthrough compensation ``y_c = y -
+Dc u_held``, ``u = sign (Cd x + Dd y_c)``, switch-on, saturation, DAC, ``x = Ad x + Bd y_c``,
+zero-order hold after the computational delay, the continuous plant integrated exactly between
+samples; sine disturbances in their steady state from the start) and the ``/run`` group it writes
 (:func:`run_record`). Its parts: the disturbances in :mod:`ppftool.run_disturbances`, the
 measures of chapter 6 in :mod:`ppftool.run_metrics`, the numerics in
 :mod:`ppftool.numerics.modal_sampling` and :mod:`ppftool.numerics.simulation`. It reads no file:
@@ -22,6 +23,7 @@ from ppftool.numerics.modal_sampling import (
     fine_response,
     modal_plant,
     sample_modes,
+    sine_steady_state,
 )
 from ppftool.numerics.simulation import (
     Converters,
@@ -42,6 +44,9 @@ from ppftool.run_disturbances import (
     random_streams,
 )
 from ppftool.run_metrics import RunMetrics, run_metrics
+
+#: The values of :attr:`RunSettings.sine_start`.
+SINE_STARTS = ("steady", "rest")
 
 __all__ = [
     "DISTURBANCE_GRAMMAR",
@@ -97,6 +102,13 @@ class RunSettings:
         four averages.
     divergence_bound : float
         The run stops, unstable, when the sensor or the unclipped controller output exceeds it, V.
+    sine_start : str
+        ``steady``: each sine disturbance has run since long before t = 0 (the lab's shaker runs
+        before the controller is switched on), so the sensor's response to it is its exact
+        steady state from the first sample and the amplitude before switch-on is the open-loop
+        steady state; ``rest``: the sine starts at t = 0 on the plant at rest and a lightly
+        damped mode is still building up when the controller comes on. Other disturbances
+        always start from rest.
 
     Examples
     --------
@@ -119,6 +131,7 @@ class RunSettings:
     decimate: int = 1
     nperseg: int | None = None
     divergence_bound: float = 1e6
+    sine_start: str = "steady"
 
     @property
     def switch_on(self) -> float | None:
@@ -172,6 +185,8 @@ class RunSettings:
             raise ParameterError(
                 "divergence_bound", f"must be positive (got {self.divergence_bound})"
             )
+        if self.sine_start not in SINE_STARTS:
+            raise ParameterError("sine_start", f"must be steady or rest (got {self.sine_start!r})")
 
     def converters(self) -> Converters:
         """The converters and the saturation in the loop kernel's terms.
@@ -220,6 +235,8 @@ class RunResult:
     metrics : RunMetrics
     disturbances : tuple of Disturbance
     settings : RunSettings
+    feedthrough_compensation : float
+        ``Dc`` the controller applied, V/V.
 
     Examples
     --------
@@ -245,6 +262,7 @@ class RunResult:
     metrics: RunMetrics
     disturbances: tuple
     settings: RunSettings
+    feedthrough_compensation: float = 0.0
 
     @property
     def stable(self) -> bool:
@@ -276,6 +294,8 @@ def simulate(
     disturbances,
     settings: RunSettings | None = None,
     mode_freq_hz=(),
+    feedthrough_compensation: float = 0.0,
+    target_hz=(),
 ) -> RunResult:
     """Run the sampled PPF loop on a continuous plant (the ``run`` stage).
 
@@ -294,7 +314,16 @@ def simulate(
         Summed into the disturbance input (:func:`parse_disturbance`).
     settings : RunSettings, optional
     mode_freq_hz : sequence of float
-        Open-loop mode frequencies for a random run's FRF peak changes.
+        Open-loop mode frequencies for a random run's FRF peak changes, band edges and the
+        note on its windows.
+    feedthrough_compensation : float
+        ``Dc``, V/V: the controller reads ``y - Dc u_held`` (``u_held`` the control the sensor
+        sees through the plant's feedthrough at the sample), as designed for the design plant's
+        feedthrough; applied to ``plant`` as it is, so a ``Dc`` other than this plant's
+        feedthrough is simulated as the mismatch it is. 0: none.
+    target_hz : sequence of float
+        The targeted modes, Hz: a random run reports each one's band reduction
+        (:class:`ppftool.run_metrics.BandReduction`).
 
     Returns
     -------
@@ -332,6 +361,10 @@ def simulate(
         raise ParameterError("fs", f"must be a positive sampling frequency in Hz (got {fs})")
     if sign not in (1, -1):
         raise ParameterError("sign", f"must be +1 or -1 (got {sign})")
+    if not math.isfinite(feedthrough_compensation):
+        raise ParameterError(
+            "feedthrough_compensation", f"must be a finite V/V (got {feedthrough_compensation})"
+        )
     disturbances = tuple(disturbances)
     plant = as_system(plant, "plant")
     controller = as_system(controller, "controller", dt=1.0 / fs)
@@ -344,9 +377,21 @@ def simulate(
     if K < 2:
         raise ParameterError("duration", f"{settings.duration} s is under two samples at {fs} Hz")
 
-    w = disturbance_signal(disturbances, fs=fs, oversample=M, n_samples=K, seed=settings.seed)
+    steady = settings.sine_start == "steady" and any(isinstance(i, Sine) for i in disturbances)
+    # sines in steady state come in closed form, the rest of the disturbance from rest
+    w = disturbance_signal(
+        disturbances,
+        fs=fs,
+        oversample=M,
+        n_samples=K,
+        seed=settings.seed,
+        include_sines=not steady,
+    )
     modal = modal_plant(plant)
     modes = sample_modes(modal, fs, settings.delay)
+    y_d = disturbance_response(modal, w, fs, M, K)
+    if steady:
+        y_d += _steady_sines(modal, disturbances, np.arange(K) / fs)
     if settings.noise > 0:
         stream = random_streams(settings.seed, len(disturbances))[0]
         noise = settings.noise * stream.standard_normal(K)
@@ -359,16 +404,19 @@ def simulate(
         modes,
         controller,
         sign=sign,
-        disturbance_response=disturbance_response(modal, w, fs, M, K),
+        disturbance_response=y_d,
         noise=noise,
         converters=settings.converters(),
         switch_on_step=k_on,
         divergence_bound=settings.divergence_bound,
+        feedthrough_compensation=feedthrough_compensation,
     )
     out = loop_kernel(loop)
     n, y, u = out.n_steps, out.y, out.u
-    d = w[: n * M : M].copy()
     t = np.arange(n) / fs
+    d = w[: n * M : M].copy()
+    for item in _sines(disturbances) if steady else ():
+        d += item.amplitude * np.sin(2 * np.pi * item.freq_hz * t)
     on_steps = max(0, n - k_on)
     radius = loop_spectral_radius(loop) if k_on < K else None
     metrics = run_metrics(
@@ -384,11 +432,14 @@ def simulate(
         disturbances=disturbances,
         mode_freq_hz=mode_freq_hz,
         nperseg=settings.nperseg,
+        target_hz=tuple(float(f) for f in target_hz),
     )
     t_fine = y_fine = None
     if settings.store_fine:
         y_fine = fine_response(modal, modes, u, w, fs, M)
         t_fine = np.arange(y_fine.size) / (fs * M)
+        if steady:
+            y_fine += _steady_sines(modal, disturbances, t_fine)
     step = settings.decimate
     return RunResult(
         fs=float(fs),
@@ -402,19 +453,34 @@ def simulate(
         metrics=metrics,
         disturbances=disturbances,
         settings=settings,
+        feedthrough_compensation=float(feedthrough_compensation),
     )
+
+
+def _sines(disturbances) -> list:
+    return [item for item in disturbances if isinstance(item, Sine)]
+
+
+def _steady_sines(modal, disturbances, t) -> np.ndarray:
+    """The sensor's summed steady-state response to the sines among ``disturbances`` at ``t``."""
+    out = np.zeros(np.size(t))
+    for item in _sines(disturbances):
+        out += sine_steady_state(modal, item.freq_hz, item.amplitude, t)
+    return out
 
 
 def _nan_for_none(values) -> np.ndarray:
     return np.array([np.nan if v is None else v for v in values], dtype=float)
 
 
-def run_record(result: RunResult) -> dict:
+def run_record(result: RunResult, flag_for=None) -> dict:
     """The ``/run`` group's content (see docs/FORMAT.md).
 
     The records, the metrics as attributes (the ``run`` keys of ``show --json``, which
     :func:`ppftool.summary.run_summary` reads back; ``None`` where they do not apply), the
-    per-sine table (NaN where not measured) and the FRFs and mode peak changes of a random run.
+    per-sine table (NaN where not measured), the FRFs, mode peak changes and band reductions of a
+    random run, and the notes (newline-separated), their settings spelled as Python passes them
+    or, given ``flag_for`` (setting name -> option), as the command line does.
     """
     m, s = result.metrics, result.settings
     record = {
@@ -437,6 +503,9 @@ def run_record(result: RunResult) -> dict:
         "saturated_fraction": m.saturated_fraction,
         "diverged": m.diverged,
         "spectral_radius": m.spectral_radius,
+        "feedthrough_compensation": float(result.feedthrough_compensation),
+        "sine_start": s.sine_start,
+        "notes": "\n".join(note.text(flag_for) for note in m.notes),
         "sines": {
             "freq_hz": np.array([sine.freq_hz for sine in m.sines], dtype=float),
             "amplitude_before": _nan_for_none(sine.amplitude_before for sine in m.sines),
@@ -452,5 +521,11 @@ def run_record(result: RunResult) -> dict:
         record["mode_peak_change"] = {
             "freq_hz": np.array([c.freq_hz for c in m.mode_peak_change_db], dtype=float),
             "change_db": np.array([c.change_db for c in m.mode_peak_change_db], dtype=float),
+        }
+    if m.band_reduction_db is not None:
+        bands = m.band_reduction_db
+        record["band_reduction"] = {
+            name: np.array([getattr(b, name) for b in bands], dtype=float)
+            for name in ("freq_hz", "lo_hz", "hi_hz", "reduction_db")
         }
     return record

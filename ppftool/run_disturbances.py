@@ -226,7 +226,13 @@ def _check_below_nyquist(spec: str, freq: float, fine_fs: float) -> None:
 
 
 def disturbance_signal(
-    disturbances, *, fs: float, oversample: int, n_samples: int, seed: int = 0
+    disturbances,
+    *,
+    fs: float,
+    oversample: int,
+    n_samples: int,
+    seed: int = 0,
+    include_sines: bool = True,
 ) -> np.ndarray:
     """The summed disturbance at ``fs * oversample``, ``n_samples * oversample + 1`` points.
 
@@ -242,6 +248,10 @@ def disturbance_signal(
     seed : int
         Random disturbances draw from their own streams of ``SeedSequence(seed)``
         (:func:`random_streams`).
+    include_sines : bool
+        False: leave the :class:`Sine` items out (a run that starts them in steady state adds
+        their response in closed form); the other items' signals are unchanged, random streams
+        included.
 
     Returns
     -------
@@ -266,6 +276,8 @@ def disturbance_signal(
     for item, rng in zip(disturbances, rngs):
         if isinstance(item, Sine):
             _check_below_nyquist(item.spec, item.freq_hz, fine_fs)
+            if not include_sines:
+                continue
             cycles = item.freq_hz / fine_fs
             _add_by_chunks(w, lambda j, c=cycles, a=item.amplitude: a * np.sin(2 * np.pi * c * j))
         elif isinstance(item, RandomSignal):

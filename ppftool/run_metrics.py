@@ -3,15 +3,23 @@
 From the samples of one run (:func:`run_metrics`): the reduction of a sine's response after
 switch-on (Figures 6.2, 6.4-6.6) by lock-in (:func:`sine_phasor`), the RMS before and after it
 and the disturbance -> sensor FRF of a random run, open against closed loop (Figure 6.7), with
-each mode's peak change in the bands :func:`mode_bands` lays around the modes.
+each mode's peak change in the bands :func:`mode_bands` lays around the modes, and the
+band-limited reduction around each targeted mode (:class:`BandReduction`); and the notes a run
+earns (:class:`RunNote`: a window too short for the lowest mode).
 """
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.signal import csd, welch
 
+from ppftool.errors import Hint
 from ppftool.run_disturbances import RandomSignal, Sine
+
+#: Periods of the lowest mode each measured window of a broadband run should hold.
+MIN_PERIODS = 20
 
 
 @dataclass(frozen=True)
@@ -50,6 +58,50 @@ class ModePeakChange:
     change_db: float
 
 
+@dataclass(frozen=True)
+class BandReduction:
+    """The reduction of the sensor's power in the band of one targeted mode, dB.
+
+    Attributes
+    ----------
+    freq_hz : float
+        The open-loop mode nearest the target.
+    lo_hz, hi_hz : float
+        The band: the geometric midpoints to the neighbouring open-loop modes (+-20 % beyond the
+        first and last mode, cut at the random disturbance's band edge), :func:`mode_bands`.
+    reduction_db : float
+        ``10 log10(int P_before / int P_after)`` over the band, ``P`` the Welch PSDs of the
+        sensor before and after switch-on (positive: less power).
+    """
+
+    freq_hz: float
+    lo_hz: float
+    hi_hz: float
+    reduction_db: float
+
+
+class RunNote(NamedTuple):
+    """A remark on a run whose text names settings, spelled for Python or the command line.
+
+    Examples
+    --------
+    >>> note = RunNote("use {t_on}", {"t_on": Hint("t_on", "5", "5")})
+    >>> note.text(), note.text({"t_on": "--t-on"}.get)
+    ('use t_on=5', 'use --t-on 5')
+    """
+
+    template: str
+    hints: dict
+
+    def text(self, flag_for=None) -> str:
+        """The note, each setting as Python spells it, or as ``flag_for(name)`` names it."""
+        spelled = {
+            key: hint.for_python() if flag_for is None else hint.for_command_line(flag_for)
+            for key, hint in self.hints.items()
+        }
+        return self.template.format(**spelled)
+
+
 @dataclass(frozen=True, eq=False)
 class RunMetrics:
     """What the run measured; ``None`` where it does not apply.
@@ -59,8 +111,10 @@ class RunMetrics:
     a pole outside the unit circle (``spectral_radius >= 1``; clipping then holds it in a limit
     cycle instead of letting it diverge). ``saturated_fraction`` is the share of the samples
     after switch-on whose control was clipped. ``amplitude_before``, ``amplitude_after`` and
-    ``reduction_db`` are those of the first sine disturbance (``sines`` holds every one);
-    ``rms_*`` and the FRFs need a random disturbance.
+    ``reduction_db`` are those of the first sine disturbance (``sines`` holds every one); a run
+    without a sine but with a random or file disturbance and targeted modes has as
+    ``reduction_db`` the smallest of its ``band_reduction_db``. ``rms_*`` and the FRFs need a
+    random or file disturbance. ``notes``: :class:`RunNote` s.
     """
 
     stable: bool
@@ -77,6 +131,8 @@ class RunMetrics:
     frf_open: np.ndarray | None = None
     frf_closed: np.ndarray | None = None
     mode_peak_change_db: tuple[ModePeakChange, ...] | None = None
+    band_reduction_db: tuple[BandReduction, ...] | None = None
+    notes: tuple[RunNote, ...] = ()
 
 
 def sine_phasor(t, y, freq_hz: float) -> complex:
@@ -181,18 +237,24 @@ def run_metrics(
     disturbances=(),
     mode_freq_hz=(),
     nperseg: int | None = None,
+    target_hz=(),
 ) -> RunMetrics:
     """Chapter 6's measures of one run, from the full-rate samples.
 
     The span before switch-on is the whole run when the controller never comes on. Sines: the
     amplitude at the sine's frequency by lock-in over whole periods, before switch-on in the last
-    quarter of its span (a lightly damped mode is still building up: the nearer the switch-on the
-    nearer its steady state) and after it in the latter half of the span after it; ``reduction_db
-    = 20 log10(before / after)``. Random: the RMS and the H1 estimate ``S_dy / S_dd`` (Welch,
-    Hann) of the disturbance -> sensor FRF in the latter half of each span, with, for each given
-    mode in the random disturbances' band, the change of its FRF peak (the peak of ``|H|``
-    between the geometric midpoints to the neighbouring modes, +-20 % at the ends). Nothing
-    after switch-on is measured for a run that diverged.
+    quarter of its span (a sine started from rest on a lightly damped mode is still building up:
+    the nearer the switch-on the nearer its steady state) and after it in the latter half of the
+    span after it; ``reduction_db = 20 log10(before / after)``. Random: the RMS and the H1
+    estimate ``S_dy / S_dd`` (Welch, Hann) of the disturbance -> sensor FRF in the latter half of
+    each span, with, for each given mode in the random disturbances' band, the change of its FRF
+    peak (the peak of ``|H|`` between the geometric midpoints to the neighbouring modes, +-20 %
+    at the ends), and for each targeted mode the band-limited reduction of the sensor's power in
+    that same band (:class:`BandReduction`; ``reduction_db`` is the smallest of them when the
+    run has no sine). A random run whose measured windows (the latter halves) hold fewer than
+    :data:`MIN_PERIODS` periods of the lowest mode below ``fs / 2`` gets a note saying which
+    switch-on time and duration would. Nothing after switch-on is measured for a run that
+    diverged.
 
     Parameters
     ----------
@@ -207,10 +269,14 @@ def run_metrics(
         Passed through (``stable`` follows from ``diverged`` and ``spectral_radius``).
     disturbances : sequence of Disturbance
     mode_freq_hz : sequence of float
-        Open-loop mode frequencies whose FRF peak change is reported.
+        Open-loop mode frequencies whose FRF peak change is reported, and which lay the bands.
     nperseg : int, optional
         Welch segment length (default: a power of two, about four averages in the shorter
         window).
+    target_hz : sequence of float
+        The targeted modes (``/design``'s ``filters/target_hz``): each one's band reduction is
+        reported, in the band of the nearest of ``mode_freq_hz`` (of the targets themselves
+        when no modes are given).
     """
     t, y, d = (np.asarray(a, dtype=float) for a in (t, y, d))
     n, end = t.size, n_requested / fs
@@ -233,6 +299,7 @@ def run_metrics(
     extra = {}
     randoms = [item for item in disturbances if isinstance(item, RandomSignal)]
     windows = (settled_before, settled_after)
+    reduction = first.reduction_db
     if randoms:
         rms = [None if w is None else float(np.sqrt(np.mean(y[w] ** 2))) for w in windows]
         extra.update(rms_before=rms[0], rms_after=rms[1])
@@ -248,6 +315,14 @@ def run_metrics(
             )
             fmax = max(fs / 2 if r.fmax_hz is None else r.fmax_hz for r in randoms)
             extra["mode_peak_change_db"] = _peak_changes(f, frfs, mode_freq_hz, fmax, fs)
+            if None not in windows and len(target_hz):
+                bands = _band_reductions(y, windows, fs, seg, mode_freq_hz, target_hz, fmax)
+                extra["band_reduction_db"] = bands
+                if not sines and bands:
+                    reduction = min(b.reduction_db for b in bands)
+        if t_on is not None:
+            note = _window_note(fs, t_on, end, mode_freq_hz)
+            extra["notes"] = (note,) if note else ()
     unstable = diverged or (spectral_radius is not None and not spectral_radius < 1)
     return RunMetrics(
         stable=not unstable,
@@ -257,7 +332,7 @@ def run_metrics(
         sines=tuple(sines),
         amplitude_before=first.amplitude_before,
         amplitude_after=first.amplitude_after,
-        reduction_db=first.reduction_db,
+        reduction_db=reduction,
         **extra,
     )
 
@@ -279,3 +354,63 @@ def _peak_changes(f, frfs, mode_freq_hz, fmax, fs):
         peak_closed = np.max(np.abs(frfs[1][1][band]))
         out.append(ModePeakChange(float(fm), float(20 * np.log10(peak_closed / peak_open))))
     return tuple(out)
+
+
+def _band_reductions(y, windows, fs, seg, mode_freq_hz, target_hz, fmax):
+    """Each targeted mode's :class:`BandReduction`, from the sensor's Welch PSDs (Hann)."""
+    f, before = welch(y[windows[0]], fs=fs, nperseg=seg)
+    _, after = welch(y[windows[1]], fs=fs, nperseg=seg)
+    modes_hz = mode_freq_hz if len(mode_freq_hz) else target_hz
+    modes, lo, hi = mode_bands(np.asarray(modes_hz, dtype=float))
+    top = min(fmax, fs / 2)
+    out, seen = [], set()
+    for target in target_hz:
+        i = int(np.argmin(np.abs(modes - target)))
+        band = (f >= lo[i]) & (f <= min(hi[i], top))
+        if i in seen or not modes[i] < top or np.count_nonzero(band) < 2:
+            continue
+        seen.add(i)
+        power_before, power_after = np.sum(before[band]), np.sum(after[band])
+        if not (power_before > 0 and power_after > 0):
+            continue
+        out.append(
+            BandReduction(
+                float(modes[i]),
+                float(lo[i]),
+                float(min(hi[i], top)),
+                float(10 * np.log10(power_before / power_after)),
+            )
+        )
+    return tuple(out)
+
+
+def _seconds_up(x: float) -> float:
+    """``x`` s rounded up to a whole second (to a tenth below one second)."""
+    return math.ceil(x) if x >= 1 else math.ceil(10 * x) / 10
+
+
+def _window_note(fs: float, t_on: float, end: float, mode_freq_hz) -> RunNote | None:
+    """The note of a random run whose measured windows are short for its lowest mode."""
+    low = [float(f) for f in mode_freq_hz if 0 < f < fs / 2]
+    if not low:
+        return None
+    f_low = min(low)
+    spans = {"before": t_on / 2, "after": (end - t_on) / 2}  # the measured latter halves
+    short = {k: v for k, v in spans.items() if v * f_low < MIN_PERIODS}
+    if not short:
+        return None
+    needed = _seconds_up(2 * MIN_PERIODS / f_low)  # a span whose latter half holds enough
+    t_on_s = max(t_on, needed)
+    duration_s = max(end, t_on_s + needed)
+    held = " and ".join(
+        f"the {span:.3g} s measured {side} switch-on holds {span * f_low:.3g}"
+        for side, span in short.items()
+    )
+    return RunNote(
+        f"{held} periods of the lowest mode ({f_low:.4g} Hz), fewer than {MIN_PERIODS}: its "
+        "spectra, RMS and band reductions are not settled; use {t_on} and {duration} or longer",
+        {
+            "t_on": Hint("t_on", f"{t_on_s:g}", f"{t_on_s:g}"),
+            "duration": Hint("duration", f"{duration_s:g}", f"{duration_s:g}"),
+        },
+    )

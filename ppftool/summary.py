@@ -11,6 +11,7 @@ import numpy as np
 
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.stagefile import StageFile
+from ppftool.summary_spillover import spillover_summary, spillover_text
 
 
 def _pairs(values) -> list[dict]:
@@ -124,7 +125,9 @@ def identify_summary(group: dict) -> dict:
 def design_summary(group: dict) -> dict:
     """``show --json`` keys of ``/design``: ``method, plant, sign, filters, closed_loop, stable,
     gain_margin, dc_loop_gain, negative_imaginary, notes, objective`` (``None`` unless the method
-    was ``optimize``)."""
+    was ``optimize``), ``feedthrough_compensation`` (V/V), ``feedthrough_compensation_mode``,
+    ``certified_by`` (``negative-imaginary`` or ``eigenvalues``) and the whole-band report
+    (:func:`ppftool.summary_spillover.spillover_summary`)."""
     filters = _rows(group["filters"], _FILTER_COLUMNS)
     closed_loop = _rows(group["closed_loop"], _CLOSED_LOOP_COLUMNS)
     out = {
@@ -139,6 +142,10 @@ def design_summary(group: dict) -> dict:
         "negative_imaginary": bool(group["negative_imaginary"]),
         "notes": [n for n in str(group.get("notes", "")).split("\n") if n],
         "objective": None,
+        "feedthrough_compensation": float(group.get("feedthrough_compensation", 0.0)),
+        "feedthrough_compensation_mode": str(group.get("feedthrough_compensation_mode", "none")),
+        "certified_by": str(group.get("certified_by", "negative-imaginary")),
+        **spillover_summary(group),
     }
     if "objective" in group:
         o = group["objective"]
@@ -172,8 +179,10 @@ RUN_KEYS = (
 
 
 def run_summary(group: dict) -> dict:
-    """``show --json`` keys of ``/run``: :data:`RUN_KEYS`, ``mode_peak_change_db`` and
-    ``sines`` (``None`` where a key does not apply).
+    """``show --json`` keys of ``/run``: :data:`RUN_KEYS`, ``mode_peak_change_db``,
+    ``band_reduction_db`` (``{freq_hz, band_hz, reduction_db}`` per targeted mode),
+    ``feedthrough_compensation``, ``sine_start``, ``notes`` and ``sines`` (``None`` where a key
+    does not apply; a file from before compensation and steady sines reads 0 and ``rest``).
 
     ``group`` is the group read from a stage file or the record ``ppftool.run.run_record``
     makes, numpy scalars and all: the summary is the same.
@@ -190,6 +199,20 @@ def run_summary(group: dict) -> dict:
             for f, c in zip(changes["freq_hz"], changes["change_db"])
         ]
     )
+    bands = group.get("band_reduction")
+    out["band_reduction_db"] = (
+        None
+        if bands is None
+        else [
+            {"freq_hz": float(f), "band_hz": [float(lo), float(hi)], "reduction_db": float(r)}
+            for f, lo, hi, r in zip(
+                bands["freq_hz"], bands["lo_hz"], bands["hi_hz"], bands["reduction_db"]
+            )
+        ]
+    )
+    out["feedthrough_compensation"] = float(group.get("feedthrough_compensation", 0.0))
+    out["sine_start"] = str(group.get("sine_start", "rest"))
+    out["notes"] = [n for n in str(group.get("notes", "")).split("\n") if n]
     sines = group["sines"]
     out["sines"] = [
         {
@@ -214,16 +237,18 @@ def _prediction_summary(group: dict) -> dict:
         "stable": bool(group["stable"]),
         "max_abs_z": float(group["max_abs_z"]),
         "gain_margin": float(group["gain_margin"]),
+        **spillover_summary(group),
     }
 
 
 def discretize_summary(record: dict) -> dict:
     """``show --json`` keys of ``/discretize``.
 
-    ``fs, method, prewarp, delay, closed_loop, stable, max_abs_z, gain_margin`` for the
-    identified plant (the truth plant when there is no identified one: ``plant`` says which),
-    and ``truth`` with
-    ``closed_loop, stable, max_abs_z, gain_margin`` for the model plant when both are present.
+    ``fs, method, prewarp, delay, feedthrough_compensation``, and ``closed_loop, stable,
+    max_abs_z, gain_margin`` with the whole-band report (``spillover, max_amplification_db,
+    max_amplification_hz``) for the identified plant (the truth plant when there is no
+    identified one: ``plant`` says which), and ``truth`` with the same for the model plant when
+    both are present.
     Each ``closed_loop`` row: ``freq_hz, zeta, kind, open_loop_freq_hz, undersampled`` and, for
     Table 6.1's other columns, ``open_loop_zeta, s_plane_freq_hz, s_plane_zeta`` (NaN when
     ``/design`` has no matching pole).
@@ -235,6 +260,7 @@ def discretize_summary(record: dict) -> dict:
         "plant": "identified" if "identified" in record else "truth",
         "prewarp": bool(record["prewarp"]),
         "delay": float(record["delay"]),
+        "feedthrough_compensation": float(record.get("feedthrough_compensation", 0.0)),
         **_prediction_summary(primary),
     }
     if "identified" in record and "truth" in record:
@@ -280,14 +306,23 @@ def discretize_text(summary: dict) -> str:
     head = (
         f"discretize: fs {summary['fs']:g} Hz, {summary['method']}"
         f"{' prewarped' if summary.get('prewarp') else ''}, "
-        f"computational delay {summary.get('delay', 0.0):g} samples"
+        f"computational delay {summary.get('delay', 0.0):g} samples" + _compensation_text(summary)
     )
     identified = summary.get("plant", "identified") == "identified"
     first = "identified plant" if identified else "truth plant (/model)"
-    parts = [head, _pole_table_text(first, summary)]
+    parts = [head, _pole_table_text(first, summary), spillover_text(summary, "  ")]
     if "truth" in summary:
         parts.append(_pole_table_text("truth plant (/model)", summary["truth"]))
-    return "\n\n".join(parts)
+        parts.append(spillover_text(summary["truth"], "  "))
+    return "\n\n".join(p for p in parts if p)
+
+
+def _compensation_text(summary: dict) -> str:
+    dc = summary.get("feedthrough_compensation", 0.0)
+    mode = summary.get("feedthrough_compensation_mode")
+    if not dc:
+        return ", no feedthrough compensation" if mode is not None else ""
+    return f", feedthrough compensation {dc:.6g} V/V" + (f" ({mode})" if mode else "")
 
 
 def summarize(stage_file: StageFile) -> dict:
@@ -462,7 +497,10 @@ def design_text(summary: dict) -> str:
         f"gain margin {summary['gain_margin']:.3f}, "
         f"dc_loop_gain {summary['dc_loop_gain']:.4f} "
         f"({'negative-imaginary plant' if summary['negative_imaginary'] else 'plant not NI'})"
+        + _compensation_text(summary)
     )
+    if summary.get("certified_by") == "eigenvalues":
+        head += "\n  certified by eigenvalues and gain margin only (the plant is not NI)"
     objective = summary["objective"]
     if objective:
         head += (
@@ -478,7 +516,8 @@ def design_text(summary: dict) -> str:
             f"optimized {objective['objective_db']:.2f} dB"
         )
     head += "".join(f"\n  note: {n}" for n in summary["notes"])
-    return f"{head}\n{filters}\n\n{poles}"
+    band = spillover_text(summary)
+    return f"{head}\n{filters}\n\n{poles}" + (f"\n\n{band}" if band else "")
 
 
 def run_text(summary: dict) -> str:
@@ -489,7 +528,14 @@ def run_text(summary: dict) -> str:
         f"disturbance {' + '.join(summary['disturbance'])}; "
         f"{'stable' if summary['stable'] else 'UNSTABLE'}"
         f"{' (diverged)' if summary['diverged'] else ''}, "
-        f"{summary['saturated_fraction']:.2%} of samples saturated"
+        f"{summary['saturated_fraction']:.2%} of samples saturated",
+        f"  feedthrough compensation {summary.get('feedthrough_compensation', 0.0):.4g} V/V"
+        + (
+            ", sines in steady state from t = 0"
+            if summary.get("sine_start") == "steady"
+            else ", sines from rest at t = 0"
+        )
+        * bool(summary["sines"]),
     ]
     for sine in summary["sines"]:
         if sine["reduction_db"] is not None:
@@ -511,6 +557,13 @@ def run_text(summary: dict) -> str:
                 ],
             )
         )
+    for b in summary.get("band_reduction_db") or ():
+        lo, hi = b["band_hz"]
+        lines.append(
+            f"  {b['freq_hz']:.4g} Hz mode: power in {lo:.4g}-{hi:.4g} Hz "
+            f"reduced {b['reduction_db']:.2f} dB"
+        )
+    lines += [f"  note: {n}" for n in summary.get("notes", ())]
     return "\n".join(lines)
 
 

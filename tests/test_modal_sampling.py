@@ -14,6 +14,7 @@ from scipy.signal import cont2discrete, dlsim
 from ppftool.errors import DataError
 from ppftool.numerics.modal_sampling import (
     ModalPlant,
+    disturbance_phasor,
     disturbance_response,
     fine_response,
     foh_weights,
@@ -21,6 +22,7 @@ from ppftool.numerics.modal_sampling import (
     modal_plant,
     phi_functions,
     sample_modes,
+    sine_steady_state,
 )
 from ppftool.numerics.statespace import frequency_response
 
@@ -169,3 +171,24 @@ def test_short_disturbances_are_refused():
         disturbance_response(modal, np.zeros(8), 1.0, 2, 4)
     with pytest.raises(ValueError, match="needed"):
         fine_response(modal, sample_modes(modal, 1.0), np.zeros(4), np.zeros(8), 1.0, 2)
+
+
+def test_a_sines_steady_state_is_the_state_space_response_at_its_frequency(plant):
+    modal = modal_plant(plant)
+    freqs = [0.7, 33.0, 74.7, 400.0]
+    expected = frequency_response(*plant, freqs)[:, 0, 1]
+    got = np.array([disturbance_phasor(modal, f) for f in freqs])
+    np.testing.assert_allclose(got, expected, rtol=1e-10)
+    # and in time: the state-space steady state Im(A (jw I - A)^-1 B_w e^{jwt}) + D_w w(t)
+    A, B, C, D = plant
+    t = np.linspace(0.0, 0.05, 7)
+    jw = 2j * np.pi * 33.0
+    x = np.linalg.solve(jw * np.eye(A.shape[0]) - A, B[:, 1]) * 0.4
+    y = np.imag((C @ x)[0] * np.exp(jw * t)) + D[0, 1] * 0.4 * np.sin(np.imag(jw) * t)
+    np.testing.assert_allclose(sine_steady_state(modal, 33.0, 0.4, t), y, atol=1e-10 * abs(y).max())
+
+
+def test_a_sine_on_an_undamped_mode_has_no_steady_state():
+    plant = ModalPlant(np.array([2j * np.pi]), np.zeros(1), np.array([1.0 + 0j]), 0.0, 0.0)
+    with np.errstate(all="ignore"), pytest.raises(DataError, match="no steady state"):
+        sine_steady_state(plant, 1.0, 1.0, [0.0])

@@ -126,7 +126,9 @@ def test_ideal_closed_loop_equals_fine_step_linear_simulation(smoothing_hz, dela
     plant = beam_plant(smoothing_hz=smoothing_hz)
     controller, sign = ppf_controller(plant, TWO_FILTERS)
     disturbances = [Sine(40.0, 0.3), RandomSignal(0.2)]
-    settings = RunSettings(duration=0.4, t_on=0.1, delay=delay, seed=3, store_fine=True, **IDEAL)
+    settings = RunSettings(
+        duration=0.4, t_on=0.1, delay=delay, seed=3, store_fine=True, sine_start="rest", **IDEAL
+    )
     result = simulate(
         plant, controller, fs=FS, sign=sign, disturbances=disturbances, settings=settings
     )
@@ -230,16 +232,22 @@ def sampled_sensitivity(plant, controller, sign, freq_hz, fs=FS):
 
 def test_sine_reduction_matches_the_sampled_loop_sensitivity(plant):
     controller, sign = ppf_controller(plant, ONE_FILTER)
-    result = run_loop(plant, controller, sign, [Sine(MODE2, 0.3)], duration=8.0, **IDEAL)
     sensitivity = sampled_sensitivity(plant, controller, sign, MODE2)[0]
     g_w = frequency_response(*plant, [MODE2])[0, 0, 1]
-    m = result.metrics
-    assert m.amplitude_after == pytest.approx(abs(g_w / sensitivity) * 0.3, rel=1e-3)
     steady_db = 20 * np.log10(abs(sensitivity))
-    assert steady_db > 6  # the mode is well damped ...
-    # ... and the measured reduction is that, less the build-up missing at switch-on (2 s)
-    assert steady_db - 1.0 < m.reduction_db < steady_db
-    assert m.stable and m.spectral_radius < 1 and m.sines[0].freq_hz == MODE2
+    assert steady_db > 6  # the mode is well damped
+    for start in ("steady", "rest"):
+        result = run_loop(
+            plant, controller, sign, [Sine(MODE2, 0.3)], duration=8.0, sine_start=start, **IDEAL
+        )
+        m = result.metrics
+        assert m.amplitude_after == pytest.approx(abs(g_w / sensitivity) * 0.3, rel=1e-3)
+        assert m.stable and m.spectral_radius < 1 and m.sines[0].freq_hz == MODE2
+        if start == "steady":  # the open-loop steady state before, the closed-loop one after
+            assert m.amplitude_before == pytest.approx(abs(g_w) * 0.3, rel=1e-6)
+            assert m.reduction_db == pytest.approx(steady_db, abs=0.01)
+        else:  # less the build-up missing at switch-on (2 s)
+            assert steady_db - 1.0 < m.reduction_db < steady_db - 0.05
 
 
 def test_random_run_measures_rms_and_frf_change_at_the_controlled_mode(plant):
@@ -418,3 +426,95 @@ def test_thesis_beam_one_filter_reduces_its_mode_as_the_sampled_loop_predicts():
     assert measured[0] >= predicted[0] - 1.0
     assert measured[0] > 6  # the controlled mode, reduced several-fold
     assert abs(measured[1]) < 6 and abs(measured[1] - predicted[1]) < 1.0
+
+
+# ------------------------------------------------------------------------------------------
+# sines in steady state from the start
+
+
+def one_mode_plant(f0=10.0, zeta=0.01, d_w=0.02):
+    """One collocated mode, inputs [control, disturbance], a disturbance feedthrough."""
+    w = 2 * np.pi * f0
+    A = np.array([[0.0, 1.0], [-(w**2), -2 * zeta * w]])
+    B = np.array([[0.0, 0.0], [w**2, 0.7 * w**2]])
+    return A, B, np.array([[0.1, 0.0]]), np.array([[0.03, d_w]])
+
+
+def test_a_steady_sine_has_its_closed_form_response_from_the_first_sample():
+    plant = one_mode_plant()
+    A, B, C, D = plant
+    freq, amplitude = 10.3, 0.4
+    jw = 2j * np.pi * freq
+    gain = amplitude * ((C @ np.linalg.solve(jw * np.eye(2) - A, B[:, 1]))[0] + D[0, 1])
+    controller, sign = ppf_controller(plant, [(14.0, 0.2, 0.5)])
+    result = run_loop(
+        plant, controller, sign, [Sine(freq, amplitude)], duration=1.0, t_on=None, store_fine=True,
+        **IDEAL,
+    )  # fmt: skip
+    expected = np.imag(gain * np.exp(jw * result.t))
+    np.testing.assert_allclose(result.y, expected, rtol=0, atol=1e-12 * abs(gain))
+    fine = np.imag(gain * np.exp(jw * result.t_fine))
+    np.testing.assert_allclose(result.y_fine, fine, rtol=0, atol=1e-12 * abs(gain))
+    first_period = slice(0, int(round(FS / freq)))
+    assert abs(sine_phasor(result.t[first_period], result.y[first_period], freq)) == (
+        pytest.approx(abs(gain), rel=1e-3)
+    )
+    assert result.metrics.amplitude_before == pytest.approx(abs(gain), rel=1e-9)
+    np.testing.assert_allclose(result.d, amplitude * np.sin(2 * np.pi * freq * result.t))
+    # from rest the lightly damped mode (time constant 1.6 s) is far from there after 0.25 s
+    rest = run_loop(
+        plant, controller, sign, [Sine(freq, amplitude)], duration=1.0, t_on=None,
+        sine_start="rest", **IDEAL,
+    )  # fmt: skip
+    assert np.abs(rest.y[: int(0.25 * FS)]).max() < 0.6 * abs(gain)
+
+
+def test_a_rest_start_runs_the_loop_on_the_disturbance_simulated_from_rest(plant):
+    """``sine_start='rest'`` is the code path before steady sines: the whole disturbance signal,
+    sines included, through the modal plant from rest, then the loop."""
+    from ppftool.numerics.modal_sampling import disturbance_response, modal_plant, sample_modes
+    from ppftool.numerics.simulation import loop_input, loop_kernel
+
+    controller, sign = ppf_controller(plant, TWO_FILTERS)
+    disturbances = [Sine(MODE2, 0.3), RandomSignal(0.1), Sine(75.0, 0.2)]
+    settings = RunSettings(duration=0.8, t_on=0.3, delay=0.5, sine_start="rest", seed=2)
+    result = simulate(
+        plant, controller, fs=FS, sign=sign, disturbances=disturbances, settings=settings
+    )
+    K, M = 2000, settings.oversample
+    w = disturbance_signal(disturbances, fs=FS, oversample=M, n_samples=K, seed=2)
+    modal = modal_plant(plant)
+    out = loop_kernel(
+        loop_input(
+            modal,
+            sample_modes(modal, FS, 0.5),
+            controller,
+            sign=sign,
+            disturbance_response=disturbance_response(modal, w, FS, M, K),
+            noise=np.zeros(0),
+            converters=settings.converters(),
+            switch_on_step=750,
+            divergence_bound=settings.divergence_bound,
+        )
+    )
+    np.testing.assert_array_equal(result.y, out.y)
+    np.testing.assert_array_equal(result.u, out.u)
+    np.testing.assert_array_equal(result.d, w[: K * M : M])
+    steady = simulate(
+        plant,
+        controller,
+        fs=FS,
+        sign=sign,
+        disturbances=disturbances,
+        settings=RunSettings(duration=0.8, t_on=0.3, delay=0.5, seed=2),
+    )
+    assert np.abs(steady.y - result.y).max() > 0.1 * np.abs(result.y).max()
+    record = run_record(steady)
+    assert record["sine_start"] == "steady" and run_record(result)["sine_start"] == "rest"
+    assert run_summary(record)["sine_start"] == "steady"
+
+
+def test_sine_start_must_be_steady_or_rest():
+    with pytest.raises(ParameterError) as err:
+        RunSettings(sine_start="warm").validate()
+    assert err.value.parameter == "sine_start"

@@ -37,3 +37,38 @@ def test_a_switch_on_after_the_end_suggests_never_in_each_spelling():
     assert info.value.message.endswith("give t_on=None to run with the controller off")
     assert info.value.worded_message(flag_for).endswith("give --t-on never to run with the "
                                                          "controller off")  # fmt: skip
+
+
+def test_a_random_run_reports_band_reductions_the_compensation_and_a_short_window(tmp_path):
+    import json
+
+    steps = [
+        ("model", "--modes", "4", "-o", "m.h5"),
+        ("design", "m.h5", "--plant", "model", "--target", "33", "-o", "d.h5"),
+        ("discretize", "d.h5", "--fs", "2500", "-o", "z.h5"),
+    ]
+    for args in steps:
+        result = run_cli(*args, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr.decode()
+    run = run_cli("run", "z.h5", "--disturbance", "random:0.3:200", "--duration", "4",
+                  "--t-on", "1", "-o", "r.h5", cwd=tmp_path)  # fmt: skip
+    assert run.returncode == 0, run.stderr.decode()
+    warnings = [w for w in run.stderr.decode().splitlines() if w.startswith("run: warning: ")]
+    assert len(warnings) == 1 and "use --t-on 5 and --duration 10 or longer" in warnings[0]
+    assert "Hz mode: power in" in run.stderr.decode()
+    shown = json.loads(run_cli("show", "r.h5", "--json", cwd=tmp_path).stdout)
+    r, z = shown["run"], read_stage_file(str(tmp_path / "z.h5")).groups["discretize"]
+    assert r["feedthrough_compensation"] == float(z.get("feedthrough_compensation", 0.0))
+    assert r["sine_start"] == "steady" and r["notes"] == [warnings[0][len("run: warning: ") :]]
+    (band,) = r["band_reduction_db"]
+    assert band["freq_hz"] == pytest.approx(33.2, abs=0.5)
+    assert r["reduction_db"] == band["reduction_db"]
+    text = run_cli("show", "r.h5", cwd=tmp_path).stdout.decode()
+    assert "note: " in text and "Hz mode: power in" in text
+    rest = run_cli("run", "z.h5", "--disturbance", "sine:33.2:0.3", "--duration", "1",
+                   "--t-on", "0.5", "--sine-start", "rest", "-o", "s.h5", cwd=tmp_path)  # fmt: skip
+    assert rest.returncode == 0, rest.stderr.decode()
+    assert read_stage_file(str(tmp_path / "s.h5")).groups["run"]["sine_start"] == "rest"
+    bad = run_cli("run", "z.h5", "--disturbance", "sine:33.2:0.3", "--sine-start", "warm",
+                  cwd=tmp_path)  # fmt: skip
+    assert bad.returncode == 2 and "--sine-start" in bad.stderr.decode()

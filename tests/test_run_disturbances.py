@@ -110,3 +110,15 @@ def test_file_signals_need_their_samples_and_one_finite_column():
     for bad in (np.zeros((2, 3)), [np.nan], []):
         with pytest.raises(DataError, match="one column"):
             FileSignal("d.npy").with_samples(bad)
+
+
+def test_leaving_the_sines_out_keeps_every_other_signal_and_its_random_stream():
+    items = [Sine(5.0, 1.0), RandomSignal(0.3), Sine(12.0, 0.5), RandomSignal(0.1, 40.0)]
+    kwargs = dict(fs=100.0, oversample=4, n_samples=500, seed=9)
+    every = disturbance_signal(items, **kwargs)
+    rest = disturbance_signal(items, include_sines=False, **kwargs)
+    sines = disturbance_signal([items[0], items[2]], **kwargs)
+    np.testing.assert_allclose(rest + sines, every, rtol=0, atol=1e-14)
+    assert np.abs(rest).max() > 0.1
+    with pytest.raises(ParameterError):  # still checked against the fine rate
+        disturbance_signal([Sine(300.0, 1.0)], include_sines=False, **kwargs)

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from scipy.signal import lfilter
+from scipy.signal import freqz, lfilter
 
 from ppftool.run_disturbances import RandomSignal, Sine
 from ppftool.run_metrics import mode_bands, reduction_db, run_metrics, sine_phasor
@@ -96,3 +96,38 @@ def test_reduction_db_and_mode_bands():
     np.testing.assert_allclose(f, [8.3, 33.2, 75.0])
     np.testing.assert_allclose(lo, [8.3 / 1.2, np.sqrt(8.3 * 33.2), np.sqrt(33.2 * 75.0)])
     np.testing.assert_allclose(hi, [np.sqrt(8.3 * 33.2), np.sqrt(33.2 * 75.0), 75.0 * 1.2])
+
+
+def test_band_reductions_are_the_power_ratios_in_each_targeted_modes_band():
+    n = int(64 * FS)
+    rng = np.random.default_rng(2)
+    d = rng.standard_normal(n)
+    h_before = ([0.2], [1.0, -0.8])
+    h_after = ([0.1, 0.1], [1.0, 0.5])  # another filter after switch-on: less, unevenly
+    y = lfilter(*h_before, d)
+    y[n // 2 :] = lfilter(*h_after, d[n // 2 :])
+    t = np.arange(n) / FS
+    m = run_metrics(
+        t,
+        y,
+        d,
+        fs=FS,
+        t_on=32.0,
+        n_requested=n,
+        diverged=False,
+        saturated_fraction=0.0,
+        disturbances=[RandomSignal(1.0)],
+        mode_freq_hz=[50.0, 100.0, 200.0],
+        target_hz=[101.0, 49.0, 99.0],
+    )
+    bands = m.band_reduction_db
+    assert [b.freq_hz for b in bands] == [100.0, 50.0]  # one per mode, in target order
+    assert (bands[0].lo_hz, bands[0].hi_hz) == pytest.approx((np.sqrt(5000), np.sqrt(20000)))
+    assert (bands[1].lo_hz, bands[1].hi_hz) == pytest.approx((50 / 1.2, np.sqrt(5000)))
+    for b in bands:
+        f = np.linspace(b.lo_hz, b.hi_hz, 4001)
+        power = [np.trapezoid(np.abs(freqz(*h, f, fs=FS)[1]) ** 2, f) for h in (h_before, h_after)]
+        assert b.reduction_db == pytest.approx(10 * np.log10(power[0] / power[1]), abs=0.2)
+    assert abs(bands[0].reduction_db - bands[1].reduction_db) > 1
+    assert m.reduction_db == min(b.reduction_db for b in bands)
+    assert m.notes == ()  # 16 s windows hold 800 periods of 50 Hz

@@ -18,7 +18,9 @@ from run_plants import (
 )
 
 from ppftool.errors import DataError
+from ppftool.numerics.discrete_loop import causal_loop
 from ppftool.numerics.modal_sampling import disturbance_response, modal_plant, sample_modes
+from ppftool.numerics.sampling import zoh_with_delay
 from ppftool.numerics.simulation import (
     Converters,
     LoopInput,
@@ -39,7 +41,7 @@ def plant():
     return beam_plant()
 
 
-def _loop(plant, filters, *, K=600, delay=0.0, k_on=100, noise=0.0, **settings):
+def _loop(plant, filters, *, K=600, delay=0.0, k_on=100, noise=0.0, dc=0.0, **settings):
     """The kernel's argument for a run of ``K`` steps under the given RunSettings fields."""
     controller, sign = ppf_controller(plant, filters)
     s = RunSettings(delay=delay, noise=noise, **settings)
@@ -59,6 +61,7 @@ def _loop(plant, filters, *, K=600, delay=0.0, k_on=100, noise=0.0, **settings):
         converters=s.converters(),
         switch_on_step=k_on,
         divergence_bound=s.divergence_bound,
+        feedthrough_compensation=dc,
     )
 
 
@@ -165,3 +168,45 @@ def test_a_static_gain_controller_has_no_states_and_runs_the_same(plant):
     compiled = loop_kernel(p)
     _assert_same(compiled, reference_loop(p))
     np.testing.assert_allclose(compiled.u[50:], -2.0 * compiled.y[50:], rtol=1e-15)
+
+
+@pytest.mark.parametrize("delay", [0.0, 1.4])
+def test_compiled_loop_equals_reference_with_feedthrough_compensation(plant, delay):
+    d_control = plant[3][0, 0]
+    for dc, settings in ((d_control, {}), (2.5 * d_control, dict(saturation=0.02, noise=1e-3))):
+        p = _loop(plant, TWO_FILTERS, delay=delay, dc=dc, **settings)
+        assert p.feedthrough_compensation == dc != 0
+        compiled = loop_kernel(p)
+        _assert_same(compiled, reference_loop(p))
+        if not settings:  # the record keeps the ADC reading: only the controller compensates
+            step = 20 / 4096 / 3.005
+            np.testing.assert_allclose(
+                compiled.y, np.round(compiled.sensor / step) * step, rtol=0, atol=1e-12
+            )
+            assert np.abs(dc * compiled.u).max() > 3 * step
+    # and it changes the control
+    plain = loop_kernel(_loop(plant, TWO_FILTERS, delay=delay))
+    assert np.abs(plain.u - compiled.u).max() > 1e-3
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.5, 2.25])
+def test_spectral_radius_with_compensation_is_that_of_the_loop_on_the_plant_with_d_minus_dc(
+    plant, delay
+):
+    A, B, C, D = plant
+    controller, sign = ppf_controller(plant, TWO_FILTERS)
+    for dc in (D[0, 0], -3.0 * D[0, 0]):
+        p = _loop(plant, TWO_FILTERS, delay=delay, dc=dc)
+        shifted = (A, B, C, D - [[dc, 0.0]])
+        loop = causal_loop(
+            zoh_with_delay(shifted, FS, delay),
+            System(*controller, dt=1 / FS),
+            sign,
+            control_input=0,
+            disturbance_input=1,
+        )
+        assert loop_spectral_radius(p) == pytest.approx(loop.max_abs_eigenvalue(), rel=1e-9)
+    # the compensation moves the loop's poles: the radius differs from the uncompensated one
+    assert loop_spectral_radius(p) != pytest.approx(
+        loop_spectral_radius(_loop(plant, TWO_FILTERS, delay=delay)), rel=1e-6
+    )

@@ -5,8 +5,10 @@ The stage files, in the chapter folder (``chapters.mk`` builds them):
 - ``beam.h5``, ``frf.h5``, ``id.h5``: the thesis beam, its measured FRF and the identified model
   the controllers are designed on (as the thesis designed on its identified poles);
 - ``{case}_{method}.h5`` for case ``one``, ``two``, ``three`` and method ``rule`` (the thesis's
-  top-down root-locus rule at the thesis's frequency ratios and damping) or ``optimize`` (the
-  same start, ``--method optimize``), and ``three_ppftool.h5`` (the three targets with ppftool's
+  top-down root-locus rule at the thesis's frequency ratios and damping, on the thesis's loop
+  without feedthrough compensation), ``optimize`` (the same start, ``--method optimize``) or
+  ``compensated`` (the rule at the thesis's ratios, the identified feedthrough compensated),
+  and ``three_ppftool.h5`` (the three targets with ppftool's
   defaults: the rule steps the ratio down until the gain margin reaches 1.5);
 - ``{design}_z.h5``: each design sampled at the thesis's 2500 Hz (Table 6.1 from ``two_rule_z``);
 - ``{design}_mode{m}.h5``: the sine test of beam mode ``m`` on the truth plant, control on at 2 s,
@@ -21,7 +23,12 @@ them, :mod:`~ppftool.chapters.chapter6_designs` renders the controllers' section
 
 from pathlib import Path
 
-from ppftool.chapters.chapter6_designs import design_section, optimize_section, table_6_1_section
+from ppftool.chapters.chapter6_designs import (
+    compensation_section,
+    design_section,
+    optimize_section,
+    table_6_1_section,
+)
 from ppftool.chapters.chapter6_files import Chapter6Files, design_names, model_modes, read_files
 from ppftool.chapters.chapter6_runs import frf_section, runs_section, sine_figures
 from ppftool.chapters.common import Page
@@ -50,6 +57,7 @@ def render(files: Chapter6Files, directory: Path) -> str:
     for name, caption in sine_figures(files, directory):
         page.figure(name, caption)
     optimize_section(page, files)
+    compensation_section(page, files)
     frf_section(page, files, directory, modes)
     page.heading("Root loci of the designs (Figs. 6.1, 6.3)")
     for name in ("one_rule", "two_rule", "three_rule"):

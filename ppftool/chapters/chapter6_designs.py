@@ -313,3 +313,62 @@ def optimize_section(page: Page, files: Chapter6Files) -> None:
         ],
         rows,
     )
+
+
+def compensation_section(page: Page, files: Chapter6Files) -> None:
+    """The thesis's loop beside the feedthrough-compensated one: budget, lift and sine tests."""
+    page.heading("Feedthrough compensation: the thesis's loop beside the compensated one")
+    page.para(
+        "The strain pair's quasi-static feedthrough D is part of the static gain G(0) that the "
+        "PPF stability condition dc_loop_gain < 1 budgets, although it damps no mode. The "
+        "`_compensated` designs are the thesis's rule at its ratios with `--feedthrough-"
+        "compensation plant`: the controller subtracts the identified D times the held control "
+        "from every sensor sample (one line of the C loop), so the rule's gains spend the budget "
+        "on the modes. `run` applies that identified D to the truth plant, whose D differs. "
+        "Largest amplification: the sensitivity |1/(1 - L)| over 0 .. min(fs/2, 1.2 x the "
+        "highest mode), the continuous loop's (`design.max_amplification_db`)."
+    )
+    rows = []
+    for case in CASES:
+        thesis_loop = files.designs.get(f"{case}_rule")
+        compensated = files.designs.get(f"{case}_compensated")
+        if thesis_loop is None or compensated is None:
+            continue
+        row = [case]
+        for stage in (thesis_loop, compensated):
+            d = stage.show["design"]
+            amp = d.get("max_amplification_db")
+            row += [
+                fixed(d["feedthrough_compensation"], 4),
+                fixed(d["dc_loop_gain"], 3),
+                "–"
+                if amp is None
+                else f"{fixed(amp, 1)} at {fixed(d['max_amplification_hz'], 1)} Hz",
+            ]
+        for test in tests_of(case):
+            a = files.runs.get((f"{case}_rule", test["mode"], "mode"))
+            b = files.runs.get((f"{case}_compensated", test["mode"], "mode"))
+            if a is not None and b is not None:
+                row.append(
+                    f"mode {test['mode']}: {fixed(a.show['run']['reduction_db'], 1)} -> "
+                    f"{fixed(b.show['run']['reduction_db'], 1)} dB"
+                )
+        rows.append(row)
+    if not rows:
+        page.missing("one_rule.h5 and one_compensated.h5")
+        return
+    width = max(len(r) for r in rows)
+    rows = [r + [""] * (width - len(r)) for r in rows]
+    page.table(
+        [
+            "filters",
+            "thesis loop Dc",
+            "dc_loop_gain",
+            "largest amplification dB",
+            "compensated Dc",
+            "dc_loop_gain",
+            "largest amplification dB",
+        ]
+        + ["sine tests, thesis loop -> compensated"] * (width - 7),
+        rows,
+    )

@@ -12,8 +12,9 @@ from ppftool.run_disturbances import parse_disturbance
 
 #: The thesis's controllers: one, two and three filters.
 CASES = ("one", "two", "three")
-#: How each is designed: the thesis's root-locus rule, or ``--method optimize`` from it.
-METHODS = ("rule", "optimize")
+#: How each is designed: the thesis's root-locus rule on the thesis's loop, ``--method optimize``
+#: from it, or the rule at the thesis's ratios with the plant's feedthrough compensated.
+METHODS = ("rule", "optimize", "compensated")
 #: The three-filter design with ppftool's defaults.
 RECOMMENDED = "three_ppftool"
 #: The random run whose before/after FRFs are Fig. 6.7.

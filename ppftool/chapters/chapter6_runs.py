@@ -48,6 +48,7 @@ def runs_section(page: Page, files: Chapter6Files) -> None:
             m = test["mode"]
             rule = files.runs.get((f"{case}_rule", m, "mode"))
             opt = files.runs.get((f"{case}_optimize", m, "mode"))
+            comp = files.runs.get((f"{case}_compensated", m, "mode"))
             rec = files.runs.get((RECOMMENDED, m, "mode")) if case == "three" else None
             lit = files.runs.get((f"{case}_rule", m, "thesis"))
             ref = rule or opt or rec
@@ -88,6 +89,7 @@ def runs_section(page: Page, files: Chapter6Files) -> None:
                     reduction_text(rule),
                     db_diff(rule_db, thesis_db) if thesis_db is not None else "–",
                     reduction_text(opt),
+                    reduction_text(comp),
                     reduction_text(rec) if case == "three" else "",
                     reduction_text(lit)
                     + (f" at {num(sine_of(lit)[0])} Hz" if lit is not None else ""),
@@ -123,6 +125,7 @@ def runs_section(page: Page, files: Chapter6Files) -> None:
             "rule dB",
             "rule - thesis",
             "optimize dB",
+            "compensated dB",
             "ppftool defaults dB",
             "rule at thesis's Hz",
         ],

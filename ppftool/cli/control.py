@@ -87,11 +87,35 @@ def design(
     min_gain_margin: Annotated[
         float, typer.Option(help="Refuse designs with less gain margin.", rich_help_panel=_CERT)
     ] = 1.5,
+    feedthrough_compensation: Annotated[
+        str,
+        typer.Option(
+            help="Subtract Dc times the held control from each sensor sample: plant (the design "
+            "plant's feedthrough D), none (the thesis's loop), or a value in V/V.",
+            rich_help_panel=_METHOD,
+        ),
+    ] = "plant",
+    allow_non_ni: Annotated[
+        bool,
+        typer.Option(
+            "--allow-non-ni",
+            help="Design on a plant that is not negative-imaginary (rule): each filter with its "
+            "own mode's sign, certified by eigenvalues and gain margin only.",
+            rich_help_panel=_CERT,
+        ),
+    ] = False,
+    max_amplification_db: Annotated[
+        float | None,
+        typer.Option(
+            help="Refuse designs that amplify the sensor response by more than this, dB.",
+            rich_help_panel=_CERT,
+        ),
+    ] = None,
     allow_unstable: Annotated[
         bool,
         typer.Option(
             "--allow-unstable",
-            help="Write unstable or low-margin designs anyway.",
+            help="Write unstable, low-margin or harmful designs anyway.",
             rich_help_panel=_CERT,
         ),
     ] = False,
@@ -126,6 +150,9 @@ def design(
         frequency_tolerance=frequency_tolerance,
         min_gain_margin=min_gain_margin,
         allow_unstable=allow_unstable,
+        feedthrough_compensation=feedthrough_compensation,
+        allow_non_ni=allow_non_ni,
+        max_amplification_db=max_amplification_db,
     )
     # the searched ratio is one value for every filter; placement uses none
     parameters["ratio"] = ratio or list(result.ratios[:1]) or None
@@ -163,8 +190,13 @@ def discretize(
             help="Write the matrices as a MATLAB/Octave .mat file.", rich_help_panel=_OUTPUTS
         ),
     ] = None,
+    max_amplification_db: Annotated[
+        float | None,
+        typer.Option(help="Refuse a sampled loop that amplifies the sensor by more than this, dB."),
+    ] = None,
     allow_unstable: Annotated[
-        bool, typer.Option("--allow-unstable", help="Write an unstable sampled loop anyway.")
+        bool,
+        typer.Option("--allow-unstable", help="Write an unstable or harmful sampled loop anyway."),
     ] = False,
     output: OutputOpt = "-",
 ):
@@ -179,7 +211,12 @@ def discretize(
 
     check_output(output)
     settings = dz.DiscretizeSettings(
-        fs=fs, method=method, prewarp=prewarp, delay=delay, allow_unstable=allow_unstable
+        fs=fs,
+        method=method,
+        prewarp=prewarp,
+        delay=delay,
+        allow_unstable=allow_unstable,
+        max_amplification_db=max_amplification_db,
     )
     sweep_spec = dz.parse_sweep(sweep_fs) if sweep_fs is not None else None
     for path, option in ((emit_c, "emit_c"), (emit_mat, "emit_mat")):
@@ -193,7 +230,14 @@ def discretize(
     if not filters:
         raise DataError(f"{source.name}: the /design group holds no filter to discretize")
     result = dz.discretize_filters(
-        filters, d["sign"], identified, truth, d["closed_loop"], settings
+        filters,
+        d["sign"],
+        identified,
+        truth,
+        d["closed_loop"],
+        settings,
+        # a /design written before compensation existed ran the thesis's loop
+        feedthrough_compensation=float(d.get("feedthrough_compensation", 0.0)),
     )
     sweep = None
     if sweep_spec is not None:
@@ -274,6 +318,14 @@ def run(
     store_fine: Annotated[
         bool, typer.Option("--store-fine", help="Also store the response at the fine rate.")
     ] = False,
+    sine_start: Annotated[
+        str,
+        typer.Option(
+            help="steady: sines have run long before t = 0 (their steady state from the first "
+            "sample); rest: they start at t = 0 on the plant at rest.",
+            rich_help_panel=_LOOP,
+        ),
+    ] = "steady",
     output: OutputOpt = "-",
 ):
     """Run the sampled closed loop as the real-time C loop ran it and write /run.
@@ -331,9 +383,15 @@ def run(
         seed=seed,
         store_fine=store_fine,
         decimate=decimate,
+        sine_start=sine_start,
     )
     settings.validate()
     parameters["delay"] = settings.delay
+    # the compensation the controller was designed with (none in files older than it), applied
+    # to whichever plant runs; the targets' band reductions when the file has the design
+    compensation = float(z.get("feedthrough_compensation", 0.0))
+    design = source.groups.get("design")
+    targets = [] if design is None else [float(f) for f in design["filters"]["target_hz"]]
     c = z["controller"]
     result = loop_run.simulate(
         run_plant,
@@ -343,9 +401,13 @@ def run(
         disturbances=disturbances,
         settings=settings,
         mode_freq_hz=model["freq_hz"],
+        feedthrough_compensation=compensation,
+        target_hz=targets,
     )
-    write_stage(source, "run", loop_run.run_record(result), parameters, output)
-    _report_run(result)
+    flags = {"t_on": "--t-on", "duration": "--duration"}.get  # the options a note suggests
+    record = loop_run.run_record(result, flags)
+    write_stage(source, "run", record, parameters, output)
+    _report_run(result, flags)
     if not result.stable:
         sys.exit(4)
 
@@ -372,9 +434,11 @@ def _load_signal(item):
     return item.with_samples(samples)
 
 
-def _report_run(result) -> None:
-    """The run's headline on stderr: reductions, RMS, stability."""
+def _report_run(result, flags) -> None:
+    """The run's headline on stderr: reductions, RMS, band reductions, stability, warnings."""
     m = result.metrics
+    for note in m.notes:
+        sys.stderr.write(f"run: warning: {note.text(flags)}\n")
     for sine in m.sines:
         if sine.reduction_db is not None:
             sys.stderr.write(
@@ -383,5 +447,10 @@ def _report_run(result) -> None:
             )
     if m.rms_before is not None and m.rms_after is not None:
         sys.stderr.write(f"run: RMS {m.rms_before:.4g} V before, {m.rms_after:.4g} V after\n")
+    for band in m.band_reduction_db or ():
+        sys.stderr.write(
+            f"run: {band.freq_hz:.4g} Hz mode: power in {band.lo_hz:.4g}-{band.hi_hz:.4g} Hz "
+            f"reduced {band.reduction_db:.2f} dB\n"
+        )
     if not m.stable:
         sys.stderr.write("run: the loop is UNSTABLE" + (" (diverged)" if m.diverged else "") + "\n")

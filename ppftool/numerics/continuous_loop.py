@@ -471,9 +471,10 @@ def certify(plant, filters, sign: float, band_hz) -> Certificate:
     g_ref = reference_gain(plant)
     fractions = []
     for f in filters:
-        alone = continuous_loop(plant, [f], sign)
+        # a filter fed back with the other sign (allow_non_ni) has a negative gain
+        alone = continuous_loop(plant, [f], sign * np.sign(f.gain or 1.0))
         limit = g_ref * stability_limit(lambda a, alone=alone: alone.matrix([a * g_ref]))
-        fractions.append(f.gain / limit if limit > 0 else np.inf)
+        fractions.append(abs(f.gain) / limit if limit > 0 else np.inf)
     return Certificate(
         dc_loop_gain=float(sign * plant.control_dc_gain() * g.sum()),
         negative_imaginary=negative_imaginary_check(plant, sign, band_hz),

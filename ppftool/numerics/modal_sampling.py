@@ -14,7 +14,9 @@ its sensor output splits into the response to the disturbance and the response t
   (:func:`foh_weights`) and its sampled response computed once, before the loop
   (:func:`disturbance_response`);
 * after the loop, :func:`fine_response` rebuilds the response at the disturbance's fine rate from
-  the control the loop applied.
+  the control the loop applied;
+* a sine that has run since long before the start is no signal from rest but the plant's exact
+  steady state (:func:`sine_steady_state`, through :func:`disturbance_phasor`).
 
 The exact integrals over one interval (held and linear inputs on a first-order mode) use the
 phi-functions ``phi1(mu) = (e^mu - 1) / mu`` and ``phi2(mu) = (e^mu - 1 - mu) / mu^2``
@@ -314,6 +316,61 @@ def disturbance_response(
         y,
     )
     return y
+
+
+def disturbance_phasor(plant: ModalPlant, freq_hz: float) -> complex:
+    """The disturbance -> sensor frequency response ``T_w(j w)`` from the modal form.
+
+    Each modal state is complex and driven by a real input: ``sin(w t)`` gives ``Re s_i =
+    Im(P_i e^{j w t})`` with ``P_i = r_i / (j w - lam_i) + conj(r_i) / (j w - conj(lam_i))``
+    halved for a pair's doubled residue, which is the pair's transfer function; a real pole's
+    residue gives ``r_i / (j w - lam_i)``. ``T_w = D_w + sum_i P_i``.
+
+    Examples
+    --------
+    ``s' = -s + w``: ``1 / (1 + j w)``.
+
+    >>> plant = ModalPlant(np.array([-1.0 + 0j]), np.zeros(1), np.array([1.0 + 0j]), 0.0, 0.0)
+    >>> complex(np.round(disturbance_phasor(plant, 1 / (2 * np.pi)), 12))
+    (0.5-0.5j)
+    """
+    jw = 2j * np.pi * float(freq_hz)
+    r, lam = plant.r_disturbance, plant.lam
+    # sin(w t) = (e^{jwt} - e^{-jwt}) / 2j into s' = lam s + r w, then Re s = Im(P e^{jwt})
+    a = r / (2j * (jw - lam))
+    b = -r / (2j * (-jw - lam))
+    return complex(plant.d_disturbance + np.sum(1j * (a + np.conj(b))))
+
+
+def sine_steady_state(plant: ModalPlant, freq_hz: float, amplitude: float, t) -> np.ndarray:
+    """The sensor's exact steady-state response to ``amplitude sin(2 pi freq_hz t)`` alone.
+
+    ``Im(amplitude T_w(j w) e^{j w t})`` (:func:`disturbance_phasor`): the response of a plant
+    the sine has driven since long before ``t = 0``, every transient decayed.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    freq_hz, amplitude : float
+    t : array_like
+        Times, s.
+
+    Raises
+    ------
+    DataError
+        When the sine's frequency is on an undamped mode (no steady state).
+
+    Examples
+    --------
+    >>> plant = ModalPlant(np.array([-1.0 + 0j]), np.zeros(1), np.array([1.0 + 0j]), 0.0, 0.0)
+    >>> sine_steady_state(plant, 1 / (2 * np.pi), 2.0, [0.0]).round(12)  # 2 Im((1 - j) / 2)
+    array([-1.])
+    """
+    gain = amplitude * disturbance_phasor(plant, freq_hz)
+    if not np.isfinite(gain):
+        raise DataError(f"a {freq_hz:g} Hz sine on an undamped mode has no steady state")
+    arg = 2 * np.pi * float(freq_hz) * np.asarray(t, dtype=float)
+    return gain.real * np.sin(arg) + gain.imag * np.cos(arg)
 
 
 @njit(cache=True)

@@ -104,6 +104,26 @@ class Plant(System):
         p = self.poles()
         return p[p.imag > 0]
 
+    def compensated(self, feedthrough: float) -> "Plant":
+        """The plant a compensated controller sees: control feedthrough ``D - feedthrough``.
+
+        The compensated controller subtracts ``feedthrough * u_held`` from every sensor sample
+        (``u_held`` the control the DAC holds at the sample), so in every linear analysis it is
+        the plant with its control feedthrough reduced by ``feedthrough``; the disturbance path is
+        unchanged. A real constant has no imaginary part, so the compensated plant is
+        negative-imaginary when the plant is.
+
+        Examples
+        --------
+        >>> p = plant_from_state_space(([[0, 1], [-4.0, -0.4]], [[0], [4.0]], [[1.0, 0]], [[0.25]]))
+        >>> q = p.compensated(0.25)
+        >>> float(q.D[0, 0]), round(q.control_dc_gain(), 12), round(p.control_dc_gain(), 12)
+        (0.0, 1.0, 1.25)
+        """
+        D = self.D.copy()
+        D[0, 0] -= float(feedthrough)
+        return replace(self, D=D)
+
     def frequency_scaled(self, factor: float) -> "Plant":
         """The plant with every natural frequency times ``factor``: ``G(s / factor)``.
 

@@ -3,9 +3,10 @@
 This module owns how ``ppftool run`` steps the sampled loop (appendix B, PPF_T8.C). The plant is in
 modal form and sampled exactly (:mod:`ppftool.numerics.modal_sampling`); its response to the
 disturbance is computed before the loop, so only the control path runs in the compiled per-sample
-loop (:func:`loop_kernel`): sample, ADC, ``u = sign (Cd x + Dd y)``, switch-on, saturation, DAC,
-``x = Ad x + Bd y``, and the zero-order hold of ``u``, split at the computational delay's
-fraction of a sample, into the modal states.
+loop (:func:`loop_kernel`): sample, ADC, feedthrough compensation ``y_c = y - Dc u_held``,
+``u = sign (Cd x + Dd y_c)``, switch-on, saturation, DAC, ``x = Ad x + Bd y_c``, and the
+zero-order hold of ``u``, split at the computational delay's fraction of a sample, into the modal
+states.
 
 The kernel reads one structured argument, :class:`LoopInput` (built by :func:`loop_input`: the
 modal control path, the controller, the precomputed disturbance response and sensor noise, the
@@ -74,6 +75,10 @@ class LoopInput(NamedTuple):
         (:class:`ppftool.numerics.modal_sampling.SampledModes`).
     d_control : float
         The plant's control -> sensor feedthrough.
+    feedthrough_compensation : float
+        ``Dc``, V/V: the controller reads ``y_c = y - Dc u_held``, ``u_held = u[k-m-1]`` the
+        control the sensor sees at sample ``k`` through ``d_control`` (0: none). With ``Dc =
+        d_control`` it cancels the feedthrough exactly (ideal converters).
     Ad : ndarray, shape (nc, nc)
     Bd, Cd : ndarray, shape (nc,)
     Dd : float
@@ -101,6 +106,7 @@ class LoopInput(NamedTuple):
     gamma_b_re: np.ndarray
     gamma_b_im: np.ndarray
     d_control: float
+    feedthrough_compensation: float
     Ad: np.ndarray
     Bd: np.ndarray
     Cd: np.ndarray
@@ -120,7 +126,8 @@ class LoopOutput(NamedTuple):
     Attributes
     ----------
     y : ndarray, shape (n_steps,)
-        The sensor as the ADC read it, V.
+        The sensor as the ADC read it, V (before the feedthrough compensation, which only the
+        controller sees).
     u : ndarray, shape (n_steps,)
         The control as the DAC wrote it, V.
     sensor : ndarray, shape (n_steps,)
@@ -160,6 +167,7 @@ def loop_input(
     converters: Converters,
     switch_on_step: int,
     divergence_bound: float,
+    feedthrough_compensation: float = 0.0,
 ) -> LoopInput:
     """The kernel's argument: the loop of ``controller`` on ``plant``, typed for the kernel.
 
@@ -184,6 +192,9 @@ def loop_input(
         First step whose control is applied (``K``: never).
     divergence_bound : float
         V.
+    feedthrough_compensation : float
+        ``Dc``, V/V: subtracted, times the held control, from each sensor sample the controller
+        reads (0: none).
 
     Returns
     -------
@@ -211,6 +222,7 @@ def loop_input(
         gamma_b_re=_real(gb),
         gamma_b_im=_imag(gb),
         d_control=f64(plant.d_control),
+        feedthrough_compensation=f64(feedthrough_compensation),
         Ad=np.ascontiguousarray(np.atleast_2d(Ad), dtype=f64).reshape(Bd.size, Bd.size),
         Bd=np.ascontiguousarray(np.ravel(Bd), dtype=f64),
         Cd=np.ascontiguousarray(np.ravel(Cd), dtype=f64),
@@ -259,6 +271,7 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
     gbr = p.gamma_b_re
     gbi = p.gamma_b_im
     du = p.d_control
+    dc = p.feedthrough_compensation
     Ad = p.Ad
     Bd = p.Bd
     Cd = p.Cd
@@ -318,8 +331,9 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
             elif code < adc_lo:
                 code = adc_lo
             ym = code * adc_step
-        # 2. control
-        v = Dd * ym
+        # 2. control, on the compensated reading
+        yc = ym - dc * ua
+        v = Dd * yc
         for j in range(nc):
             v += Cd[j] * x[j]
         v = sign * v
@@ -352,7 +366,7 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
             return LoopOutput(y_out[:n], u_out[:n], sensor_out[:n], n, n_sat, True)
         # 3. controller state
         for j in range(nc):
-            acc = Bd[j] * ym
+            acc = Bd[j] * yc
             for m in range(nc):
                 acc += Ad[j, m] * x[m]
             xn[j] = acc
@@ -383,13 +397,15 @@ def reference_loop(p: LoopInput) -> LoopOutput:
 
         y    = y_d[k] + Re sum_i s_i + Du u[k-m-1]      sensor, held input before the sample
         y    = ADC(y + noise[k])                        round to the code, clip to the range
-        u    = sign (Cd x + Dd y);  0 when k < k_on;  clip to +-saturation;  DAC(u)
+        yc   = y - Dc u[k-m-1]                          feedthrough compensation
+        u    = sign (Cd x + Dd yc);  0 when k < k_on;  clip to +-saturation;  DAC(u)
                                                         (a sample is "clipped" by either limit)
-        x    = Ad x + Bd y
+        x    = Ad x + Bd yc
         s    = phi s + gamma_a u[k-m-1] + gamma_b u[k-m]
 
     It takes the :class:`LoopInput` :func:`loop_kernel` takes and returns the
-    :class:`LoopOutput` it returns, the same to rounding.
+    :class:`LoopOutput` it returns, the same to rounding; ``y`` is the ADC reading ``y``, not
+    ``yc``.
     """
     c = p.converters
     m_delay, yd, noise = p.delay_whole, p.disturbance_response, p.noise
@@ -407,7 +423,8 @@ def reference_loop(p: LoopInput) -> LoopOutput:
         ym = ytrue + (noise[k] if noise.size else 0.0)
         if c.adc_step > 0:
             ym = np.clip(np.floor(ym / c.adc_step + 0.5), c.adc_lo, c.adc_hi) * c.adc_step
-        v = p.sign * (p.Cd @ x + p.Dd * ym)
+        yc = ym - p.feedthrough_compensation * ua
+        v = p.sign * (p.Cd @ x + p.Dd * yc)
         diverged = not (abs(ytrue) <= p.divergence_bound and abs(v) <= p.divergence_bound)
         if k < p.switch_on_step:
             v = 0.0
@@ -422,7 +439,7 @@ def reference_loop(p: LoopInput) -> LoopOutput:
         if diverged:
             n = k + 1
             return LoopOutput(y_out[:n], u_out[:n], sensor_out[:n], n, n_sat, True)
-        x = p.Ad @ x + p.Bd * ym
+        x = p.Ad @ x + p.Bd * yc
         ub = u_out[k - m_delay] if k - m_delay >= 0 else 0.0
         z = phi * z + ga * ua + gb * ub
     return LoopOutput(y_out, u_out, sensor_out, K, n_sat, False)
@@ -431,7 +448,8 @@ def reference_loop(p: LoopInput) -> LoopOutput:
 def loop_spectral_radius(p: LoopInput) -> float:
     """Spectral radius of the loop the kernel runs, linearised (no clipping, ideal converters).
 
-    State ``[Re s, Im s, x, u[k-1], ..., u[k-m-1]]`` over the modes the control reaches; the
+    State ``[Re s, Im s, x, u[k-1], ..., u[k-m-1]]`` over the modes the control reaches (the
+    feedthrough compensation ``Dc`` enters as the controller input's ``-Dc u[k-m-1]``); the
     plant's other modes are open-loop poles the loop cannot move. Below 1: the linear loop is
     stable. A loop above 1 diverges unless clipping (saturation, converter ranges) bounds it in a
     limit cycle, which is why :func:`ppftool.run.simulate` reports it beside divergence.
@@ -447,10 +465,11 @@ def loop_spectral_radius(p: LoopInput) -> float:
     nm, m, nc = p.phi_re.size, int(p.delay_whole), p.Bd.size
     ix, ip = 2 * nm, 2 * nm + nc  # offsets of x and of the past inputs p_j = u[k-j], j=1..m+1
     N = ip + m + 1
-    y_row = np.zeros(N)  # y_k = Re sum s + Du u[k-m-1]
+    # the controller's input y_k - Dc u[k-m-1] = Re sum s + (Du - Dc) u[k-m-1]
+    y_row = np.zeros(N)
     y_row[:nm] = 1.0
-    y_row[ip + m] += p.d_control
-    u_row = p.sign * p.Dd * y_row  # u_k = sign (Cd x + Dd y)
+    y_row[ip + m] += p.d_control - p.feedthrough_compensation
+    u_row = p.sign * p.Dd * y_row  # u_k = sign (Cd x + Dd y_c)
     u_row[ix:ip] += p.sign * p.Cd
     ua = np.zeros(N)
     ua[ip + m] = 1.0
