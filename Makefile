@@ -61,7 +61,9 @@ $(DEMO)/z.h5: $(DEMO)/design.h5
 $(DEMO)/run_%.h5: $(DEMO)/z.h5
 	$(PPF) run $< --disturbance sine:$(subst _,:,$*) -o $@ 2> $@.log || (cat $@.log; false)
 
-DEMO_RUNS := $(DEMO)/run_33.2_0.3.h5 $(DEMO)/run_74.7_0.4.h5 $(DEMO)/run_132.8_0.4.h5
+# the three targeted modes, and mode 1 below every filter, which PPF lifts
+DEMO_RUNS := $(DEMO)/run_33.2_0.3.h5 $(DEMO)/run_74.7_0.4.h5 $(DEMO)/run_132.8_0.4.h5 \
+  $(DEMO)/run_8.3_0.3.h5
 
 demo: $(DEMO)/z.h5 $(DEMO_RUNS)
 	$(PPF) show $(DEMO)/id.h5 | sed -n '/^identify/,$$p'

@@ -46,6 +46,7 @@ def pipeline(
         truth_plant=beam.system,
         design_poles=design.pole_rows(),
         settings=ppf.DiscretizeSettings(fs=fs),
+        feedthrough_compensation=design.feedthrough_compensation,
     )
 
     # the truth beam in the loop, with the converters of the model's signal chain
@@ -59,6 +60,8 @@ def pipeline(
             duration=run_duration, delay=z.settings.delay, adc_gain=beam.parameters.adc_gain
         ),
         mode_freq_hz=beam.freq_hz,
+        target_hz=[f.target_hz for f in design.filters],
+        feedthrough_compensation=z.feedthrough_compensation,
     )
     return {"model": beam, "measure": frf, "identify": identified, "design": design,
             "discretize": z, "run": run}  # fmt: skip

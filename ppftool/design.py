@@ -129,7 +129,7 @@ class PpfDesign:
     Examples
     --------
     >>> w = 2 * np.pi * 10.0
-    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+    >>> mode = ([[0, 1], [-(w**2), -0.02 * w]], [[0], [w**2]], [[1, 0]], [[0]])
     >>> d = design_filters(mode, [10.0], fs=1000.0)
     >>> len(d.filters), d.controller.n_states, d.stable
     (1, 2, True)
@@ -224,7 +224,7 @@ def design_filters(
     allow_unstable: bool = False,
     order: str = "top-down",
     band_hz=None,
-    feedthrough_compensation="plant",
+    feedthrough_compensation="none",
     allow_non_ni: bool = False,
     max_amplification_db: float | None = None,
 ) -> PpfDesign:
@@ -264,11 +264,12 @@ def design_filters(
         The rule's design order; the thesis's is top-down (bottom-up is for comparison).
     band_hz : (float, float), optional
         Band of the negative-imaginary check; default a tenth of the lowest mode to Nyquist.
-    feedthrough_compensation : {"plant", "none"} or float
+    feedthrough_compensation : {"none", "plant"} or float
         ``Dc`` the controller subtracts (times the held control) from every sensor sample:
-        ``"plant"`` the design plant's control feedthrough (``/identify``'s D), ``"none"``, or a
-        value in V/V. The quasi-static feedthrough of a strain pair otherwise spends about half
-        the DC loop-gain budget; subtracting a constant leaves the plant negative-imaginary.
+        ``"none"`` (the thesis's loop), ``"plant"`` the design plant's control feedthrough
+        (``/identify``'s D), or a value in V/V. Subtracting a constant leaves the plant
+        negative-imaginary; the design and its certificate are of ``G - Dc`` (docs/CLI.md says
+        what it buys: more for the controller's input than for the sensor reading).
     allow_non_ni : bool
         Design on a plant that is not negative-imaginary (rule only): each filter takes the sign
         of its own mode's residue, and the loop is certified by eigenvalues and gain margin.
@@ -296,12 +297,18 @@ def design_filters(
     Examples
     --------
     >>> w = 2 * np.pi * 10.0
-    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+    >>> mode = ([[0, 1], [-(w**2), -0.02 * w]], [[0], [w**2]], [[1, 0]], [[0]])
     >>> result = design_filters(mode, [10.0], fs=1000.0)
     >>> result.method, result.sign, result.ratios, round(result.filters[0].freq_hz, 6)
-    ('rule', 1, (1.45,), 14.5)
+    ('rule', 1, (1.15,), 11.5)
     >>> result.stable and result.gain_margin >= 1.5
     True
+
+    On one lone mode the rule's branches meet only with the filter close above it (the search
+    stepped the ratio down from 1.45); the whole-band report gives what a sine at it loses, dB:
+
+    >>> round(result.spillover.modes[0].change_at_mode_db, 1)
+    -4.9
     """
     if method not in METHODS:
         raise ParameterError("method", f"must be one of {', '.join(METHODS)} (got {method!r})")
@@ -428,7 +435,7 @@ def design_filters(
         () if method == "placement" else tuple(ratios),
         dc,
         compensation,
-        continuous_spillover(plant, filters, sign, certificate.poles, fs),
+        continuous_spillover(plant, filters, sign, certificate.poles, fs, dc),
         non_ni,
     )
     if not allow_unstable:

@@ -10,10 +10,11 @@ frequency scaled by ``1 -+ tolerance`` (:meth:`ppftool.numerics.plant.Plant.freq
 filter tuned onto its mode must keep working when the structure drifts or was identified a little
 off. Constraints: the loop stays stable with every gain doubled (continuous and sampled), and no
 untargeted in-band mode's peak rises more than ``OPTIMIZE_MAX_RISE_DB``. With the ``band``
-objective (the default) the search also covers the whole band, 0 .. min(fs/2, 1.2 x the highest
-in-band mode): the amplification ``20 log10 |S|``, ``S = 1 / (1 - sign Pu K)`` the change of the
-sensor response at each frequency, may nowhere exceed the rule design's largest, so the targeted
-peaks cannot be bought with a rise between the modes or below the filters. The search starts from
+objective (the default) the search also covers the whole band, a hundredth of the lowest mode to
+min(fs/2, 1.2 x the highest mode): the amplification ``20 log10 |S|``, ``S = 1 / (1 -
+sign Pu K)`` the change of the sensor response at each frequency, may nowhere exceed the rule
+design's largest, so the targeted peaks cannot be bought with a rise between the modes or below
+the filters. The search starts from
 the rule design (SLSQP on the epigraph form) and never returns a design worse than it. This
 module owns the objective (:class:`SampledObjective`), the search and its report
 (:class:`OptimizeReport`).
@@ -55,7 +56,7 @@ _GRID_SLACK_DB = 0.05
 #: The band constraint aggregates its grid in chunks by a smooth maximum (one SLSQP row per
 #: chunk, not per point): sharpness 1/dB and chunk length; the overestimate is at most
 #: ln(chunk) / rho, so its slack is smaller.
-_KS_RHO, _BAND_CHUNK, _KS_SLACK_DB = 50.0, 64, 0.02
+_KS_RHO, _BAND_CHUNK, _KS_SLACK_DB = 50.0, 16, 0.02
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ class OptimizeReport:
     rule_max_amplification_db : float
         The rule design's: with ``band`` the returned design's is at most this.
     band_hz : tuple of float
-        The band the amplification covers, ``(lowest mode / 10, min(fs/2, 1.2 x highest))``.
+        The band the amplification covers, ``(lowest mode / 100, min(fs/2, 1.2 x highest))``.
     """
 
     fs: float
@@ -138,9 +139,9 @@ class SampledObjective:
     Grids: each in-band mode (below Nyquist) owns the band between the geometric midpoints to its
     neighbours. A targeted mode's whole band is sampled (relative spacing 0.2 %); an untargeted
     mode's window is its band within +-15 %, sampled finer than a fifth of its half-power width.
-    The amplification's grid (``band_grid``) covers ``band_hz``, from a tenth of the lowest mode
-    (where ``|S|`` tends to ``1 / (1 - dc_loop_gain)``) to min(fs/2, 1.2 x the highest in-band
-    mode): log-spaced (0.5 %) and, within +-15 % of every mode in it, as fine as the windows.
+    The amplification's grid (``band_grid``) covers ``band_hz``, from a hundredth of the lowest
+    mode (where ``|S|`` tends to ``1 / (1 - dc_loop_gain)``) to min(fs/2, 1.2 x the highest mode):
+    log-spaced (0.5 %) and, within +-15 % of every mode in it, as fine as the windows.
 
     Parameters
     ----------
@@ -155,6 +156,10 @@ class SampledObjective:
         The loop rate, Hz.
     prewarp : bool
         Prewarp each Tustin filter at its own frequency.
+    compensation : float
+        The controller's feedthrough compensation ``Dc`` when ``plant`` is the compensated plant:
+        the sensor reading is then ``y_c + Dc u_held``, so every response measured here is
+        multiplied by ``1 + sign Dc K z^-1`` (the reading's change, not ``y_c``'s; 0: none).
 
     Attributes
     ----------
@@ -168,20 +173,19 @@ class SampledObjective:
         The untargeted in-band modes' frequencies.
     Pu, Pw : ndarray of complex
         The sampled plant's control -> sensor and disturbance -> sensor responses on ``grid``.
-    band_hz : tuple of float
-        The amplification's band.
-    band_grid, band_Pu : ndarray
-        Its grid (Hz, increasing) and the control -> sensor response there.
+    band_hz, band_grid, band_Pu : tuple, ndarray, ndarray
+        The amplification's band, its grid (Hz) and the control -> sensor response there.
     open_target_peaks, open_window_peaks : ndarray
         The open loop's peaks (dB), as :meth:`SampledObjective.measure` returns them.
     """
 
-    def __init__(self, plant: Plant, sign: float, target_poles, fs: float, prewarp: bool):
+    def __init__(self, plant: Plant, sign, target_poles, fs, prewarp, compensation=0.0):
         plant = plant_from_state_space(plant)
-        self.sign, self.fs, self.prewarp = sign, fs, prewarp
+        self.sign, self.fs, self.prewarp, self.compensation = sign, fs, prewarp, compensation
         self.plant_d = sampling.zoh(plant, fs)
         modes = plant.modes()
         freq, zeta = pole_frequency_damping(modes)
+        top = float(min(fs / 2, 1.2 * freq.max()))  # numerics.spillover's band, as design reports
         inband = freq < fs / 2
         freq, zeta, modes = freq[inband], zeta[inband], modes[inband]
         targets = [int(np.argmin(np.abs(modes - p))) for p in target_poles]
@@ -207,12 +211,25 @@ class SampledObjective:
         self.grid = np.concatenate(grids)
         self.Pu, self.Pw = self._plant(self.grid)
         self.open_target_peaks, self.open_window_peaks = self.measure(None)
-        self.band_hz = (float(freq[0] / 10), float(min(fs / 2, 1.2 * freq[-1])))
+        self.band_hz = (float(freq[0] / 100), top)
         self.band_grid = _band_grid(self.band_hz, freq, zeta)
         self.band_Pu = self._plant(self.band_grid)[0]
 
     def _plant(self, freq_hz):
         return plant_response(self.plant_d, freq_hz, control_input=0, disturbance_input=1)
+
+    def _controller(self, filters, freq_hz):
+        """The Tustin filter bank's response at ``freq_hz``."""
+        K = np.zeros(np.shape(freq_hz), dtype=complex)
+        for f in filters:
+            K += f.response(
+                sampling.tustin_s(freq_hz, self.fs, f.freq_hz if self.prewarp else None)
+            )
+        return K
+
+    def _reading(self, K, freq_hz):
+        """The sensor reading's change over ``y_c``'s: ``1 + sign Dc K z^-1``."""
+        return 1.0 + self.sign * self.compensation * K * np.exp(-2j * np.pi * freq_hz / self.fs)
 
     def response(self, filters, freq_hz=None):
         """Closed-loop response on the grid (or at ``freq_hz``); open loop for ``filters=None``."""
@@ -222,26 +239,14 @@ class SampledObjective:
             Pu, Pw = self._plant(freq_hz)
         if filters is None:
             return Pw
-        K = np.zeros(np.shape(freq_hz), dtype=complex)
-        for f in filters:
-            K += f.response(
-                sampling.tustin_s(freq_hz, self.fs, f.freq_hz if self.prewarp else None)
-            )
-        return closed_loop_response(Pu, Pw, K, self.sign)
+        K = self._controller(filters, freq_hz)
+        T = closed_loop_response(Pu, Pw, K, self.sign)
+        return T * self._reading(K, freq_hz) if self.compensation else T
 
     def peak(self, filters, sl: slice) -> float:
         """Largest |T| in dB over a grid slice, refined between the grid maximum's neighbours."""
         values = db(self.response(filters)[sl] if filters is not None else self.Pw[sl])
-        grid = self.grid[sl]
-        k = int(np.argmax(values))
-        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-        best = minimize_scalar(
-            lambda f: -float(db(self.response(filters, np.array([f]))[0])),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-7 * lo},
-        )
-        return max(float(values[k]), -float(best.fun))
+        return _refined_max(lambda f: db(self.response(filters, f)), self.grid[sl], values)[0]
 
     def measure(self, filters):
         """Peaks (dB) of each target's band, in target order, and of each untargeted window."""
@@ -251,38 +256,37 @@ class SampledObjective:
         )
 
     def sensitivity(self, filters, freq_hz=None):
-        """``S = 1 / (1 - sign Pu K)`` on ``band_grid`` (or at ``freq_hz``): the change of the
-        sensor response by the loop, whatever the disturbance's input (this SISO loop's
-        disturbance -> sensor response is ``Pw S``). Ones for ``filters=None``."""
+        """``S = 1 / (1 - sign Pu K)`` on ``band_grid`` (or at ``freq_hz``), times the reading's
+        factor: the loop's change of the sensor response whatever the disturbance's input (this
+        SISO loop's disturbance -> sensor response is ``Pw S``). Ones for ``filters=None``."""
         if freq_hz is None:
             freq_hz, Pu = self.band_grid, self.band_Pu
         else:
             Pu = self._plant(freq_hz)[0]
         if filters is None:
             return np.ones(np.shape(freq_hz), dtype=complex)
-        K = np.zeros(np.shape(freq_hz), dtype=complex)
-        for f in filters:
-            K += f.response(
-                sampling.tustin_s(freq_hz, self.fs, f.freq_hz if self.prewarp else None)
-            )
-        return closed_loop_response(Pu, 1.0, K, self.sign)
+        K = self._controller(filters, freq_hz)
+        return closed_loop_response(Pu, 1.0, K, self.sign) * self._reading(K, freq_hz)
 
     def amplification(self, filters) -> tuple[float, float]:
-        """Largest ``20 log10 |S|`` over the band (dB) and its frequency (Hz), refined as
-        :meth:`peak` refines."""
+        """Largest ``20 log10 |S|`` over the band, dB, and where, Hz (refined as :meth:`peak`)."""
         values = db(self.sensitivity(filters))
-        grid = self.band_grid
-        k = int(np.argmax(values))
-        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-        best = minimize_scalar(
-            lambda f: -float(db(self.sensitivity(filters, np.array([f]))[0])),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-7 * lo},
-        )
-        if -float(best.fun) > values[k]:
-            return -float(best.fun), float(best.x)
-        return float(values[k]), float(grid[k])
+        return _refined_max(lambda f: db(self.sensitivity(filters, f)), self.band_grid, values)
+
+
+def _refined_max(fun_db, grid, values):
+    """``(max, where)`` of ``values = fun_db(grid)``, refined between the maximum's neighbours."""
+    k = int(np.argmax(values))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    best = minimize_scalar(
+        lambda f: -float(fun_db(np.array([f]))[0]),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-7 * lo},
+    )
+    if -float(best.fun) > values[k]:
+        return -float(best.fun), float(best.x)
+    return float(values[k]), float(grid[k])
 
 
 def _band_grid(band_hz, freq, zeta):
@@ -363,6 +367,8 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=
         band_limit = np.concatenate([np.full(c.size, b) for c, b in zip(chunks, band_limits)])
     nt = sum(t.size for t, _, _ in parts)
     n_points = freq_pts.size
+    compensation = objs[0].compensation
+    c = sign * compensation * np.exp(-2j * np.pi * freq_pts / fs)
     nominal_d = objs[0].plant_d
     scale = OPTIMIZE_GAIN_MARGIN * (1 + 1e-3)
     w_low = 2 * np.pi * float(pole_frequency_damping(plant.modes())[0].min())
@@ -390,8 +396,10 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=
             dK[:, n + i] = -Ki * 2 * f.zeta * w * s / den
             dK[:, 2 * n + i] = Ki
         return_difference = 1.0 - sign * Pu * K
-        dlnT = (sign * Pu / return_difference)[:, None] * dK
-        return db(Pw / return_difference), (20 / np.log(10)) * dlnT.real
+        T, dlnT = Pw / return_difference, sign * Pu / return_difference
+        if compensation:  # the sensor reading: times 1 + c K, c = sign Dc z^-1
+            T, dlnT = T * (1.0 + c * K), dlnT + c / (1.0 + c * K)
+        return db(T), (20 / np.log(10)) * (dlnT[:, None] * dK).real
 
     def stability(x):
         filters = filters_of(x)
@@ -439,19 +447,12 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=
         [np.full(n, np.log(0.5)), np.full(n, np.log(0.01)), np.full(n, np.log(1e-4))]
     )
     hi = np.concatenate([ratio_hi, np.zeros(n), np.zeros(n)])
-    x0 = np.clip(
-        np.log(
-            np.concatenate(
-                [
-                    [f.freq_hz / f.target_hz for f in start],
-                    [f.zeta for f in start],
-                    filter_gains(start) / g_ref,
-                ]
-            )
-        ),
-        lo,
-        hi,
-    )
+    start_x = [[f.freq_hz / f.target_hz for f in start], [f.zeta for f in start]]
+    x0 = np.clip(np.log(np.concatenate(start_x + [filter_gains(start) / g_ref])), lo, hi)
+    ineq = {"type": "ineq", "fun": lambda y: constraints(y)[0], "jac": lambda y: constraints(y)[1]}
+    # a floor for t: where the linearised constraints are inconsistent (a step out of the stable
+    # region) SLSQP's relaxed subproblem would otherwise send t to -1e7 and never come back
+    t_floor = float(np.max(response_db(x0)[0][:nt])) - 60.0
 
     def search(x_start):
         return minimize(
@@ -459,14 +460,8 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=
             np.append(x_start, float(np.max(response_db(x_start)[0][:nt]))),
             jac=lambda y: np.eye(y.size)[-1],
             method="SLSQP",
-            bounds=list(zip(np.append(lo, -np.inf), np.append(hi, np.inf))),
-            constraints=[
-                {
-                    "type": "ineq",
-                    "fun": lambda y: constraints(y)[0],
-                    "jac": lambda y: constraints(y)[1],
-                }
-            ],
+            bounds=list(zip(np.append(lo, t_floor), np.append(hi, np.inf))),
+            constraints=[ineq],
             options={"maxiter": 200, "ftol": 1e-6},
         )
 
@@ -491,6 +486,7 @@ def optimized_design(
     prewarp,
     tolerance=0.0,
     objective: str = DEFAULT_OBJECTIVE,
+    compensation: float = 0.0,
 ):
     """Run the optimiser from the rule design; keep its result only if feasible and better.
 
@@ -503,7 +499,10 @@ def optimized_design(
     largest (on each plant the objective covers), so the returned design's
     ``max_amplification_db`` is never above the rule's. ``targeted`` is the objective without it
     (a design may then raise the sensor between the modes, below the filters, by more than the
-    rule does); the report gives the amplification either way.
+    rule does); the report gives the amplification either way. ``compensation`` is the
+    controller's ``Dc`` when ``plant`` is the compensated plant: every peak and amplification is
+    then of the sensor reading ``y_c + Dc u_held`` (:class:`SampledObjective`), as ``run``
+    measures it and :mod:`ppftool.numerics.spillover` reports it.
 
     The untargeted windows may not rise more than 1 dB above the larger of their open-loop peak
     and the rule design's: below every filter the loop gain is nearly its DC value, so PPF lifts
@@ -521,7 +520,9 @@ def optimized_design(
     plant = plant_from_state_space(plant)
     scales = (1.0,) if tolerance == 0 else (1.0, 1.0 - tolerance, 1.0 + tolerance)
     objs = [
-        SampledObjective(plant.frequency_scaled(k), sign, np.asarray(poles) * k, fs, prewarp)
+        SampledObjective(
+            plant.frequency_scaled(k), sign, np.asarray(poles) * k, fs, prewarp, compensation
+        )
         for k in scales
     ]
     nominal = objs[0]
@@ -549,10 +550,9 @@ def optimized_design(
     feasible = min(margin, d_margin) >= OPTIMIZE_GAIN_MARGIN and all(
         bool(np.all(w <= lim + 1e-9)) for w, lim in zip(windows, limits)
     )
-    if band_limits is not None:
-        feasible = feasible and all(
-            o.amplification(candidate)[0] <= b + 1e-9 for o, b in zip(objs, band_limits)
-        )
+    feasible &= all(
+        o.amplification(candidate)[0] <= b + 1e-9 for o, b in zip(objs, band_limits or [])
+    )
     improved = feasible and peaks.max() < rule_peaks.max()
     notes = []
     if improved:

@@ -37,6 +37,10 @@ DEFAULT_ZETA_F = 0.15
 DEFAULT_RATIO_STEPS = (DEFAULT_RATIO, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10)
 
 _LOCUS_POINTS = 121
+#: A step whose closest approach lies below this fraction of 1 / |G(0)| found no coalescence
+#: (the branches only part as the gain grows, e.g. one lightly damped mode and a filter 1.45 times
+#: above it): the ratio search treats it as failing.
+COALESCENCE_FLOOR = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,27 +280,36 @@ def rule_with_ratio_search(
         :func:`ppftool.design.check_design` then refuses unless unstable designs are allowed).
     """
     count = len(target_poles)
-    tried = []  # (ratio, filters, steps, gain margin)
+    floor = COALESCENCE_FLOOR * reference_gain(plant)
+    tried = []  # (ratio, filters, steps, gain margin, every filter coalesced)
     for r in DEFAULT_RATIO_STEPS:
         filters, steps = rule_design(
             plant, sign, target_poles, [r] * count, zetas, past, directions=directions
         )
-        tried.append((r, filters, steps, gain_margin(plant, filters, sign)))
-        if tried[-1][3] >= min_gain_margin:
+        coalesced = all(step.coalescence_gain > floor for step in steps)
+        tried.append((r, filters, steps, gain_margin(plant, filters, sign), coalesced))
+        if tried[-1][3] >= min_gain_margin and coalesced:
             break
     else:
-        r, filters, steps, margin = max(tried, key=lambda t: t[3])
+        r, filters, steps, margin, _ = max(tried, key=lambda t: (t[4], t[3]))
         note = (
             f"ratio {r:g}, the largest gain margin ({margin:.3g}) of the ratios from "
             f"{DEFAULT_RATIO:g} down to {DEFAULT_RATIO_STEPS[-1]:g}, none of which reaches "
-            f"{min_gain_margin:g}"
+            f"{min_gain_margin:g} with every filter meeting its mode"
         )
         return [r] * count, filters, steps, note
     note = None
     if len(tried) > 1:
+        first = tried[0]
+        why = (
+            f"the gain margin is {first[3]:.3g}, below {min_gain_margin:g}"
+            if first[4]
+            else "a filter's branch never approaches its mode's (the closest approach is at "
+            "zero gain)"
+        )
         note = (
-            f"ratio {r:g}, not the default {DEFAULT_RATIO:g}: at {DEFAULT_RATIO:g} the gain "
-            f"margin is {tried[0][3]:.3g}, below {min_gain_margin:g}, so the rule stepped the "
-            "ratio down to the first that reaches it"
+            f"ratio {r:g}, not the default {DEFAULT_RATIO:g}: at {DEFAULT_RATIO:g} {why}, so the "
+            "rule stepped the ratio down to the first that reaches the margin with every filter "
+            "meeting its mode"
         )
     return [r] * count, filters, steps, note

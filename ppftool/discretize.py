@@ -195,7 +195,13 @@ def discretize_filters(
     identified = truth = None
     if identified_plant is not None:
         identified = predict_loop(
-            identified_plant, filters, sign, settings, design_poles=design_poles, report=True
+            identified_plant,
+            filters,
+            sign,
+            settings,
+            design_poles=design_poles,
+            report=True,
+            compensation=dc,
         )
     if truth_plant is not None:
         truth = predict_loop(
@@ -205,6 +211,7 @@ def discretize_filters(
             settings,
             design_poles=design_poles if identified_plant is None else None,
             report=True,
+            compensation=dc,
         )
     result = Discretization(settings, filters, sign, blocks, controller, identified, truth, dc)
     if not settings.allow_unstable:

@@ -203,6 +203,7 @@ def predict_loop(
     design_poles=None,
     margin: bool = True,
     report: bool = False,
+    compensation: float = 0.0,
 ) -> LoopPrediction:
     """The causal sampled closed loop of a plant and the filters at ``fs``, with its pole table.
 
@@ -230,6 +231,9 @@ def predict_loop(
         Compute the gain margin (NaN otherwise).
     report : bool
         Compute the whole-band report (:attr:`LoopPrediction.spillover`).
+    compensation : float
+        The controller's ``Dc`` when ``plant`` is the compensated plant: the report is then of
+        the sensor reading, ``y_c + Dc u_held``.
 
     Returns
     -------
@@ -308,7 +312,9 @@ def predict_loop(
         poles=poles,
         max_abs_z=float(np.max(np.abs(z))),
         gain_margin=float(loop.gain_margin()) if margin else np.nan,
-        spillover=sampled_spillover(p, plant_d, controller, filters, sign, poles)
+        spillover=sampled_spillover(
+            p, plant_d, controller, filters, sign, poles, compensation, int(settings.delay) + 1
+        )
         if report
         else None,
     )

@@ -340,7 +340,8 @@ def simulate(
     Examples
     --------
     One mode at 10 Hz under a PPF filter at 15 Hz (Tustin at 1 kHz), a sine at the mode's
-    frequency, the controller on after 1 s of 3: the response drops by about 26 dB.
+    frequency (in steady state from the start), the controller on after 1 s of 3: the response
+    drops by about 33 dB.
 
     >>> import scipy.signal
     >>> w = 2 * np.pi * 10.0
@@ -353,7 +354,7 @@ def simulate(
     >>> r = simulate(plant, controller, fs=1000.0, sign=1.0, disturbances=[Sine(10.0, 0.01)],
     ...              settings=settings)
     >>> r.stable, round(r.metrics.reduction_db, 1)
-    (True, 25.7)
+    (True, 32.9)
     """
     settings = require_instance(settings or RunSettings(), RunSettings, "settings")
     settings.validate()

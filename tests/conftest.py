@@ -61,3 +61,26 @@ def identified_beam(model):
     frf = measure_frf(model.system, MeasureSettings(duration=200, nperseg=65536))
     ident = identify_modes(frf.freq_hz, frf.H, frf.coherence)
     return plant_from_state_space(ident.system)
+
+
+# A small beam (six modes) and its one-filter design, for the tests of the whole-band report and
+# the feedthrough compensation (fast: the full beam's 20 modes are not needed there).
+
+
+@pytest.fixture(scope="session")
+def small_model():
+    """The thesis beam with its six lowest modes."""
+    from ppftool.model import BeamParameters, build_model
+
+    return build_model(BeamParameters(modes=6))
+
+
+@pytest.fixture(scope="session")
+def small_design(small_model):
+    """The rule's one-filter design on the small beam's 33 Hz mode (compensating the model's D)."""
+    from ppftool.design import design_filters
+    from ppftool.numerics.plant import plant_from_state_space
+
+    return design_filters(
+        plant_from_state_space(small_model.system), [33.0], feedthrough_compensation="plant"
+    )

@@ -227,3 +227,42 @@ def test_identify_errors(pipeline):
     )
     beam = ppf("model").stdout
     assert_one_line_error(ppf("identify", "-", stdin=beam), 1, "identify needs /measure")
+
+
+def test_discretize_carries_the_design_s_compensation_and_both_whole_band_reports(
+    pipeline, tmp_path
+):
+    """A compensated design on the identified plant: discretize reads its Dc, reports the
+    sampled loop of both plants over the whole band, and refuses a limit below its lift."""
+    d_file, z_file = tmp_path / "d.h5", tmp_path / "z.h5"
+    design = ppf("design", pipeline / "id.h5", "--target", "33", "--feedthrough-compensation",
+                 "plant", "-o", d_file)  # fmt: skip
+    assert design.returncode == 0, design.stderr
+    d = json.loads(ppf("show", d_file, "--json").stdout)["design"]
+    assert d["feedthrough_compensation_mode"] == "plant" and d["feedthrough_compensation"] != 0
+    z = ppf("discretize", d_file, "-o", z_file)
+    assert z.returncode == 0, z.stderr
+    data = json.loads(ppf("show", z_file, "--json").stdout)["discretize"]
+    assert data["feedthrough_compensation"] == d["feedthrough_compensation"]
+    group = read_stage_file(z_file).groups["discretize"]
+    assert group["feedthrough_compensation"] == d["feedthrough_compensation"]
+    for part in (data, data["truth"]):
+        assert isinstance(part["max_amplification_db"], float)
+        assert isinstance(part["max_amplification_hz"], float)
+        rows = part["spillover"]
+        assert rows and all(isinstance(r["targeted"], bool) for r in rows)
+        assert sum(r["targeted"] for r in rows) == 1
+        assert set(rows[0]) == {"freq_hz", "targeted", "zeta_open", "zeta_closed",
+                                "peak_change_db", "change_at_mode_db"}  # fmt: skip
+    text = ppf("show", z_file).stdout.decode()
+    # the design's, the identified plant's and the truth's
+    assert text.count("whole band: largest amplification") == 3
+    worst = max(data["max_amplification_db"], data["truth"]["max_amplification_db"])
+    limit = f"{worst - 0.5:.2f}"
+    z_file.unlink()
+    refused = ppf("discretize", d_file, "--max-amplification-db", limit, "-o", z_file)
+    assert_one_line_error(refused, 1, f"above --max-amplification-db {float(limit):g} dB")
+    assert "the sampled loop on the" in refused.stderr.decode() and not z_file.exists()
+    allowed = ppf("discretize", d_file, "--max-amplification-db", limit, "--allow-unstable",
+                  "-o", z_file)  # fmt: skip
+    assert allowed.returncode == 0, allowed.stderr

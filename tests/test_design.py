@@ -66,10 +66,20 @@ def test_designs_on_the_identified_beam_damp_the_true_modes(identified_beam, bea
     assert all(fold(three, t) >= 3 for t in THREE)
     for result in (one, three):
         assert result.stable and result.gain_margin >= 1.5 and result.dc_loop_gain < 1
-        # the same filters on the truth plant: stable, and the targeted modes still damped
-        truth = certify(beam, result.filters, result.sign, (0.8, 1250.0))
+        # the same filters on the truth plant, compensated by the identified D as the controller
+        # will be (the true D differs): stable, and the targeted modes still damped
+        plant_d = identified_beam.D[0, 0] if result.compensation == "plant" else 0.0
+        assert result.feedthrough_compensation == plant_d
+        truth = certify(
+            beam.compensated(result.feedthrough_compensation),
+            result.filters,
+            result.sign,
+            (0.8, 1250.0),
+        )
         assert truth.stable and truth.gain_margin >= 1.5
-    truth_three = certify(beam, three.filters, three.sign, (0.8, 1250.0))
+    truth_three = certify(
+        beam.compensated(three.feedthrough_compensation), three.filters, three.sign, (0.8, 1250.0)
+    )
     for t in THREE:
         pole = min(
             (p for p in truth_three.poles if p.kind == "structure"),
@@ -118,10 +128,14 @@ def test_system_control_statespace_and_matrices_give_the_same_design():
     B = np.array([[0.0], [w[0] ** 2], [0.0], [0.5 * w[1] ** 2]])
     C = np.array([[1.0, 0.0, 1.0, 0.0]])
     D = np.array([[0.05]])
+    # ratio 1.1: on these two isolated modes the branches only part at the default 1.45 (no
+    # coalescence: the rule's gain is ~0 and the harm check refuses it)
     designs = [
-        d.design_filters(plant, [27.0, 10.0], fs=500.0)
+        d.design_filters(plant, [27.0, 10.0], fs=500.0, ratio=1.1, feedthrough_compensation="plant")
         for plant in ((A, B, C, D), System(A, B, C, D), control.ss(A, B, C, D))
     ]
+    assert designs[0].feedthrough_compensation == 0.05
+    assert not designs[0].spillover.harmed_targets()
     for other in designs[1:]:
         assert other.filters == designs[0].filters
         np.testing.assert_array_equal(
@@ -177,14 +191,24 @@ def test_low_margin_design_is_refused_unless_allowed(beam):
         d.design_filters(beam, THREE, ratio=1.45)  # the thesis's single-mode tuning on all three
     with pytest.raises(UnstableError, match="no ratio from 1.45 down to 1.1 reaches the margin"):
         d.design_filters(beam, [33.0], min_gain_margin=50)
+    # compensated, placement at 0.1 keeps a margin of 1.94 (1.46 uncompensated); 0.15 does not
     with pytest.raises(
-        UnstableError, match=r"less damping \(zeta_target\), or pass allow_unstable=True"
+        UnstableError,
+        match=r"is below min_gain_margin 1\.5 .*less damping \(zeta_target\), or pass allow_unst",
     ):
-        d.design_filters(beam, THREE, method="placement", zeta_target=0.1)  # margin 1.46
-    unstable_gain = 1.2 / abs(beam.control_dc_gain())
+        d.design_filters(
+            beam, THREE, method="placement", zeta_target=0.15, feedthrough_compensation="plant"
+        )
+    with pytest.raises(UnstableError, match=r"less damping \(zeta_target\)"):  # the thesis's loop
+        d.design_filters(
+            beam, THREE, method="placement", zeta_target=0.1, feedthrough_compensation="none"
+        )
+    # past the DC loop-gain limit of the plant the loop sees, the compensated one
+    unstable_gain = 1.2 / abs(beam.compensated(beam.D[0, 0]).control_dc_gain())
+    unstable = dict(gains=[unstable_gain], feedthrough_compensation="plant")
     with pytest.raises(UnstableError, match="unstable"):
-        d.design_filters(beam, [33.0], gains=[unstable_gain])
-    result = d.design_filters(beam, [33.0], gains=[unstable_gain], allow_unstable=True)
+        d.design_filters(beam, [33.0], **unstable)
+    result = d.design_filters(beam, [33.0], **unstable, allow_unstable=True)
     assert not result.stable and result.gain_margin < 1
 
 

@@ -1,6 +1,7 @@
 """The optimiser (ppftool.design_optimize): its loop-algebra objective against the state-space
 sampled loop, and its designs against the rule, each objective recomputed independently on the
-state-space sampled loop; the identified beam's design checked on the truth plant, drifted too."""
+state-space sampled loop; the identified beam's design checked on the truth plant, drifted too;
+the band objective's amplification against a fine-grid |S| of the sampled filter bank."""
 
 import numpy as np
 import pytest
@@ -8,9 +9,11 @@ from helpers import THREE_TARGETS_HZ as THREE
 
 from ppftool import design as d
 from ppftool import design_optimize
+from ppftool.errors import ParameterError
 from ppftool.model import BeamParameters, build_model
-from ppftool.numerics.discrete_loop import sampled_loop
+from ppftool.numerics.discrete_loop import closed_loop_response, plant_response, sampled_loop
 from ppftool.numerics.plant import plant_from_state_space
+from ppftool.numerics.sampling import filter_bank, frequency_response, zoh
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.units import db
 
@@ -166,3 +169,103 @@ def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
     assert np.all(gain["best"][1] >= 0.5), gain  # nominal truth: better at every target
     assert np.min(gain["best"]) >= -0.5, gain  # 3 % off: never more than 0.5 dB behind
     assert np.min(gain["nominal_only"]) <= -1.0, gain  # why the tolerance: without it, > 1 dB
+
+
+# --------------------------------------------------------------------------------------------
+# the whole band (issue 13): the amplification |S| = |1 / (1 - sign Pu K)| held to the rule's
+
+
+def sampled_amplification_db(plant, filters, sign, fs=2500.0):
+    """Largest 20 log10 |S| of the sampled loop over a tenth of the lowest mode .. min(fs/2, 1.2 x
+    the highest in-band mode), on a fine grid: the ZOH plant's causal response and the Tustin
+    filter bank's state space (not the optimiser's loop algebra)."""
+    modes, _ = pole_frequency_damping(plant.modes())
+    grid = np.geomspace(modes.min() / 10, min(fs / 2, 1.2 * modes[modes < fs / 2].max()), 30_000)
+    Pu, _ = plant_response(zoh(plant, fs), grid, control_input=0, disturbance_input=1)
+    _, bank = filter_bank(filters, fs, "tustin", False)
+    K = frequency_response(bank, grid)[:, 0, 0]
+    return float(db(closed_loop_response(Pu, 1.0, K, sign)).max())
+
+
+@pytest.fixture(scope="module")
+def six_compensated():
+    """A six-mode beam with its control feedthrough compensated, the rule on 33 Hz, and the
+    optimiser run from it with either objective."""
+    plant = plant_from_state_space(build_model(BeamParameters(modes=6)).system)
+    plant = plant.compensated(plant.D[0, 0])
+    rule = d.design_filters(plant, [33.0])
+    poles = d.select_targets(plant, [33.0], 2500.0)
+
+    def run(objective, tolerance=design_optimize.DEFAULT_FREQUENCY_TOLERANCE):
+        return design_optimize.optimized_design(
+            plant, rule.sign, list(rule.filters), list(rule.steps), poles, 2500.0, False,
+            tolerance, objective,
+        )  # fmt: skip
+
+    return plant, rule, run
+
+
+def test_band_objective_never_amplifies_more_than_the_rule(six_compensated):
+    plant, rule, run = six_compensated
+    rule_db = sampled_amplification_db(plant, rule.filters, rule.sign)
+    targeted, _, targeted_report, _ = run("targeted")
+    band, _, report, _ = run("band")
+    targeted_db = sampled_amplification_db(plant, targeted, rule.sign)
+    band_db = sampled_amplification_db(plant, band, rule.sign)
+    # the targeted objective buys its peak with a rise below the filter (mode 1): what "band" is for
+    assert targeted_db > rule_db + 1.0
+    assert targeted_report.max_amplification_db == pytest.approx(targeted_db, abs=0.02)
+    assert band_db <= rule_db + 0.01
+    assert report.objective_kind == "band" and targeted_report.objective_kind == "targeted"
+    assert report.max_amplification_db == pytest.approx(band_db, abs=0.02)
+    assert report.rule_max_amplification_db == pytest.approx(rule_db, abs=0.02)
+    assert report.max_amplification_db <= report.rule_max_amplification_db
+    # and still beats the rule's worst targeted peak by 3 dB
+    assert report.improved and report.objective_db <= report.rule_objective_db - 3.0
+    # the reported frequency: |T / Pw| of the state-space sampled loop there
+    f = np.array([report.max_amplification_hz])
+    _, Pw = plant_response(zoh(plant, 2500.0), f, control_input=0, disturbance_input=1)
+    T = sampled_loop(plant, band, rule.sign, 2500.0).frequency_response(f)
+    assert float(db(T / Pw)[0]) == pytest.approx(report.max_amplification_db, abs=1e-6)
+    lowest = pole_frequency_damping(plant.modes())[0].min()
+    assert report.band_hz[0] == pytest.approx(lowest / 10)
+
+
+@pytest.mark.parametrize(
+    "tolerance, rule_db, objective_db, filter_",
+    [
+        (0.0, -26.13097886833579, -36.13998125867625, (37.73804538691456, 0.22571978936378487)),
+        (0.03, -25.457632467789985, -35.6985510821209, (38.202873643344404, 0.23788745799806982)),
+    ],
+)
+def test_targeted_objective_is_the_optimiser_before_the_band(
+    six_compensated, tolerance, rule_db, objective_db, filter_
+):
+    # the numbers the optimiser gave before the band objective existed (same rule start)
+    filters, _, report, _ = six_compensated[2]("targeted", tolerance)
+    assert report.rule_objective_db == pytest.approx(rule_db, abs=1e-6)
+    assert report.objective_db == pytest.approx(objective_db, abs=1e-5)
+    assert (filters[0].freq_hz, filters[0].zeta) == pytest.approx(filter_, rel=1e-5)
+    assert filters[0].gain == pytest.approx(25.921578, rel=1e-5)
+
+
+def test_objective_must_be_targeted_or_band(six_compensated):
+    with pytest.raises(ParameterError) as err:
+        six_compensated[2]("peaks")
+    assert err.value.parameter == "objective"
+
+
+def test_optimize_on_the_compensated_identified_beam_beats_the_rule_on_the_whole_band(
+    identified_beam,
+):
+    # issue 13's done-when: with compensation (the identified D subtracted), 3 dB better on the
+    # worst targeted peak without a larger max amplification
+    plant = identified_beam.compensated(identified_beam.D[0, 0])
+    rule = d.design_filters(plant, THREE)
+    best = d.design_filters(plant, THREE, method="optimize")
+    report = best.objective
+    assert report.objective_kind == "band" and report.improved
+    assert report.objective_db <= report.rule_objective_db - 3.0
+    rule_db = sampled_amplification_db(plant, rule.filters, rule.sign)
+    assert report.rule_max_amplification_db == pytest.approx(rule_db, abs=0.02)
+    assert sampled_amplification_db(plant, best.filters, best.sign) <= rule_db + 0.01

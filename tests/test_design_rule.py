@@ -34,7 +34,9 @@ def fold(result, target_hz):
 
 def test_rule_gain_is_where_the_two_branches_are_closest_by_brute_force():
     plant = single_mode_plant(10.0, 0.01)
-    shape = continuous_loop.PpfFilter(10.0, 14.5, 0.15, 0.0)
+    # at the thesis's 1.45 a lone mode's branches only part (no coalescence, the ratio search
+    # steps down); at 1.1 they meet at a gain inside the scan
+    shape = continuous_loop.PpfFilter(10.0, 11.0, 0.15, 0.0)
     step = design_rule.locus_step(plant, 1.0, [], shape, plant.modes()[0])
     # brute force: every gain of a fine grid, roots of the characteristic polynomial, no branch
     # following; with one mode and one filter the upper half plane holds exactly the two branches
@@ -50,6 +52,7 @@ def test_rule_gain_is_where_the_two_branches_are_closest_by_brute_force():
     both_oscillate = np.all(np.abs(roots.imag) > 0, axis=1)
     distance = np.where(both_oscillate, np.abs(roots[:, 3] - roots[:, 1]), np.inf)
     k = int(np.argmin(distance))
+    assert 0 < k < gains.size - 1  # an interior minimum: the scan found a coalescence
     best, best_gain = distance[k], gains[k]
     assert step.coalescence_gain == pytest.approx(best_gain, abs=2 * (gains[1] - gains[0]))
     assert step.filter.gain == pytest.approx(step.coalescence_gain)
@@ -57,16 +60,16 @@ def test_rule_gain_is_where_the_two_branches_are_closest_by_brute_force():
     assert distance == pytest.approx(best, rel=1e-3, abs=1e-6 * w)
     # the largest stable gain of one filter on a unit-static-gain mode is 1 (chapter 3)
     assert step.stable_gain == pytest.approx(1.0, rel=1e-8)
-    # and the stage takes the same step at the default ratio 1.45 and damping 0.15
-    stage = d.design_filters(plant, [10.0]).filters[0]
+    # and the stage takes the same step at ratio 1.1 and the default damping 0.15
+    stage = d.design_filters(plant, [10.0], ratio=1.1).filters[0]
     assert stage.gain == pytest.approx(step.filter.gain, rel=1e-9)
     assert stage.freq_hz == pytest.approx(step.filter.freq_hz, rel=1e-12)
 
 
 def test_past_takes_the_gain_a_fraction_beyond_coalescence():
     plant = single_mode_plant(10.0, 0.01)
-    base = d.design_filters(plant, [10.0])
-    past = d.design_filters(plant, [10.0], past=0.1)
+    base = d.design_filters(plant, [10.0], ratio=1.1)
+    past = d.design_filters(plant, [10.0], ratio=1.1, past=0.1)
     assert past.filters[0].gain == pytest.approx(1.1 * base.steps[0].coalescence_gain, rel=1e-12)
 
 

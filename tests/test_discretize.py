@@ -12,7 +12,7 @@ from helpers import two_mode_plant
 
 from ppftool import discretize as dz
 from ppftool.design import design_filters, design_record
-from ppftool.errors import ParameterError, UnstableError
+from ppftool.errors import HarmfulDesignError, ParameterError, UnstableError
 from ppftool.model import BeamParameters, build_model
 from ppftool.numerics.continuous_loop import PpfFilter
 from ppftool.numerics.system import System
@@ -32,9 +32,15 @@ def model():
 @pytest.fixture(scope="module")
 def thesis_design(model):
     """The thesis's two-filter design on the model: 1.3 and 1.45 x the mode, zeta 0.18 and 0.15,
-    top-down, at coalescence (gain margin 1.44 on this plant, the DC loop-gain limit)."""
+    top-down, at coalescence (gain margin 1.44 on this plant, the DC loop-gain limit), on the
+    thesis's loop: no feedthrough compensation."""
     return design_filters(
-        model.system, [74.7, 33.2], ratio=[1.3, 1.45], zeta_f=[0.18, 0.15], min_gain_margin=1.4
+        model.system,
+        [74.7, 33.2],
+        ratio=[1.3, 1.45],
+        zeta_f=[0.18, 0.15],
+        min_gain_margin=1.4,
+        feedthrough_compensation="none",
     )
 
 
@@ -354,3 +360,138 @@ def test_a_discretization_needs_a_plant():
     with pytest.raises(ParameterError) as info:
         dz.discretize_filters(THESIS_FILTERS, 1)
     assert info.value.parameter == "identified_plant"
+
+
+# ---- feedthrough compensation and the whole-band report ----------------------------------------
+
+
+def small_loop(small_model, design, dc=None, **settings):
+    """The design's filters on the small beam, identified (its one-input control path) and truth,
+    compensated by ``dc`` (default the design's)."""
+    m = small_model.system
+    return dz.discretize_filters(
+        design.filters, design.sign, (m.A, m.B[:, [0]], m.C, m.D[:, [0]]), m, design.poles,
+        dz.DiscretizeSettings(fs=FS, **settings),
+        feedthrough_compensation=design.feedthrough_compensation if dc is None else dc,
+    )  # fmt: skip
+
+
+def test_compensating_is_sampling_the_plant_whose_d_is_reduced_by_dc(small_model, small_design):
+    """Both plants: the same eigenvalues and pole tables as the uncompensated loop on the plant
+    with ``D[0, 0] - Dc``; and not those of the loop left uncompensated."""
+    dc = small_design.feedthrough_compensation
+    assert dc != 0
+    compensated = small_loop(small_model, small_design)
+    m = small_model.system
+    shifted = (m.A, m.B, m.C, m.D - [[dc, 0.0]])
+    oracle = dz.discretize_filters(
+        small_design.filters, small_design.sign, (m.A, m.B[:, [0]], m.C, m.D[:, [0]] - dc),
+        shifted, small_design.poles, dz.DiscretizeSettings(fs=FS),
+    )  # fmt: skip
+    assert compensated.feedthrough_compensation == dc and oracle.feedthrough_compensation == 0.0
+    for got, want in (
+        (compensated.identified, oracle.identified),
+        (compensated.truth, oracle.truth),
+    ):
+        np.testing.assert_allclose(
+            np.sort_complex(got.eigenvalues), np.sort_complex(want.eigenvalues), atol=1e-12
+        )
+        np.testing.assert_allclose(
+            [(p.freq_hz, p.zeta) for p in got.poles], [(p.freq_hz, p.zeta) for p in want.poles],
+            rtol=1e-9,
+        )  # fmt: skip
+        assert got.stable and got.gain_margin == pytest.approx(want.gain_margin, rel=1e-6)
+    plain = small_loop(small_model, small_design, 0.0, allow_unstable=True)
+    assert not plain.truth.stable  # the gains were designed for the compensated plant
+    record = dz.discretize_record(compensated)
+    assert record["feedthrough_compensation"] == dc
+    assert discretize_summary(record)["feedthrough_compensation"] == dc
+
+
+@pytest.mark.parametrize("delay", [0.0, 1.0])
+def test_a_run_at_the_targeted_mode_is_reduced_as_the_truth_report_says(
+    small_model, small_design, delay
+):
+    """``simulate`` (the compiled loop, compensating in the controller) with a sine at the
+    targeted mode and ideal converters: the sensor's reduction is the truth report's change at
+    the mode, within 0.05 dB; the controller's input ``y - Dc u_held`` drops by the causal loop's
+    own closed/open ratio (the sensitivity alone), more than the reading does."""
+    from ppftool import simulate
+    from ppftool.run import RunSettings, Sine
+    from ppftool.run_metrics import sine_phasor
+
+    dc = small_design.feedthrough_compensation
+    z = small_loop(small_model, small_design, delay=delay)
+    mode = next(m for m in z.truth.spillover.modes if m.targeted)
+    c = z.controller
+    run = simulate(
+        small_model.system,
+        (c.A, c.B, c.C, c.D),
+        fs=FS,
+        sign=z.sign,
+        disturbances=[Sine(mode.freq_hz, 0.1)],
+        settings=RunSettings(
+            duration=4.0, t_on=1.0, delay=delay, saturation=None, adc_bits=0, dac_bits=0
+        ),
+        feedthrough_compensation=dc,
+    )
+    assert run.stable and run.feedthrough_compensation == dc
+    assert run.metrics.reduction_db == pytest.approx(-mode.change_at_mode_db, abs=0.05)
+    m = int(np.floor(delay))
+    held = np.concatenate([np.zeros(m + 1), run.u[: run.u.size - m - 1]])
+    before, after = (run.t > 0.5) & (run.t < 1.0), run.t > 3.0
+    read = [
+        abs(sine_phasor(run.t[w], (run.y - dc * held)[w], mode.freq_hz)) for w in (before, after)
+    ]
+    loop = z.truth.loop
+    S = loop.frequency_response([mode.freq_hz], 1.0) / loop.frequency_response([mode.freq_hz], 0.0)
+    assert 20 * np.log10(read[0] / read[1]) == pytest.approx(-20 * np.log10(abs(S[0])), abs=0.05)
+    assert 20 * np.log10(read[0] / read[1]) > run.metrics.reduction_db + 3
+
+
+def test_the_sampled_loop_is_refused_over_the_amplification_limit_unless_allowed(
+    small_model, small_design
+):
+    free = small_loop(small_model, small_design)
+    lift = free.identified.spillover.max_amplification_db
+    worst = max(lift, free.truth.spillover.max_amplification_db)
+    with pytest.raises(HarmfulDesignError) as info:
+        small_loop(small_model, small_design, max_amplification_db=worst - 0.1)
+    message = str(info.value)
+    assert "the sampled loop on the" in message and "plant at 2500 Hz amplifies" in message
+    assert f"above max_amplification_db {worst - 0.1:g} dB" in message and "\n" not in message
+    small_loop(small_model, small_design, max_amplification_db=worst + 0.1)
+    allowed = small_loop(small_model, small_design, max_amplification_db=worst - 0.1,
+                         allow_unstable=True)  # fmt: skip
+    assert allowed.truth.spillover == free.truth.spillover
+    assert dz.DiscretizeSettings(max_amplification_db="3").max_amplification_db == 3.0
+    with pytest.raises(ParameterError) as info:
+        dz.DiscretizeSettings(max_amplification_db="loud")
+    assert info.value.parameter == "max_amplification_db"
+
+
+def test_a_sampled_loop_that_does_not_reduce_its_targeted_mode_is_refused(small_model):
+    weak = [PpfFilter(33.2, 48.1, 0.15, 1e-3)]  # stable, and nearly no loop at all
+    m = small_model.system
+    with pytest.raises(HarmfulDesignError, match=r"the sampled loop on the truth plant at 2500 Hz "
+                       r"harms the targeted mode at 33\.2 Hz"):  # fmt: skip
+        dz.discretize_filters(weak, -1, None, m, None, dz.DiscretizeSettings(fs=FS))
+    allowed = dz.discretize_filters(weak, -1, None, m, None,
+                                    dz.DiscretizeSettings(fs=FS, allow_unstable=True))  # fmt: skip
+    assert allowed.truth.stable and allowed.truth.spillover.harmed_targets()
+
+
+def test_the_record_and_summary_carry_both_plants_whole_band_reports(small_model, small_design):
+    result = small_loop(small_model, small_design)
+    record = dz.discretize_record(result)
+    data = stage_file_bytes(StageFile("z.h5", {"discretize": record}))
+    summary = discretize_summary(parse_stage_bytes(data, "z.h5").groups["discretize"])
+    for part, prediction in ((summary, result.identified), (summary["truth"], result.truth)):
+        report = prediction.spillover
+        assert part["max_amplification_db"] == report.max_amplification_db
+        assert part["max_amplification_hz"] == report.max_amplification_hz
+        assert part["spillover"] == report.rows()
+        assert all(isinstance(r["targeted"], bool) for r in part["spillover"])
+    text = discretize_text(summary)
+    assert text.count("whole band: largest amplification") == 2
+    assert "feedthrough compensation" in text

@@ -261,3 +261,65 @@ def test_identify_text_puts_each_pole_beside_the_nearest_model_mode():
         "40.000",
         "20.000",
     ]
+
+
+def spillover_group(lifted_db=1.9):
+    """A hand-built whole-band report: the mode below the filter lifted by ``lifted_db``."""
+    return {
+        "spillover": {
+            "freq_hz": np.array([8.3, 33.2]),
+            "targeted": np.array([False, True]),
+            "zeta_open": np.array([0.01, 0.0078]),
+            "zeta_closed": np.array([0.0118, np.nan]),
+            "peak_change_db": np.array([lifted_db, -12.8]),
+            "change_at_mode_db": np.array([-3.7, -19.4]),
+        },
+        "max_amplification_db": 10.0,
+        "max_amplification_hz": 29.1,
+        "amplification_band_hz": np.array([0.0, 39.8]),
+    }
+
+
+def test_files_before_the_whole_band_report_read_as_uncompensated_and_unreported():
+    s = summary.design_summary(design_group())
+    assert s["feedthrough_compensation"] == 0.0 and s["feedthrough_compensation_mode"] == "none"
+    assert s["certified_by"] == "negative-imaginary"
+    assert s["spillover"] is None and s["max_amplification_db"] is None
+    assert "whole band" not in summary.design_text(s)
+    record = {"fs": 2500.0, "method": "tustin", "prewarp": False, "delay": 0.0,
+              "identified": prediction(), "truth": prediction()}  # fmt: skip
+    z = summary.discretize_summary(record)
+    assert z["feedthrough_compensation"] == 0.0
+    assert z["spillover"] is None and z["truth"]["max_amplification_hz"] is None
+    assert "whole band" not in summary.discretize_text(z)
+
+
+def test_the_whole_band_report_through_a_stage_file_and_its_text():
+    group = design_group() | spillover_group() | {
+        "feedthrough_compensation": -0.097, "feedthrough_compensation_mode": "plant",
+        "certified_by": "eigenvalues",
+    }  # fmt: skip
+    data = stage_file_bytes(StageFile("d.h5", {"design": group}))
+    s = summary.design_summary(parse_stage_bytes(data, "d.h5").groups["design"])
+    assert s["feedthrough_compensation"] == -0.097 and s["certified_by"] == "eigenvalues"
+    assert s["spillover"][0] == {"freq_hz": 8.3, "targeted": False, "zeta_open": 0.01,
+                                 "zeta_closed": 0.0118, "peak_change_db": 1.9,
+                                 "change_at_mode_db": -3.7}  # fmt: skip
+    assert s["spillover"][1]["targeted"] is True and np.isnan(s["spillover"][1]["zeta_closed"])
+    assert (s["max_amplification_db"], s["max_amplification_hz"]) == (10.0, 29.1)
+    assert json.loads(summary.to_json(s))["spillover"][1]["zeta_closed"] is None
+    text = summary.design_text(s)
+    assert "whole band: largest amplification +10.0 dB at 29.1 Hz" in text
+    assert "AMPLIFIED: mode 8.3 Hz peak +1.9 dB" in text
+    assert "feedthrough compensation -0.097 V/V (plant)" in text
+    # a lift of 0.5 dB or less is not named
+    quiet = summary.design_summary(design_group() | spillover_group(lifted_db=0.5))
+    assert "AMPLIFIED" not in summary.design_text(quiet)
+    z = {"fs": 2500.0, "method": "tustin", "prewarp": False, "delay": 0.0,
+         "feedthrough_compensation": -0.097, "identified": prediction() | spillover_group(),
+         "truth": prediction() | spillover_group(0.2)}  # fmt: skip
+    zs = summary.discretize_summary(z)
+    assert zs["feedthrough_compensation"] == -0.097
+    assert zs["spillover"][0]["peak_change_db"] == 1.9
+    assert zs["truth"]["spillover"][0]["peak_change_db"] == 0.2
+    assert summary.discretize_text(zs).count("AMPLIFIED") == 1

@@ -90,11 +90,11 @@ def design(
     feedthrough_compensation: Annotated[
         str,
         typer.Option(
-            help="Subtract Dc times the held control from each sensor sample: plant (the design "
-            "plant's feedthrough D), none (the thesis's loop), or a value in V/V.",
+            help="Subtract Dc times the held control from each sensor sample: none (the "
+            "thesis's loop), plant (the design plant's feedthrough D), or a value in V/V.",
             rich_help_panel=_METHOD,
         ),
-    ] = "plant",
+    ] = "none",
     allow_non_ni: Annotated[
         bool,
         typer.Option(

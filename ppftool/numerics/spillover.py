@@ -4,8 +4,13 @@ For the single-sensor loop ``u = sign K y`` the closed-loop response of the sens
 disturbance entering anywhere is the open-loop one times the sensitivity
 ``S = 1 / (1 - sign G K)`` (``G`` the control -> sensor path): ``y = T_w w / (1 - sign G K)``.
 So ``20 log10 |S(f)|`` is what the loop does to a sine at ``f`` wherever it enters, and the report
-needs the disturbance path only for the peaks. Below every filter ``K`` is nearly its DC value and
-``|S|`` tends to ``1 / (1 - dc_loop_gain)``: PPF lifts what lies below its filters.
+needs the disturbance path only for the peaks. With feedthrough compensation the loop closes on
+``y_c = y - Dc u_held`` and ``G`` is the compensated plant; the report is of the sensor reading
+``y = y_c + Dc u_held`` (what the ADC reads and ``ppftool run`` measures), which changes by
+``S (1 + sign Dc K)``: the controller's own input changes by ``S`` alone, more than the sensor
+shows, because the actuator's direct strain ``D u`` is in the reading. Below every filter ``K``
+is nearly its DC value and ``|S|`` tends to ``1 / (1 - dc_loop_gain)``: PPF lifts what lies
+below its filters.
 
 This module owns the report (:class:`Spillover`, one :class:`ModeChange` per open-loop mode) and
 its two loops: the continuous one of ``design`` (:func:`continuous_spillover`) and the causal
@@ -231,7 +236,9 @@ def _in_band_modes(plant, top: float):
     return freq[keep], zeta[keep]
 
 
-def continuous_spillover(plant, filters, sign: float, poles, fs: float) -> Spillover:
+def continuous_spillover(
+    plant, filters, sign: float, poles, fs: float, compensation: float = 0.0
+) -> Spillover:
     """The report of the continuous loop of ``design`` (``S = 1 / (1 - sign G K)`` at ``j w``).
 
     Parameters
@@ -244,6 +251,9 @@ def continuous_spillover(plant, filters, sign: float, poles, fs: float) -> Spill
         The continuous closed loop's pole table (the certificate's).
     fs : float
         The loop rate: modes and amplification up to ``min(fs / 2, 1.2 x highest mode)``.
+    compensation : float
+        The controller's ``Dc``: the sensor reading is ``y_c + Dc u``, so it changes by
+        ``S (1 + sign Dc K)`` where the compensated input ``y_c`` changes by ``S``.
     """
     top = band_top(plant, fs)
     freq, zeta = _in_band_modes(plant, top)
@@ -251,7 +261,7 @@ def continuous_spillover(plant, filters, sign: float, poles, fs: float) -> Spill
     def responses(f):
         T = frequency_response(plant.A, plant.B_disturbance, plant.C, plant.D_disturbance, f)
         K = sum(flt.response(2j * np.pi * f) for flt in filters)
-        return T[:, 0, 0], 1.0 / (1.0 - sign * plant.response(f) * K)
+        return T[:, 0, 0], (1.0 + sign * compensation * K) / (1.0 - sign * plant.response(f) * K)
 
     return spillover_report(
         freq,
@@ -263,7 +273,9 @@ def continuous_spillover(plant, filters, sign: float, poles, fs: float) -> Spill
     )
 
 
-def sampled_spillover(plant, plant_d, controller, filters, sign: float, poles) -> Spillover:
+def sampled_spillover(
+    plant, plant_d, controller, filters, sign: float, poles, compensation: float = 0.0, held=1
+) -> Spillover:
     """The report of the causal sampled loop of ``discretize`` at the controller's rate.
 
     Parameters
@@ -279,6 +291,12 @@ def sampled_spillover(plant, plant_d, controller, filters, sign: float, poles) -
     sign : float
     poles : sequence of SampledPole
         The sampled loop's pole table (equivalent continuous damping).
+    compensation : float
+        The controller's ``Dc``: the sensor reading is ``y_c + Dc u_held``, so it changes by
+        ``S (1 + sign Dc K z^-held)``.
+    held : int
+        Samples by which the held control lags the sample: ``m + 1`` for a computational delay
+        of ``m`` whole samples (and any fraction).
     """
     fs = 1.0 / plant_d.dt
     top = band_top(plant, fs)
@@ -287,7 +305,8 @@ def sampled_spillover(plant, plant_d, controller, filters, sign: float, poles) -
     def responses(f):
         Pu, Pw = plant_response(plant_d, f, control_input=0, disturbance_input=1)
         K = sampled_frequency_response(controller, f)[:, 0, 0]
-        return Pw, 1.0 / (1.0 - sign * Pu * K)
+        lag = np.exp(-2j * np.pi * np.asarray(f) * held * plant_d.dt)
+        return Pw, (1.0 + sign * compensation * K * lag) / (1.0 - sign * Pu * K)
 
     return spillover_report(
         freq,
