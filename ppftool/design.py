@@ -63,6 +63,7 @@ __all__ = [
     "DEFAULT_ZETA_F",
     "DEFAULT_ZETA_TARGET",
     "METHODS",
+    "OBJECTIVES",
     "ORDERS",
     "TARGET_TOLERANCE",
     "DesignStep",
@@ -77,6 +78,9 @@ __all__ = [
 ]
 
 METHODS = ("rule", "placement", "optimize")
+#: ``optimize``'s objectives: the targeted peaks with the whole band's amplification held, or
+#: the targeted peaks alone.
+OBJECTIVES = ("band", "targeted")
 ORDERS = ("top-down", "bottom-up")
 #: Placement's closed-loop damping: 0.08 is ten times the thesis beam's mode 2 and leaves three
 #: placed filters a gain margin of 1.76 (0.1 would leave 1.45, below the default minimum).
@@ -227,6 +231,7 @@ def design_filters(
     feedthrough_compensation="none",
     allow_non_ni: bool = False,
     max_amplification_db: float | None = None,
+    objective: str = "band",
 ) -> PpfDesign:
     """Design PPF filters for the targeted modes and certify the loop (the ``design`` stage).
 
@@ -276,6 +281,9 @@ def design_filters(
     max_amplification_db : float, optional
         Refuse a design whose sensitivity ``|1 / (1 - sign G K)|`` exceeds this anywhere in
         ``0 .. min(fs/2, 1.2 x highest mode)``.
+    objective : {"band", "targeted"}
+        ``optimize``: ``band`` holds the amplification over the whole band at or below the rule
+        design's while minimising the targeted peaks; ``targeted`` minimises them alone.
 
     Returns
     -------
@@ -314,6 +322,10 @@ def design_filters(
         raise ParameterError("method", f"must be one of {', '.join(METHODS)} (got {method!r})")
     if order not in ORDERS:
         raise ParameterError("order", f"must be one of {', '.join(ORDERS)} (got {order!r})")
+    if objective not in OBJECTIVES:
+        raise ParameterError(
+            "objective", f"must be one of {', '.join(OBJECTIVES)} (got {objective!r})"
+        )
     if not (np.isfinite(fs) and fs > 0):
         raise ParameterError("fs", f"must be a positive sampling frequency in Hz (got {fs:g})")
     if not (np.isfinite(min_gain_margin) and min_gain_margin > 0):
@@ -391,7 +403,7 @@ def design_filters(
     ratios, zetas = in_design_order(ratios), in_design_order(zetas)
     zeta_targets, gains = in_design_order(zeta_targets), in_design_order(gains)
     directions = mode_directions(plant, sign, poles) if non_ni and allow_non_ni else None
-    objective = None
+    report = None
 
     if method == "placement":
         filters, notes = placement_filters(plant, sign, poles, zeta_targets)
@@ -409,8 +421,17 @@ def design_filters(
         if gains is not None:
             notes.append("gains given: the coalescence search was skipped")
     if method == "optimize":
-        filters, steps, objective, extra = optimized_design(
-            plant, sign, filters, steps, poles, fs, prewarp, frequency_tolerance
+        filters, steps, report, extra = optimized_design(
+            plant,
+            sign,
+            filters,
+            steps,
+            poles,
+            fs,
+            prewarp,
+            frequency_tolerance,
+            objective=objective,
+            compensation=dc,
         )
         notes += extra
 
@@ -430,7 +451,7 @@ def design_filters(
         controller_state_space(filters),
         certificate,
         tuple(steps),
-        objective,
+        report,
         tuple(notes),
         () if method == "placement" else tuple(ratios),
         dc,
@@ -502,6 +523,10 @@ def design_record(result: PpfDesign, plant_source: str) -> dict:
             "untargeted_hz": np.array(o.untargeted_hz),
             "max_untargeted_rise_db": o.max_untargeted_rise_db,
             "max_untargeted_excess_db": o.max_untargeted_excess_db,
+            "objective_kind": o.objective_kind,
+            "max_amplification_db": o.max_amplification_db,
+            "max_amplification_hz": o.max_amplification_hz,
+            "rule_max_amplification_db": o.rule_max_amplification_db,
             "sampled_gain_margin": o.sampled_gain_margin,
             "improved": bool(o.improved),
             "message": o.message,

@@ -10,12 +10,12 @@ frequency scaled by ``1 -+ tolerance`` (:meth:`ppftool.numerics.plant.Plant.freq
 filter tuned onto its mode must keep working when the structure drifts or was identified a little
 off. Constraints: the loop stays stable with every gain doubled (continuous and sampled), and no
 untargeted in-band mode's peak rises more than ``OPTIMIZE_MAX_RISE_DB``. With the ``band``
-objective (the default) the search also covers the whole band, a hundredth of the lowest mode to
-min(fs/2, 1.2 x the highest mode): the amplification ``20 log10 |S|``, ``S = 1 / (1 -
-sign Pu K)`` the change of the sensor response at each frequency, may nowhere exceed the rule
-design's largest, so the targeted peaks cannot be bought with a rise between the modes or below
-the filters. The search starts from
-the rule design (SLSQP on the epigraph form) and never returns a design worse than it. This
+objective (the default) the search covers the whole band too, a hundredth of the lowest mode to
+min(fs/2, 1.2 x the highest mode): the amplification ``20 log10 |S|``, ``S = 1 / (1 - sign Pu
+K)`` the change of the sensor response, may nowhere exceed the rule design's largest, so the
+targeted peaks cannot be bought with a rise between the modes or below the filters. With
+feedthrough compensation every response is the sensor *reading*'s (``run``'s). The search starts
+from the rule design (SLSQP on the epigraph form) and never returns a design worse than it. This
 module owns the objective (:class:`SampledObjective`), the search and its report
 (:class:`OptimizeReport`).
 """
@@ -53,9 +53,8 @@ OBJECTIVES = ("targeted", "band")
 DEFAULT_OBJECTIVE = "band"
 #: Slack (dB) the response constraints keep below their limits on the grid, for the peaks between.
 _GRID_SLACK_DB = 0.05
-#: The band constraint aggregates its grid in chunks by a smooth maximum (one SLSQP row per
-#: chunk, not per point): sharpness 1/dB and chunk length; the overestimate is at most
-#: ln(chunk) / rho, so its slack is smaller.
+#: The band constraint: one SLSQP row per chunk of its grid, a smooth maximum (sharpness 1/dB,
+#: chunk length, slack dB; it overestimates the chunk's maximum by at most ln(chunk) / rho).
 _KS_RHO, _BAND_CHUNK, _KS_SLACK_DB = 50.0, 16, 0.02
 
 
@@ -312,9 +311,8 @@ def _constraint_points(obj: SampledObjective, window_limit):
 
 
 def _smooth_max(values, jac, starts):
-    """Kreisselmeier-Steinhauser smooth maximum of each chunk ``values[starts[i]:starts[i+1]]``
-    and its Jacobian: ``m + ln(sum exp(rho (v - m))) / rho`` lies between the chunk's maximum
-    and ``ln(chunk size) / rho`` above it."""
+    """Kreisselmeier-Steinhauser maximum ``m + ln(sum exp(rho (v - m))) / rho`` of each chunk
+    ``values[starts[i]:starts[i+1]]`` (``m`` the chunk's maximum) and its Jacobian."""
     if starts.size == 0:
         return np.zeros(0), np.zeros((0, jac.shape[1]))
     top = np.maximum.reduceat(values, starts)
@@ -450,8 +448,7 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=
     start_x = [[f.freq_hz / f.target_hz for f in start], [f.zeta for f in start]]
     x0 = np.clip(np.log(np.concatenate(start_x + [filter_gains(start) / g_ref])), lo, hi)
     ineq = {"type": "ineq", "fun": lambda y: constraints(y)[0], "jac": lambda y: constraints(y)[1]}
-    # a floor for t: where the linearised constraints are inconsistent (a step out of the stable
-    # region) SLSQP's relaxed subproblem would otherwise send t to -1e7 and never come back
+    # floor for t: out of the stable region SLSQP's relaxed subproblem would send it to -1e7
     t_floor = float(np.max(response_db(x0)[0][:nt])) - 60.0
 
     def search(x_start):

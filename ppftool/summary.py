@@ -156,6 +156,9 @@ def design_summary(group: dict) -> dict:
             "open_loop_objective_db": float(o["open_loop_objective_db"]),
             "improved": bool(o["improved"]),
             "frequency_tolerance": float(o.get("frequency_tolerance", 0.0)),
+            "objective_kind": str(o.get("objective_kind", "targeted")),
+            "max_amplification_db": _finite(o.get("max_amplification_db", np.nan)),
+            "rule_max_amplification_db": _finite(o.get("rule_max_amplification_db", np.nan)),
         }
     return out
 

@@ -172,47 +172,73 @@ def test_optimize_on_the_identified_beam_beats_the_rule_at_every_true_resonance(
 
 
 # --------------------------------------------------------------------------------------------
-# the whole band (issue 13): the amplification |S| = |1 / (1 - sign Pu K)| held to the rule's
+# the whole band (issue 13): the amplification of the sensor reading held to the rule's
 
 
-def sampled_amplification_db(plant, filters, sign, fs=2500.0):
-    """Largest 20 log10 |S| of the sampled loop over a tenth of the lowest mode .. min(fs/2, 1.2 x
-    the highest in-band mode), on a fine grid: the ZOH plant's causal response and the Tustin
-    filter bank's state space (not the optimiser's loop algebra)."""
-    modes, _ = pole_frequency_damping(plant.modes())
-    grid = np.geomspace(modes.min() / 10, min(fs / 2, 1.2 * modes[modes < fs / 2].max()), 30_000)
-    Pu, _ = plant_response(zoh(plant, fs), grid, control_input=0, disturbance_input=1)
+def reading_change(raw, filters, sign, dc, freq_hz, fs=2500.0):
+    """The loop's change of the sensor reading of the *uncompensated* plant under the
+    compensating controller ``u = sign K (y - dc u_held)``: the controller seen from the reading
+    is ``K / (1 + sign dc K z^-1)`` (its responses: the ZOH plant's causal ones, the Tustin filter
+    bank's state space; not the optimiser's loop algebra on the compensated plant)."""
+    Pu, _ = plant_response(zoh(raw, fs), freq_hz, control_input=0, disturbance_input=1)
     _, bank = filter_bank(filters, fs, "tustin", False)
-    K = frequency_response(bank, grid)[:, 0, 0]
-    return float(db(closed_loop_response(Pu, 1.0, K, sign)).max())
+    K = frequency_response(bank, freq_hz)[:, 0, 0]
+    K = K / (1 + sign * dc * K * np.exp(-2j * np.pi * np.asarray(freq_hz) / fs))
+    return closed_loop_response(Pu, 1.0, K, sign)
+
+
+def amplification_db(raw, filters, sign, dc=0.0, fs=2500.0):
+    """Largest change of the reading, dB, over a hundredth of the lowest mode .. min(fs/2, 1.2 x
+    the highest mode) on a fine grid."""
+    modes, _ = pole_frequency_damping(raw.modes())
+    grid = np.geomspace(modes.min() / 100, min(fs / 2, 1.2 * modes.max()), 30_000)
+    return float(db(reading_change(raw, filters, sign, dc, grid, fs)).max())
 
 
 @pytest.fixture(scope="module")
-def six_compensated():
-    """A six-mode beam with its control feedthrough compensated, the rule on 33 Hz, and the
-    optimiser run from it with either objective."""
-    plant = plant_from_state_space(build_model(BeamParameters(modes=6)).system)
-    plant = plant.compensated(plant.D[0, 0])
+def six_mode():
+    """A six-mode beam, its control feedthrough compensated exactly (Dc = D), the rule on 33 Hz,
+    and the optimiser run from it."""
+    raw = plant_from_state_space(build_model(BeamParameters(modes=6)).system)
+    dc = float(raw.D[0, 0])
+    plant = raw.compensated(dc)
     rule = d.design_filters(plant, [33.0])
     poles = d.select_targets(plant, [33.0], 2500.0)
 
-    def run(objective, tolerance=design_optimize.DEFAULT_FREQUENCY_TOLERANCE):
+    def run(objective, tolerance=design_optimize.DEFAULT_FREQUENCY_TOLERANCE, compensation=dc):
         return design_optimize.optimized_design(
             plant, rule.sign, list(rule.filters), list(rule.steps), poles, 2500.0, False,
-            tolerance, objective,
+            tolerance, objective, compensation,
         )  # fmt: skip
 
-    return plant, rule, run
+    return raw, dc, plant, rule, run
 
 
-def test_band_objective_never_amplifies_more_than_the_rule(six_compensated):
-    plant, rule, run = six_compensated
-    rule_db = sampled_amplification_db(plant, rule.filters, rule.sign)
+@pytest.mark.parametrize("prewarp", [False, True])
+def test_objective_with_compensation_is_the_reading_of_the_uncompensated_loop(six_mode, prewarp):
+    raw, dc, plant, rule, _ = six_mode
+    poles = d.select_targets(plant, [33.0], 2500.0)
+    obj = design_optimize.SampledObjective(plant, rule.sign, poles, 2500.0, prewarp, dc)
+    filters = list(rule.filters)
+    Pu, Pw = plant_response(zoh(raw, 2500.0), obj.grid, control_input=0, disturbance_input=1)
+    _, bank = filter_bank(filters, 2500.0, "tustin", prewarp)
+    K = frequency_response(bank, obj.grid)[:, 0, 0]
+    lag = np.exp(-2j * np.pi * obj.grid / 2500.0)
+    expected = closed_loop_response(Pu, Pw, K / (1 + rule.sign * dc * K * lag), rule.sign)
+    np.testing.assert_allclose(obj.response(filters), expected, rtol=1e-8)
+    # without the compensation's factor the reading would differ by several dB: the test can fail
+    plain = design_optimize.SampledObjective(plant, rule.sign, poles, 2500.0, prewarp)
+    assert np.max(np.abs(db(plain.response(filters) / expected))) > 3
+
+
+def test_band_objective_never_amplifies_the_reading_more_than_the_rule(six_mode):
+    raw, dc, _, rule, run = six_mode
+    rule_db = amplification_db(raw, rule.filters, rule.sign, dc)
     targeted, _, targeted_report, _ = run("targeted")
     band, _, report, _ = run("band")
-    targeted_db = sampled_amplification_db(plant, targeted, rule.sign)
-    band_db = sampled_amplification_db(plant, band, rule.sign)
-    # the targeted objective buys its peak with a rise below the filter (mode 1): what "band" is for
+    targeted_db = amplification_db(raw, targeted, rule.sign, dc)
+    band_db = amplification_db(raw, band, rule.sign, dc)
+    # the targeted objective buys its peak with a larger rise below the filter: what "band" is for
     assert targeted_db > rule_db + 1.0
     assert targeted_report.max_amplification_db == pytest.approx(targeted_db, abs=0.02)
     assert band_db <= rule_db + 0.01
@@ -220,15 +246,15 @@ def test_band_objective_never_amplifies_more_than_the_rule(six_compensated):
     assert report.max_amplification_db == pytest.approx(band_db, abs=0.02)
     assert report.rule_max_amplification_db == pytest.approx(rule_db, abs=0.02)
     assert report.max_amplification_db <= report.rule_max_amplification_db
-    # and still beats the rule's worst targeted peak by 3 dB
+    # and still beats the rule's worst targeted peak by 3 dB, with gain margin 2
     assert report.improved and report.objective_db <= report.rule_objective_db - 3.0
-    # the reported frequency: |T / Pw| of the state-space sampled loop there
+    assert min(report.gain_margin, report.sampled_gain_margin) >= 2.0 * (1 - 1e-9)
+    # the reported frequency is where the reading changes that much
     f = np.array([report.max_amplification_hz])
-    _, Pw = plant_response(zoh(plant, 2500.0), f, control_input=0, disturbance_input=1)
-    T = sampled_loop(plant, band, rule.sign, 2500.0).frequency_response(f)
-    assert float(db(T / Pw)[0]) == pytest.approx(report.max_amplification_db, abs=1e-6)
-    lowest = pole_frequency_damping(plant.modes())[0].min()
-    assert report.band_hz[0] == pytest.approx(lowest / 10)
+    at = float(db(reading_change(raw, band, rule.sign, dc, f))[0])
+    assert at == pytest.approx(report.max_amplification_db, abs=1e-6)
+    modes, _ = pole_frequency_damping(raw.modes())
+    assert report.band_hz == pytest.approx((modes.min() / 100, min(1250.0, 1.2 * modes.max())))
 
 
 @pytest.mark.parametrize(
@@ -239,33 +265,38 @@ def test_band_objective_never_amplifies_more_than_the_rule(six_compensated):
     ],
 )
 def test_targeted_objective_is_the_optimiser_before_the_band(
-    six_compensated, tolerance, rule_db, objective_db, filter_
+    six_mode, tolerance, rule_db, objective_db, filter_
 ):
-    # the numbers the optimiser gave before the band objective existed (same rule start)
-    filters, _, report, _ = six_compensated[2]("targeted", tolerance)
+    # the numbers the optimiser gave before the band objective and the reading's factor existed
+    # (the same rule start, on the compensated plant's y_c)
+    filters, _, report, _ = six_mode[4]("targeted", tolerance, compensation=0.0)
     assert report.rule_objective_db == pytest.approx(rule_db, abs=1e-6)
     assert report.objective_db == pytest.approx(objective_db, abs=1e-5)
     assert (filters[0].freq_hz, filters[0].zeta) == pytest.approx(filter_, rel=1e-5)
     assert filters[0].gain == pytest.approx(25.921578, rel=1e-5)
 
 
-def test_objective_must_be_targeted_or_band(six_compensated):
+def test_objective_must_be_targeted_or_band(six_mode):
     with pytest.raises(ParameterError) as err:
-        six_compensated[2]("peaks")
+        six_mode[4]("peaks")
     assert err.value.parameter == "objective"
 
 
 def test_optimize_on_the_compensated_identified_beam_beats_the_rule_on_the_whole_band(
     identified_beam,
 ):
-    # issue 13's done-when: with compensation (the identified D subtracted), 3 dB better on the
-    # worst targeted peak without a larger max amplification
-    plant = identified_beam.compensated(identified_beam.D[0, 0])
+    # issue 13's done-when: with compensation (the identified D), 3 dB better than the rule on
+    # the worst targeted peak of the sensor reading, without a larger max amplification
+    dc = float(identified_beam.D[0, 0])
+    plant = identified_beam.compensated(dc)
     rule = d.design_filters(plant, THREE)
-    best = d.design_filters(plant, THREE, method="optimize")
-    report = best.objective
+    poles = d.select_targets(plant, THREE, 2500.0)[::-1]  # design order: top-down
+    filters, _, report, _ = design_optimize.optimized_design(
+        plant, rule.sign, list(rule.filters), list(rule.steps), poles, 2500.0, False, 0.03,
+        compensation=dc,
+    )  # fmt: skip
     assert report.objective_kind == "band" and report.improved
     assert report.objective_db <= report.rule_objective_db - 3.0
-    rule_db = sampled_amplification_db(plant, rule.filters, rule.sign)
+    rule_db = amplification_db(identified_beam, rule.filters, rule.sign, dc)
     assert report.rule_max_amplification_db == pytest.approx(rule_db, abs=0.02)
-    assert sampled_amplification_db(plant, best.filters, best.sign) <= rule_db + 0.01
+    assert amplification_db(identified_beam, filters, rule.sign, dc) <= rule_db + 0.01

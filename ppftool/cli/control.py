@@ -77,6 +77,14 @@ def design(
             rich_help_panel=_METHOD,
         ),
     ] = 0.03,
+    objective: Annotated[
+        str,
+        typer.Option(
+            help="optimize: band (the targeted peaks, the amplification over the whole band held "
+            "at the rule's) or targeted (the peaks alone).",
+            rich_help_panel=_METHOD,
+        ),
+    ] = "band",
     plant: Annotated[
         str,
         typer.Option(
@@ -153,6 +161,7 @@ def design(
         feedthrough_compensation=feedthrough_compensation,
         allow_non_ni=allow_non_ni,
         max_amplification_db=max_amplification_db,
+        objective=objective,
     )
     # the searched ratio is one value for every filter; placement uses none
     parameters["ratio"] = ratio or list(result.ratios[:1]) or None
