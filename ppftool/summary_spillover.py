@@ -55,7 +55,7 @@ def spillover_text(summary: dict, indent: str = "") -> str:
     where = "at DC" if hz == 0 else f"at {hz:.4g} Hz"
     lines = [
         f"{indent}whole band: largest amplification {summary['max_amplification_db']:+.1f} dB "
-        f"{where} (sensitivity |1/(1 - L)|)"
+        f"{where} (of the sensor reading)"
     ]
     amplified = [r for r in rows if r["peak_change_db"] > AMPLIFIED_DB]
     if amplified:

@@ -325,8 +325,12 @@ def compensation_section(page: Page, files: Chapter6Files) -> None:
         "compensation plant`: the controller subtracts the identified D times the held control "
         "from every sensor sample (one line of the C loop), so the rule's gains spend the budget "
         "on the modes. `run` applies that identified D to the truth plant, whose D differs. "
-        "Largest amplification: the sensitivity |1/(1 - L)| over 0 .. min(fs/2, 1.2 x the "
-        "highest mode), the continuous loop's (`design.max_amplification_db`)."
+        "The sine tests measure the sensor reading, as the thesis's did: the compensated "
+        "controller's own input drops by about twice as much, but the gauge also reads the "
+        "actuator's direct strain D u of the harder-driven filters, so the reading gains nothing "
+        "(docs/CLI.md, 'Feedthrough compensation'). Largest amplification: of the sensor reading, "
+        "over 0 .. min(fs/2, 1.2 x the highest mode), the continuous loop's "
+        "(`design.max_amplification_db`)."
     )
     rows = []
     for case in CASES:
