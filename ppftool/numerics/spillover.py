@@ -230,10 +230,20 @@ def band_top(plant, fs: float) -> float:
     return float(min(fs / 2, BAND_FACTOR * freq.max())) if freq.size else fs / 2
 
 
-def _in_band_modes(plant, top: float):
+def _loop_report(plant, fs: float, filters, poles, responses) -> Spillover:
+    """The report of a loop on ``plant`` at ``fs``: its modes below the band's top, each with the
+    closed-loop damping of ``poles`` and whether a filter targets it."""
+    top = band_top(plant, fs)
     freq, zeta = pole_frequency_damping(plant.modes())
-    keep = freq < top
-    return freq[keep], zeta[keep]
+    freq, zeta = freq[freq < top], zeta[freq < top]
+    return spillover_report(
+        freq,
+        zeta,
+        closed_loop_damping(freq, poles),
+        targeted_modes(freq, [f.target_hz for f in filters]),
+        responses,
+        top,
+    )
 
 
 def continuous_spillover(
@@ -255,22 +265,13 @@ def continuous_spillover(
         The controller's ``Dc``: the sensor reading is ``y_c + Dc u``, so it changes by
         ``S (1 + sign Dc K)`` where the compensated input ``y_c`` changes by ``S``.
     """
-    top = band_top(plant, fs)
-    freq, zeta = _in_band_modes(plant, top)
 
     def responses(f):
         T = frequency_response(plant.A, plant.B_disturbance, plant.C, plant.D_disturbance, f)
         K = sum(flt.response(2j * np.pi * f) for flt in filters)
         return T[:, 0, 0], (1.0 + sign * compensation * K) / (1.0 - sign * plant.response(f) * K)
 
-    return spillover_report(
-        freq,
-        zeta,
-        closed_loop_damping(freq, poles),
-        targeted_modes(freq, [f.target_hz for f in filters]),
-        responses,
-        top,
-    )
+    return _loop_report(plant, fs, filters, poles, responses)
 
 
 def sampled_spillover(
@@ -298,9 +299,6 @@ def sampled_spillover(
         Samples by which the held control lags the sample: ``m + 1`` for a computational delay
         of ``m`` whole samples (and any fraction).
     """
-    fs = 1.0 / plant_d.dt
-    top = band_top(plant, fs)
-    freq, zeta = _in_band_modes(plant, top)
 
     def responses(f):
         Pu, Pw = plant_response(plant_d, f, control_input=0, disturbance_input=1)
@@ -308,11 +306,4 @@ def sampled_spillover(
         lag = np.exp(-2j * np.pi * np.asarray(f) * held * plant_d.dt)
         return Pw, (1.0 + sign * compensation * K * lag) / (1.0 - sign * Pu * K)
 
-    return spillover_report(
-        freq,
-        zeta,
-        closed_loop_damping(freq, poles),
-        targeted_modes(freq, [f.target_hz for f in filters]),
-        responses,
-        top,
-    )
+    return _loop_report(plant, 1.0 / plant_d.dt, filters, poles, responses)
