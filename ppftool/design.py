@@ -52,6 +52,7 @@ from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.spillover import Spillover, continuous_spillover
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.numerics.system import System
+from ppftool.units import parse_number
 
 __all__ = [
     "COMPENSATIONS",
@@ -340,10 +341,8 @@ def design_filters(
     targets_hz = [float(t) for t in np.atleast_1d(targets_hz)]
     if not targets_hz:
         raise ParameterError("targets_hz", "give at least one target frequency")
-    if max_amplification_db is not None and not np.isfinite(max_amplification_db):
-        raise ParameterError(
-            "max_amplification_db", f"must be a finite level in dB (got {max_amplification_db})"
-        )
+    if max_amplification_db is not None:
+        max_amplification_db = parse_number(max_amplification_db, "max_amplification_db")
     plant = plant_from_state_space(plant, parameter="plant")
     dc, compensation = resolve_compensation(plant, feedthrough_compensation)
     uncompensated, plant = plant, plant.compensated(dc)
@@ -402,11 +401,17 @@ def design_filters(
 
     ratios, zetas = in_design_order(ratios), in_design_order(zetas)
     zeta_targets, gains = in_design_order(zeta_targets), in_design_order(gains)
+    if non_ni and allow_non_ni:
+        # off a negative-imaginary plant a fitted D can outweigh the modes in G(0): the loop's
+        # sign is that of the modes' summed static gain, each filter's its own mode's
+        modal = plant.control_dc_gain() - float(plant.D_control[0, 0])
+        sign = (1 if modal > 0 else -1) if modal != 0 else sign
     directions = mode_directions(plant, sign, poles) if non_ni and allow_non_ni else None
     report = None
 
     if method == "placement":
-        filters, notes = placement_filters(plant, sign, poles, zeta_targets)
+        filters, placed = placement_filters(plant, sign, poles, zeta_targets)
+        notes += placed
         _, steps = top_down(
             plant, sign, [f.with_gain(0.0) for f in filters], poles, 0.0, [f.gain for f in filters]
         )
@@ -438,6 +443,15 @@ def design_filters(
     certificate = certify(plant, filters, sign, band)
     if non_ni:
         notes.append(certificate.negative_imaginary.describe())
+    mirrored = [f for f in filters if f.freq_hz < f.target_hz]
+    if directions is not None and mirrored:
+        notes.append(
+            "allow_non_ni: the filters on "
+            + ", ".join(f"{f.target_hz:.4g} Hz" for f in mirrored)
+            + " sit below their modes (ratio "
+            + ", ".join(f"{f.freq_hz / f.target_hz:.3g}" for f in mirrored)
+            + "), where their branches meet the modes'"
+        )
     if directions is not None and np.any(directions < 0):
         flipped = [f"{f.target_hz:.4g}" for f, d in zip(filters, directions) if d < 0]
         notes.append(
@@ -453,7 +467,12 @@ def design_filters(
         tuple(steps),
         report,
         tuple(notes),
-        () if method == "placement" else tuple(ratios),
+        ()
+        if method == "placement"
+        else tuple(
+            1 / r if directions is not None and f.freq_hz < f.target_hz else r
+            for r, f in zip(ratios, filters)
+        ),
         dc,
         compensation,
         continuous_spillover(plant, filters, sign, certificate.poles, fs, dc),
@@ -461,7 +480,13 @@ def design_filters(
     )
     if not allow_unstable:
         check_design(result, min_gain_margin, remedy(method, gains is not None, search_ratio))
-        check_harm(result.spillover, f"the {method} design", max_amplification_db)
+        # the plant's own disturbance (not /identify's stand-in) makes its peaks a test too
+        check_harm(
+            result.spillover,
+            f"the {method} design",
+            max_amplification_db,
+            peaks=plant.separate_disturbance,
+        )
     return result
 
 

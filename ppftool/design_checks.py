@@ -79,7 +79,14 @@ def resolve_compensation(plant, value) -> tuple[float, str]:
         )
     if not np.isfinite(dc):
         raise ParameterError("feedthrough_compensation", f"must be finite (got {dc:g})")
-    modal = plant.control_dc_gain() - float(plant.D_control[0, 0])
+    d = float(plant.D_control[0, 0])
+    if dc != 0 and dc * d <= 0:
+        raise ParameterError(
+            "feedthrough_compensation",
+            f"{dc:g} V/V does not have the sign of the plant's feedthrough D = {d:.4g} V/V: it "
+            "would add feedthrough, not cancel it (give a value between 0 and D, or plant)",
+        )
+    modal = plant.control_dc_gain() - d
     left = plant.control_dc_gain() - dc
     if not np.isfinite(left) or left * modal <= 0:
         raise ParameterError(
@@ -130,10 +137,13 @@ def check_negative_imaginary(plant, sign: float, band_hz, allow_non_ni: bool):
     if not check.open_loop_stable:
         why = "it is not open-loop stable"
     else:
-        others = other_sign_modes(plant, sign, band_hz)
+        # against the modes' summed static gain: a fitted D can outweigh it in G(0)
+        modal = plant.control_dc_gain() - float(plant.D_control[0, 0])
+        others = other_sign_modes(plant, float(np.sign(modal)) or sign, band_hz)
         why = (
             "the modes at " + ", ".join(f"{f:.4g}" for f in others) + " Hz have residues of "
-            "the other sign (actuator and sensor are not collocated)"
+            "the other sign than the modes' summed static gain (actuator and sensor are not "
+            "collocated)"
             if others
             else f"Im(sign G)/|G| = {check.worst_ratio:.3g} at {check.worst_hz:.4g} Hz"
         )
@@ -170,37 +180,51 @@ def check_design(result, min_gain_margin: float, remedy: str = "") -> None:
         )
 
 
-def check_harm(spillover, loop: str, max_amplification_db: float | None = None) -> None:
+def check_harm(
+    spillover, loop: str, max_amplification_db: float | None = None, peaks: bool = False
+) -> None:
     """Refuse a loop that harms a targeted mode or amplifies more than allowed.
 
     ``loop`` names the loop in the message (``"the rule design"``, ``"the sampled loop on the
     truth plant"``).
 
+    ``peaks``: the report's disturbance is the plant's own (``/model``'s patch, not the stand-in
+    of ``/identify``), so a targeted mode whose peak is not reduced is harmed too.
+
     Raises
     ------
     HarmfulDesignError
-        A targeted mode ends less damped than it was or a sine at it is not reduced; or the
-        largest amplification exceeds ``max_amplification_db``.
+        A targeted mode ends less damped than it was, a sine at it is hardly reduced (or, with
+        ``peaks``, its peak is not); or the largest amplification exceeds
+        ``max_amplification_db``.
     """
-    for m in spillover.harmed_targets():
-        what = (
-            f"ends with damping {m.zeta_closed:.3g}, {m.zeta_closed / m.zeta_open:.2f} times its "
-            "open-loop damping"
-            if m.zeta_closed < m.zeta_open
-            else f"is hardly reduced (a sine there changes by {m.change_at_mode_db:+.2f} dB; "
-            f"a targeted mode must drop by {MIN_REDUCTION_DB:g} dB at least)"
-        )
+    for m in spillover.harmed_targets(peaks):
+        if not np.isfinite(m.zeta_closed):
+            what = "has no closed-loop pole that descends from it"
+        elif m.zeta_closed < m.zeta_open:
+            what = (
+                f"ends with damping {m.zeta_closed:.3g}, {m.zeta_closed / m.zeta_open:.2f} "
+                "times its open-loop damping"
+            )
+        elif m.change_at_mode_db > -MIN_REDUCTION_DB:
+            what = (
+                f"is hardly reduced (a sine there changes by {m.change_at_mode_db:+.2f} dB; "
+                f"a targeted mode must drop by {MIN_REDUCTION_DB:g} dB at least)"
+            )
+        else:
+            what = f"has a higher peak than in open loop ({m.peak_change_db:+.1f} dB)"
         raise HarmfulDesignError(
             f"{loop} harms the targeted mode at {m.freq_hz:.4g} Hz: it {what}; target other "
             "modes, check that actuator and sensor are collocated, or pass {allow}",
             **_HINTS,
         )
     if max_amplification_db is not None and spillover.max_amplification_db > max_amplification_db:
-        near = min(spillover.modes, key=lambda m: abs(m.freq_hz - spillover.max_amplification_hz))
+        hz = spillover.max_amplification_hz
+        nearest = min(spillover.modes, key=lambda m: abs(m.freq_hz - hz), default=None)
+        near = "" if nearest is None else f" (near the mode at {nearest.freq_hz:.4g} Hz)"
         raise HarmfulDesignError(
             f"{loop} amplifies the sensor response by {spillover.max_amplification_db:.1f} dB "
-            f"at {spillover.max_amplification_hz:.4g} Hz (near the mode at {near.freq_hz:.4g} "
-            "Hz), above {max_amplification_db} "
+            f"at {hz:.4g} Hz{near}, above {{max_amplification_db}} "
             f"{max_amplification_db:g} dB; target fewer modes, lower the gains, or raise the limit",
             **_HINTS,
         )

@@ -122,6 +122,16 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
         " * ppf_step returns Cd x + Dd yc and then sets x = Ad x + Bd yc; the design's sign is NOT",
         " * inside it. x holds PPF_N_STATES floats, zero at start. With Dc = 0 (no compensation)",
         " * yc is y and the loop is the uncompensated one.",
+        *(
+            [
+                f" * With this computational delay the DAC holds, at the ADC read, the u computed "
+                f"{int(s.delay) + 1}",
+                " * samples before: keep the outputs in a delay line and pass that one as u_prev",
+                " * (the prediction and ppftool run subtract Dc times the held control).",
+            ]
+            if s.delay >= 1 and dc != 0
+            else []
+        ),
         " */",
         f"#ifndef {guard}",
         f"#define {guard}",

@@ -69,7 +69,6 @@ def block_static_gains(plant):
         (" Plant ", (0.25, "plant")),
         ("NONE", (0.0, "none")),
         (0.1, (0.1, "value")),
-        (np.float64(-0.5), (-0.5, "value")),
         (1, (1.0, "value")),
         ("0.125", (0.125, "value")),
         (1.2, (1.2, "value")),  # leaves G(0) - Dc = 0.05, still of the modes' sign
@@ -90,6 +89,7 @@ def test_compensation_words_and_values(value, expected):
         ([0.1], "none, plant or a number"),
         (1.25, "G(0) - Dc = 0 V/V"),  # the static gain vanishes
         (2.0, "G(0) - Dc = -0.75 V/V, not of the sign of the modes' static gain 1 V/V"),
+        (np.float64(-0.5), "does not have the sign of the plant's feedthrough D = 0.25 V/V"),
     ],
 )
 def test_bad_compensation_is_a_parameter_error_naming_it(value, text):
@@ -143,7 +143,9 @@ def test_other_sign_modes_are_those_whose_static_gain_opposes_the_loop_sign(stee
 
 def test_a_plant_that_is_not_negative_imaginary_is_refused_naming_its_other_sign_modes(steel):
     sign = 1 if steel.control_dc_gain() > 0 else -1
-    others = other_sign_modes(steel, sign, (1.24, 1250.0))
+    # the message compares with the modes' summed static gain, which a fitted D can outweigh
+    modal = steel.control_dc_gain() - float(steel.D_control[0, 0])
+    others = other_sign_modes(steel, 1 if modal > 0 else -1, (1.24, 1250.0))
     with pytest.raises(HarmfulDesignError) as info:
         check_negative_imaginary(steel, sign, (1.24, 1250.0), allow_non_ni=False)
     message = str(info.value)
@@ -264,3 +266,49 @@ def test_spillover_record_holds_one_column_per_row_key(small_design):
     np.testing.assert_array_equal(rec["amplification_band_hz"], small_design.spillover.band_hz)
     empty = spillover_record(Spillover((), 0.0, 0.0, (0.0, 10.0)))
     assert empty["spillover"] == {} and empty["max_amplification_db"] == 0.0
+
+
+def test_with_the_plants_own_disturbance_a_targeted_peak_that_rises_is_refused():
+    # a sine at the mode falls, but the peak moved and rose: harm when the report's disturbance
+    # is the plant's own (discretize's truth plant, design on /model), not /identify's stand-in
+    moved = ModeChange(33.2, True, 0.0078, 0.05, +2.0, -8.0)
+    check_harm(report(moved), "the rule design")
+    with pytest.raises(HarmfulDesignError, match="has a higher peak than in open loop"):
+        check_harm(report(moved), "the rule design", peaks=True)
+
+
+def test_a_report_without_modes_refuses_an_amplification_in_one_line():
+    with pytest.raises(HarmfulDesignError) as info:
+        check_harm(report(peak_db=4.0, peak_hz=29.0), "the loop", 3.5)
+    assert "by 4.0 dB at 29 Hz, above max_amplification_db 3.5 dB" in str(info.value)
+
+
+def test_a_targeted_mode_above_the_band_top_stays_in_the_report():
+    # one mode at 1040 Hz targeted at 1000 Hz (within 5 %) with fs 2000: the band's top is the
+    # Nyquist frequency, below the mode, yet the harm checks must see it
+    w = 2 * np.pi * 1040.0
+    plant = plant_from_state_space(
+        ([[0, 1], [-(w**2), -0.02 * w]], [[0], [w**2]], [[1.0, 0]], [[0.0]])
+    )
+    result = design_filters(plant, [1000.0], fs=2000.0, ratio=0.9, allow_unstable=True)
+    (row,) = result.spillover.modes
+    assert row.targeted and row.freq_hz == pytest.approx(1040.0, rel=1e-9)
+    assert result.spillover.band_hz == (0.0, 1000.0)
+    assert result.spillover.max_amplification_hz <= 1000.0
+
+
+@pytest.mark.parametrize("value", ["x", [1.0], "nan"])
+def test_a_bad_amplification_limit_is_a_parameter_error(small_model, value):
+    with pytest.raises(ParameterError) as info:
+        design_filters(
+            plant_from_state_space(small_model.system), [33.0], max_amplification_db=value
+        )
+    assert info.value.parameter == "max_amplification_db"
+
+
+def test_a_mirrored_filter_reports_the_ratio_it_has(steel):
+    result = design_filters(steel, [270.1], allow_non_ni=True, ratio=1.3, allow_unstable=True)
+    (f,) = result.filters
+    assert result.ratios[0] == pytest.approx(f.freq_hz / f.target_hz, rel=1e-12)
+    if f.freq_hz < f.target_hz:
+        assert any("sit below their modes" in n for n in result.notes)

@@ -286,7 +286,7 @@ def test_closed_loop_damping_reads_the_structural_row_of_each_mode(small_design)
         (0.02, -0.99, True),  # a sine reduced by less than 1 dB
         (0.0099, -20.0, True),  # less damped than open loop
         (0.01, -3.0, False),  # as damped: not less
-        (np.nan, -3.0, False),  # no branch matched: the sine decides
+        (np.nan, -3.0, True),  # no branch matched: unknown damping counts as harm
     ],
 )
 def test_a_mode_is_harmed_when_less_damped_or_a_sine_at_it_drops_less_than_1_db(

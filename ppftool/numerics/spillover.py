@@ -74,7 +74,10 @@ class ModeChange:
         disturbance is a stand-in (the control path's modal part), whose band peak PPF's lift of
         the quasi-static background can set.
         """
-        return bool(self.zeta_closed < self.zeta_open or self.change_at_mode_db > -MIN_REDUCTION_DB)
+        # written so that a NaN (no closed-loop branch matched) counts as harm, not as help
+        return not (
+            self.zeta_closed >= self.zeta_open and self.change_at_mode_db <= -MIN_REDUCTION_DB
+        )
 
 
 @dataclass(frozen=True)
@@ -114,9 +117,15 @@ class Spillover:
         """The modes whose peak rises by more than ``threshold_db``."""
         return tuple(m for m in self.modes if m.peak_change_db > threshold_db)
 
-    def harmed_targets(self) -> tuple:
-        """The targeted modes the loop leaves less damped or with a peak not reduced."""
-        return tuple(m for m in self.modes if m.targeted and m.harmed)
+    def harmed_targets(self, peaks: bool = False) -> tuple:
+        """The targeted modes the loop leaves less damped or hardly reduced
+        (:attr:`ModeChange.harmed`); with ``peaks`` also those whose peak is not reduced (for a
+        report whose disturbance is the plant's own, not a stand-in)."""
+        return tuple(
+            m
+            for m in self.modes
+            if m.targeted and (m.harmed or (peaks and not m.peak_change_db < 0))
+        )
 
 
 def targeted_modes(freq_hz, target_hz) -> np.ndarray:
@@ -158,7 +167,7 @@ def _mode_bands(freq: np.ndarray, top: float):
     edges = np.sqrt(freq[1:] * freq[:-1])
     lower = np.maximum(np.append(0.0, edges), freq / (1 + MODE_WINDOW))
     upper = np.minimum(np.append(edges, np.inf), freq * (1 + MODE_WINDOW))
-    return lower, np.minimum(upper, top)
+    return lower, np.where(freq < top, np.minimum(upper, top), upper)
 
 
 def _band_grid(lo: float, hi: float, f0: float, zeta: float) -> np.ndarray:
@@ -202,7 +211,6 @@ def spillover_report(freq_hz, zeta_open, zeta_closed, targeted, responses, top):
         lower, upper = _mode_bands(freq, top)
         bands = [_band_grid(lower[i], upper[i], freq[i], zeta[i]) for i in range(freq.size)]
     grid = np.unique(np.concatenate([[0.0], np.geomspace(low, top, 2000), freq, *bands]))
-    grid = grid[grid <= top]
     T, S = responses(grid)
     lift = 20 * np.log10(np.abs(S))
     modes = []
@@ -220,7 +228,7 @@ def spillover_report(freq_hz, zeta_open, zeta_closed, targeted, responses, top):
                 change_at_mode_db=float(lift[np.searchsorted(grid, freq[i])]),
             )
         )
-    k = int(np.argmax(lift))
+    k = int(np.argmax(np.where(grid <= top, lift, -np.inf)))
     return Spillover(tuple(modes), float(lift[k]), float(grid[k]), (0.0, float(top)))
 
 
@@ -235,7 +243,10 @@ def _loop_report(plant, fs: float, filters, poles, responses) -> Spillover:
     closed-loop damping of ``poles`` and whether a filter targets it."""
     top = band_top(plant, fs)
     freq, zeta = pole_frequency_damping(plant.modes())
-    freq, zeta = freq[freq < top], zeta[freq < top]
+    # a targeted mode stays in the report even above the band's top (a target at Nyquist may
+    # select a mode up to 5 % above it), so that the harm checks see it
+    keep = (freq < top) | targeted_modes(freq, [f.target_hz for f in filters])
+    freq, zeta = freq[keep], zeta[keep]
     return spillover_report(
         freq,
         zeta,
