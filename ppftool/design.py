@@ -378,17 +378,22 @@ def design_filters(
     ni = check_negative_imaginary(plant, sign, band, allow_non_ni or allow_unstable)
     non_ni = not ni.negative_imaginary
     notes = []
-    if non_ni and compensation == "plant":
-        # compensation keeps a negative-imaginary plant so; off one, the fitted D of a
-        # non-collocated pair lumps out-of-band modes of both signs and is no feedthrough to
-        # cancel (on the issue's steel beam it left both targets undamped)
-        dc, compensation, plant = 0.0, "none", uncompensated
-        sign = 1 if plant.control_dc_gain() > 0 else -1
-        notes.append(
-            "feedthrough compensation not applied: the plant is not negative-imaginary, and "
-            "the feedthrough fitted to a non-collocated pair is not one to cancel (give a value "
-            "to apply one)"
-        )
+    if non_ni:
+        if compensation == "plant":
+            # compensation keeps a negative-imaginary plant so; off one, the fitted D of a
+            # non-collocated pair lumps out-of-band modes of both signs and is no feedthrough
+            # to cancel (on the issue's steel beam it left both targets undamped)
+            dc, compensation, plant = 0.0, "none", uncompensated
+            notes.append(
+                "feedthrough compensation not applied: the plant is not negative-imaginary, and "
+                "the feedthrough fitted to a non-collocated pair is not one to cancel (give a "
+                "value to apply one)"
+            )
+        # a fitted D can outweigh the modes in G(0): with allow_non_ni the loop's sign is that
+        # of the modes' summed static gain (and each filter's its own mode's)
+        reference = plant.modal_dc_gain() if allow_non_ni else plant.control_dc_gain()
+        if reference != 0:
+            sign = 1 if reference > 0 else -1
 
     freq, _ = pole_frequency_damping(poles)
     seq = (
@@ -401,11 +406,6 @@ def design_filters(
 
     ratios, zetas = in_design_order(ratios), in_design_order(zetas)
     zeta_targets, gains = in_design_order(zeta_targets), in_design_order(gains)
-    if non_ni and allow_non_ni:
-        # off a negative-imaginary plant a fitted D can outweigh the modes in G(0): the loop's
-        # sign is that of the modes' summed static gain, each filter's its own mode's
-        modal = plant.control_dc_gain() - float(plant.D_control[0, 0])
-        sign = (1 if modal > 0 else -1) if modal != 0 else sign
     directions = mode_directions(plant, sign, poles) if non_ni and allow_non_ni else None
     report = None
 
@@ -480,13 +480,7 @@ def design_filters(
     )
     if not allow_unstable:
         check_design(result, min_gain_margin, remedy(method, gains is not None, search_ratio))
-        # the plant's own disturbance (not /identify's stand-in) makes its peaks a test too
-        check_harm(
-            result.spillover,
-            f"the {method} design",
-            max_amplification_db,
-            peaks=plant.separate_disturbance,
-        )
+        check_harm(result.spillover, f"the {method} design", max_amplification_db)
     return result
 
 

@@ -86,14 +86,14 @@ def resolve_compensation(plant, value) -> tuple[float, str]:
             f"{dc:g} V/V does not have the sign of the plant's feedthrough D = {d:.4g} V/V: it "
             "would add feedthrough, not cancel it (give a value between 0 and D, or plant)",
         )
-    modal = plant.control_dc_gain() - d
+    modal = plant.modal_dc_gain()
     left = plant.control_dc_gain() - dc
     if not np.isfinite(left) or left * modal <= 0:
         raise ParameterError(
             "feedthrough_compensation",
             f"{dc:g} V/V leaves the static gain G(0) - Dc = {left:.4g} V/V, not of the sign of "
             f"the modes' static gain {modal:.4g} V/V: give at most the plant's feedthrough "
-            f"{float(plant.D_control[0, 0]):.4g} V/V (or plant)",
+            f"{d:.4g} V/V (or plant)",
         )
     return dc, "value"
 
@@ -138,8 +138,7 @@ def check_negative_imaginary(plant, sign: float, band_hz, allow_non_ni: bool):
         why = "it is not open-loop stable"
     else:
         # against the modes' summed static gain: a fitted D can outweigh it in G(0)
-        modal = plant.control_dc_gain() - float(plant.D_control[0, 0])
-        others = other_sign_modes(plant, float(np.sign(modal)) or sign, band_hz)
+        others = other_sign_modes(plant, float(np.sign(plant.modal_dc_gain())) or sign, band_hz)
         why = (
             "the modes at " + ", ".join(f"{f:.4g}" for f in others) + " Hz have residues of "
             "the other sign than the modes' summed static gain (actuator and sensor are not "
@@ -180,25 +179,24 @@ def check_design(result, min_gain_margin: float, remedy: str = "") -> None:
         )
 
 
-def check_harm(
-    spillover, loop: str, max_amplification_db: float | None = None, peaks: bool = False
-) -> None:
+def check_harm(spillover, loop: str, max_amplification_db: float | None = None) -> None:
     """Refuse a loop that harms a targeted mode or amplifies more than allowed.
 
     ``loop`` names the loop in the message (``"the rule design"``, ``"the sampled loop on the
     truth plant"``).
 
-    ``peaks``: the report's disturbance is the plant's own (``/model``'s patch, not the stand-in
-    of ``/identify``), so a targeted mode whose peak is not reduced is harmed too.
+    Where the report's disturbance is the plant's own (``/model``'s patch, not ``/identify``'s
+    stand-in: :attr:`~ppftool.numerics.spillover.Spillover.own_disturbance`), a targeted mode
+    whose peak is not reduced is harmed too.
 
     Raises
     ------
     HarmfulDesignError
         A targeted mode ends less damped than it was, a sine at it is hardly reduced (or, with
-        ``peaks``, its peak is not); or the largest amplification exceeds
+        the plant's own disturbance, its peak is not); or the largest amplification exceeds
         ``max_amplification_db``.
     """
-    for m in spillover.harmed_targets(peaks):
+    for m in spillover.harmed_targets():
         if not np.isfinite(m.zeta_closed):
             what = "has no closed-loop pole that descends from it"
         elif m.zeta_closed < m.zeta_open:

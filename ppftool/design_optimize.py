@@ -37,6 +37,7 @@ from ppftool.numerics.continuous_loop import (
 )
 from ppftool.numerics.discrete_loop import closed_loop_response, plant_response, sampled_loop
 from ppftool.numerics.plant import Plant, plant_from_state_space
+from ppftool.numerics.spillover import band_top, reading_factor
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.units import db
 
@@ -184,7 +185,7 @@ class SampledObjective:
         self.plant_d = sampling.zoh(plant, fs)
         modes = plant.modes()
         freq, zeta = pole_frequency_damping(modes)
-        top = float(min(fs / 2, 1.2 * freq.max()))  # numerics.spillover's band, as design reports
+        top = band_top(plant, fs)  # the band design's whole-band report covers
         inband = freq < fs / 2
         freq, zeta, modes = freq[inband], zeta[inband], modes[inband]
         targets = [int(np.argmin(np.abs(modes - p))) for p in target_poles]
@@ -228,7 +229,8 @@ class SampledObjective:
 
     def _reading(self, K, freq_hz):
         """The sensor reading's change over ``y_c``'s: ``1 + sign Dc K z^-1``."""
-        return 1.0 + self.sign * self.compensation * K * np.exp(-2j * np.pi * freq_hz / self.fs)
+        lag = np.exp(-2j * np.pi * freq_hz / self.fs)
+        return reading_factor(K, self.sign, self.compensation, lag)
 
     def response(self, filters, freq_hz=None):
         """Closed-loop response on the grid (or at ``freq_hz``); open loop for ``filters=None``."""

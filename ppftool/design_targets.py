@@ -5,10 +5,12 @@ import numpy as np
 
 from ppftool.errors import DataError, ParameterError
 from ppftool.numerics.plant import plant_from_state_space
+from ppftool.numerics.spillover import TARGET_MATCH
 from ppftool.numerics.statespace import pole_frequency_damping
 
-#: A target must lie within this relative distance of an identified pole.
-TARGET_TOLERANCE = 0.05
+#: A target must lie within this relative distance of an identified pole (the whole-band
+#: report matches its targets to the modes by the same distance).
+TARGET_TOLERANCE = TARGET_MATCH
 
 
 def per_target(values, count: int, parameter: str, default=None, positive=True):

@@ -232,7 +232,6 @@ def discretize_filters(
                     prediction.spillover,
                     f"the sampled loop on the {name} plant at {settings.fs:g} Hz",
                     settings.max_amplification_db,
-                    peaks=prediction.spillover is not None and name == "truth",
                 )
     return result
 

@@ -3,9 +3,10 @@
 From the samples of one run (:func:`run_metrics`): the reduction of a sine's response after
 switch-on (Figures 6.2, 6.4-6.6) by lock-in (:func:`sine_phasor`), the RMS before and after it
 and the disturbance -> sensor FRF of a random run, open against closed loop (Figure 6.7), with
-each mode's peak change in the bands :func:`mode_bands` lays around the modes, and the
-band-limited reduction around each targeted mode (:class:`BandReduction`); and the notes a run
-earns (:class:`RunNote`: a window too short for the lowest mode).
+each mode's peak change in the bands :func:`~ppftool.numerics.spillover.mode_bands` lays
+around the modes, and the band-limited reduction around each targeted mode
+(:class:`BandReduction`); and the notes a run earns (:class:`RunNote`: a window too short for the
+lowest mode).
 """
 
 import math
@@ -16,6 +17,7 @@ import numpy as np
 from scipy.signal import csd, welch
 
 from ppftool.errors import Hint
+from ppftool.numerics.spillover import mode_bands
 from ppftool.run_disturbances import RandomSignal, Sine
 
 #: Periods of the lowest mode each measured window of a broadband run should hold.
@@ -51,7 +53,8 @@ class ModePeakChange:
     freq_hz : float
         The open-loop mode's frequency.
     change_db : float
-        ``20 log10(peak closed / peak open)`` in the mode's band (:func:`mode_bands`).
+        ``20 log10(peak closed / peak open)`` in the mode's band
+        (:func:`~ppftool.numerics.spillover.mode_bands`).
     """
 
     freq_hz: float
@@ -68,7 +71,8 @@ class BandReduction:
         The open-loop mode nearest the target.
     lo_hz, hi_hz : float
         The band: the geometric midpoints to the neighbouring open-loop modes (+-20 % beyond the
-        first and last mode, cut at the random disturbance's band edge), :func:`mode_bands`.
+        first and last mode, cut at the random disturbance's band edge,
+        :func:`~ppftool.numerics.spillover.mode_bands`).
     reduction_db : float
         ``10 log10(int P_before / int P_after)`` over the band, ``P`` the Welch PSDs of the
         sensor before and after switch-on (positive: less power).
@@ -201,26 +205,6 @@ def _default_nperseg(length: int) -> int:
     # about four 50 %-overlapped Hann segments, a power of two: without measurement noise the
     # estimate of a lightly damped peak is limited by resolution far more than by averaging
     return max(64, 1 << max(0, int(np.floor(np.log2(max(length, 1) / 2.5)))))
-
-
-def mode_bands(freqs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Band edges around each mode: geometric midpoints to the neighbours, +-20 % at the ends.
-
-    Returns
-    -------
-    freq_hz, lo, hi : ndarray
-        The modes sorted, and each one's band.
-
-    Examples
-    --------
-    >>> [b.round(2).tolist() for b in mode_bands([4.0, 1.0])]
-    [[1.0, 4.0], [0.83, 2.0], [2.0, 4.8]]
-    """
-    f = np.sort(freqs)
-    mids = np.sqrt(f[1:] * f[:-1])
-    lo = np.concatenate([[f[0] / 1.2], mids])
-    hi = np.concatenate([mids, [f[-1] * 1.2]])
-    return f, lo, hi
 
 
 def run_metrics(

@@ -183,8 +183,8 @@ def test_the_stage_refuses_the_non_collocated_pair_unless_allowed(steel):
 # ---- harm and amplification --------------------------------------------------------------------
 
 
-def report(*modes, peak_db=4.0, peak_hz=29.0):
-    return Spillover(tuple(modes), peak_db, peak_hz, (0.0, 400.0))
+def report(*modes, peak_db=4.0, peak_hz=29.0, own_disturbance=False):
+    return Spillover(tuple(modes), peak_db, peak_hz, (0.0, 400.0), own_disturbance)
 
 
 @pytest.mark.parametrize(
@@ -274,7 +274,7 @@ def test_with_the_plants_own_disturbance_a_targeted_peak_that_rises_is_refused()
     moved = ModeChange(33.2, True, 0.0078, 0.05, +2.0, -8.0)
     check_harm(report(moved), "the rule design")
     with pytest.raises(HarmfulDesignError, match="has a higher peak than in open loop"):
-        check_harm(report(moved), "the rule design", peaks=True)
+        check_harm(report(moved, own_disturbance=True), "the rule design")
 
 
 def test_a_report_without_modes_refuses_an_amplification_in_one_line():

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from scipy.signal import freqz, lfilter
 
+from ppftool.numerics.spillover import mode_bands
 from ppftool.run_disturbances import RandomSignal, Sine
-from ppftool.run_metrics import mode_bands, reduction_db, run_metrics, sine_phasor
+from ppftool.run_metrics import reduction_db, run_metrics, sine_phasor
 
 FS = 1000.0
 

@@ -21,8 +21,8 @@ from ppftool.chapters.chapter6_files import (
 from ppftool.chapters.common import Page, Stage, cite, db_diff, fixed, num, thesis
 from ppftool.chapters.options import ASSUMED_AMPLITUDE_V, tests_of
 from ppftool.numerics import discrete_loop
+from ppftool.numerics.spillover import mode_bands
 from ppftool.numerics.system import System
-from ppftool.run_metrics import mode_bands
 from ppftool.units import db
 
 

@@ -90,6 +90,18 @@ class Plant(System):
         except np.linalg.LinAlgError:
             return np.nan
 
+    def modal_dc_gain(self) -> float:
+        """The modes' share of :meth:`control_dc_gain`, ``G(0) - D``: without the feedthrough
+        (which a fitted D of a non-collocated pair can make outweigh them).
+
+        Examples
+        --------
+        >>> p = plant_from_state_space(([[0, 1], [-4.0, -0.4]], [[0], [4.0]], [[1.0, 0]], [[0.25]]))
+        >>> round(p.modal_dc_gain(), 12)
+        1.0
+        """
+        return self.control_dc_gain() - float(self.D[0, 0])
+
     def response(self, freq_hz) -> np.ndarray:
         """Control -> sensor frequency response, shape (F,)."""
         return frequency_response(self.A, self.B_control, self.C, self.D_control, freq_hz)[:, 0, 0]

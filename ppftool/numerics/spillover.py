@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.numerics.discrete_loop import plant_response
+from ppftool.numerics.discrete_loop import closed_loop_response, plant_response
 from ppftool.numerics.sampling import frequency_response as sampled_frequency_response
 from ppftool.numerics.statespace import frequency_response, pole_frequency_damping
 
@@ -92,12 +92,17 @@ class Spillover:
         Largest ``20 log10 |S|`` over ``band_hz`` and where (0 Hz: at DC).
     band_hz : (float, float)
         ``0 .. min(Nyquist, 1.2 x the highest mode)``.
+    own_disturbance : bool
+        The peaks are of the plant's own disturbance path (``/model``'s patch), not of
+        ``/identify``'s stand-in (the control path's modal part), so a targeted peak that does
+        not fall is harm too (:meth:`harmed_targets`).
     """
 
     modes: tuple
     max_amplification_db: float
     max_amplification_hz: float
     band_hz: tuple
+    own_disturbance: bool = True
 
     def rows(self) -> list[dict]:
         """``show --json``'s ``spillover`` list."""
@@ -117,14 +122,14 @@ class Spillover:
         """The modes whose peak rises by more than ``threshold_db``."""
         return tuple(m for m in self.modes if m.peak_change_db > threshold_db)
 
-    def harmed_targets(self, peaks: bool = False) -> tuple:
+    def harmed_targets(self) -> tuple:
         """The targeted modes the loop leaves less damped or hardly reduced
-        (:attr:`ModeChange.harmed`); with ``peaks`` also those whose peak is not reduced (for a
-        report whose disturbance is the plant's own, not a stand-in)."""
+        (:attr:`ModeChange.harmed`), and, with :attr:`own_disturbance`, those whose peak does not
+        fall."""
         return tuple(
             m
             for m in self.modes
-            if m.targeted and (m.harmed or (peaks and not m.peak_change_db < 0))
+            if m.targeted and (m.harmed or (self.own_disturbance and not m.peak_change_db < 0))
         )
 
 
@@ -161,12 +166,32 @@ def closed_loop_damping(freq_hz, poles) -> np.ndarray:
     return out
 
 
+def mode_bands(freqs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Band edges around each mode: geometric midpoints to the neighbours, +-20 % at the ends.
+
+    Returns
+    -------
+    freq_hz, lo, hi : ndarray
+        The modes sorted, and each one's band.
+
+    Examples
+    --------
+    >>> [b.round(2).tolist() for b in mode_bands([4.0, 1.0])]
+    [[1.0, 4.0], [0.83, 2.0], [2.0, 4.8]]
+    """
+    f = np.sort(freqs)
+    mids = np.sqrt(f[1:] * f[:-1])
+    lo = np.concatenate([[f[0] / 1.2], mids])
+    hi = np.concatenate([mids, [f[-1] * 1.2]])
+    return f, lo, hi
+
+
 def _mode_bands(freq: np.ndarray, top: float):
-    """Each mode's band: within ``1 -+ MODE_WINDOW`` of it, and not past the geometric midpoints
-    to its neighbours nor ``top``."""
-    edges = np.sqrt(freq[1:] * freq[:-1])
-    lower = np.maximum(np.append(0.0, edges), freq / (1 + MODE_WINDOW))
-    upper = np.minimum(np.append(edges, np.inf), freq * (1 + MODE_WINDOW))
+    """Each mode's band (:func:`mode_bands`, ``freq`` sorted) within ``1 -+ MODE_WINDOW`` of it,
+    and, for a mode below it, not past ``top``."""
+    _, lo, hi = mode_bands(freq)
+    lower = np.maximum(lo, freq / (1 + MODE_WINDOW))
+    upper = np.minimum(hi, freq * (1 + MODE_WINDOW))
     return lower, np.where(freq < top, np.minimum(upper, top), upper)
 
 
@@ -178,7 +203,9 @@ def _band_grid(lo: float, hi: float, f0: float, zeta: float) -> np.ndarray:
     return np.unique(np.append(np.geomspace(lo, hi, count), [f0, peak] if lo < peak < hi else f0))
 
 
-def spillover_report(freq_hz, zeta_open, zeta_closed, targeted, responses, top):
+def spillover_report(
+    freq_hz, zeta_open, zeta_closed, targeted, responses, top, own_disturbance=True
+):
     """The :class:`Spillover` of a loop given its open-loop and sensitivity responses.
 
     Parameters
@@ -191,6 +218,8 @@ def spillover_report(freq_hz, zeta_open, zeta_closed, targeted, responses, top):
         and the sensitivity ``S``.
     top : float
         The band's top, Hz (the report's ``band_hz`` is ``(0, top)``).
+    own_disturbance : bool
+        :attr:`Spillover.own_disturbance`.
 
     Examples
     --------
@@ -229,7 +258,22 @@ def spillover_report(freq_hz, zeta_open, zeta_closed, targeted, responses, top):
             )
         )
     k = int(np.argmax(np.where(grid <= top, lift, -np.inf)))
-    return Spillover(tuple(modes), float(lift[k]), float(grid[k]), (0.0, float(top)))
+    return Spillover(
+        tuple(modes), float(lift[k]), float(grid[k]), (0.0, float(top)), bool(own_disturbance)
+    )
+
+
+def reading_factor(K, sign: float, compensation: float, lag=1.0):
+    """``1 + sign Dc K lag``: the sensor reading ``y = y_c + Dc u_held`` changes by this times
+    the change ``S`` of the compensated input ``y_c`` (``lag = z^-held`` in the sampled loop, 1
+    in the continuous one; 1 without compensation).
+
+    Examples
+    --------
+    >>> complex(reading_factor(2.0, -1.0, 0.25))
+    (0.5+0j)
+    """
+    return 1.0 + sign * compensation * K * lag
 
 
 def band_top(plant, fs: float) -> float:
@@ -254,6 +298,7 @@ def _loop_report(plant, fs: float, filters, poles, responses) -> Spillover:
         targeted_modes(freq, [f.target_hz for f in filters]),
         responses,
         top,
+        plant.separate_disturbance,
     )
 
 
@@ -280,7 +325,8 @@ def continuous_spillover(
     def responses(f):
         T = frequency_response(plant.A, plant.B_disturbance, plant.C, plant.D_disturbance, f)
         K = sum(flt.response(2j * np.pi * f) for flt in filters)
-        return T[:, 0, 0], (1.0 + sign * compensation * K) / (1.0 - sign * plant.response(f) * K)
+        reading = reading_factor(K, sign, compensation)
+        return T[:, 0, 0], closed_loop_response(plant.response(f), reading, K, sign)
 
     return _loop_report(plant, fs, filters, poles, responses)
 
@@ -315,6 +361,6 @@ def sampled_spillover(
         Pu, Pw = plant_response(plant_d, f, control_input=0, disturbance_input=1)
         K = sampled_frequency_response(controller, f)[:, 0, 0]
         lag = np.exp(-2j * np.pi * np.asarray(f) * held * plant_d.dt)
-        return Pw, (1.0 + sign * compensation * K * lag) / (1.0 - sign * Pu * K)
+        return Pw, closed_loop_response(Pu, reading_factor(K, sign, compensation, lag), K, sign)
 
     return _loop_report(plant, 1.0 / plant_d.dt, filters, poles, responses)
