@@ -347,7 +347,7 @@ def measure_frf(
     )
     y, clipped = _adc(y, s)
     report(0.95)
-    freq_hz, H, coherence, n_averages = _estimate(x, y, s)
+    freq_hz, H, coherence, n_averages = estimate_frf(x, y, s)
     report(1.0)
     return MeasureResult(
         freq_hz=freq_hz,
@@ -415,8 +415,20 @@ def _adc(y: np.ndarray, s: MeasureSettings) -> tuple[np.ndarray, float]:
     return np.clip(codes, -top, top - 1) * step, clipped
 
 
-def _estimate(x: np.ndarray, y: np.ndarray, s: MeasureSettings):
-    """Welch H1/H2 and coherence on the lines up to fmax, and the number of averages."""
+def estimate_frf(x: np.ndarray, y: np.ndarray, s: MeasureSettings):
+    """Welch H1/H2 and coherence of two sampled records on the lines up to fmax.
+
+    The analyzer's estimate, shared by ``measure`` and ``import records``: ``s.fs``,
+    ``s.nperseg``, ``s.noverlap``, ``s.welch_window``, ``s.estimator`` and ``s.fmax_hz`` are
+    used (``detrend=False``).
+
+    Returns
+    -------
+    freq_hz, H, coherence : ndarray (F,)
+        Lines 1..F (DC left out), the FRF estimate ``Y/X`` and the magnitude-squared coherence.
+    n_averages : int
+        The number of Welch segments.
+    """
     spectral = dict(
         fs=s.fs, window=s.welch_window, nperseg=s.nperseg, noverlap=s.noverlap, detrend=False
     )

@@ -18,7 +18,7 @@ from typing import Annotated
 import typer
 
 from ppftool import __version__
-from ppftool.cli import control, plant, view
+from ppftool.cli import control, export, imports, plant, view
 from ppftool.cli.common import set_invocation
 from ppftool.errors import ParameterError, PpfError
 
@@ -47,6 +47,8 @@ for _command in (
     view.plot,
 ):
     app.command()(_command)
+app.add_typer(imports.app, name="import")
+app.command()(export.export)
 
 # Python names of parameters whose flag is not "--" + name with "-" for "_": a settings field
 # or function argument named for what it holds, beside the option named for what a user types.
@@ -111,14 +113,14 @@ def _main(
 
 
 def _flags(command) -> set[str]:
-    """Every long option of the application's commands."""
-    return {
-        option
-        for sub in getattr(command, "commands", {}).values()
-        for param in sub.params
-        for option in (*param.opts, *param.secondary_opts)
-        if option.startswith("--")
-    }
+    """Every long option of the application's commands, those of command groups
+    (``import frf``) included."""
+    flags = set()
+    for sub in getattr(command, "commands", {}).values():
+        flags |= _flags(sub)
+        for param in sub.params:
+            flags |= {o for o in (*param.opts, *param.secondary_opts) if o.startswith("--")}
+    return flags
 
 
 def _spelling(command):
