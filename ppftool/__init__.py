@@ -17,6 +17,9 @@ discretize  :class:`DiscretizeSettings`, :func:`discretize_filters` -> :class:`D
 run         :func:`parse_disturbance`, :class:`RunSettings`, :func:`simulate` -> :class:`RunResult`
 files       :func:`read_stage_file`, :func:`new_stage_file`, :func:`with_stage`,
             :func:`write_stage_file`
+exchange    :func:`read_frf`, :func:`read_records`, :func:`read_plant` (another tool's file as a
+            stage group: ``with_stage(sf, imported.stage, imported.record, imported.parameters)``);
+            :func:`export_bytes` (a stage file's results as CSV, ``.mat`` or UFF 58)
 systems     :class:`System` (plants and controllers, continuous and sampled), :func:`as_system`
 errors      :class:`PpfError` and its kinds :class:`ParameterError`, :class:`DataError`,
             :class:`StageFileError`, :class:`UnstableError`, :class:`HarmfulDesignError`
@@ -72,6 +75,10 @@ _API = {
     "write_stage_file": "ppftool.stagefile",
     "new_stage_file": "ppftool.stagefile",
     "with_stage": "ppftool.stagefile",
+    "read_frf": "ppftool.exchange.frf",
+    "read_records": "ppftool.exchange.records",
+    "read_plant": "ppftool.exchange.plant",
+    "export_bytes": "ppftool.exchange.export",
     "PpfError": "ppftool.errors",
     "ParameterError": "ppftool.errors",
     "DataError": "ppftool.errors",

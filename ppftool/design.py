@@ -268,8 +268,10 @@ def design_filters(
         A design with less gain margin is refused (:class:`UnstableError`) unless allow_unstable.
     order : {"top-down", "bottom-up"}
         The rule's design order; the thesis's is top-down (bottom-up is for comparison).
-    band_hz : (float, float), optional
-        Band of the negative-imaginary check; default a tenth of the lowest mode to Nyquist.
+    band_hz : (float or None, float or None), optional
+        Band of the negative-imaginary check; default (or an end given as None) a tenth of the
+        lowest mode to Nyquist. The command line ends it at the identified band's top for an
+        identified plant: above the data, the fitted model's phase is an extrapolation.
     feedthrough_compensation : {"none", "plant"} or float
         ``Dc`` the controller subtracts (times the held control) from every sensor sample:
         ``"none"`` (the thesis's loop), ``"plant"`` the design plant's control feedthrough
@@ -374,7 +376,8 @@ def design_filters(
     reference_gain(plant)  # a DataError when the plant has no usable static gain
     sign = 1 if plant.control_dc_gain() > 0 else -1
     lowest = float(pole_frequency_damping(plant.modes())[0].min())
-    band = (lowest / 10, fs / 2) if band_hz is None else tuple(band_hz)
+    lo, hi = (None, None) if band_hz is None else band_hz
+    band = (lowest / 10 if lo is None else float(lo), fs / 2 if hi is None else float(hi))
     ni = check_negative_imaginary(plant, sign, band, allow_non_ni or allow_unstable)
     non_ni = not ni.negative_imaginary
     notes = []

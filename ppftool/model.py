@@ -530,13 +530,32 @@ def model_from_record(record: dict) -> BeamModel:
     )
 
 
+def model_adc_gain(record: dict) -> float:
+    """The A/D board's gain a ``/model`` group gives ``measure`` and ``run``.
+
+    An imported plant's ``adc_gain`` attribute, else the ``adc_gain`` of the beam parameters
+    (the group's ``parameters`` JSON), else the thesis board's :data:`ADC_GAIN`.
+
+    Examples
+    --------
+    >>> model_adc_gain({"adc_gain": 1.0}), model_adc_gain({"parameters": '{"adc_gain": 2.5}'})
+    (1.0, 2.5)
+    >>> model_adc_gain({}) == ADC_GAIN
+    True
+    """
+    if record.get("adc_gain") is not None:
+        return float(record["adc_gain"])
+    return float(json.loads(record.get("parameters") or "{}").get("adc_gain", ADC_GAIN))
+
+
 @dataclass(frozen=True)
 class ModelFigureData:
-    """What the model figure draws: both FRFs on a log grid and the mode table."""
+    """What the model figure draws: the FRFs on a log grid and the mode table (``disturbance``
+    is ``None`` for a plant with the control input alone, an imported one)."""
 
     freq_hz: np.ndarray
     control: np.ndarray
-    disturbance: np.ndarray
+    disturbance: np.ndarray | None
     mode_freq_hz: np.ndarray
     mode_zeta: np.ndarray
     zero_freq_hz: np.ndarray
@@ -544,11 +563,24 @@ class ModelFigureData:
 
 def model_figure_data(model: BeamModel, points: int = 4000) -> ModelFigureData:
     """FRFs from 0.5 x the first mode to 1.15 x the last, dense enough to resolve every peak."""
-    lo, hi = 0.5 * model.freq_hz[0], 1.15 * model.freq_hz[-1]
+    return _figure_data(model.system, model.freq_hz, model.zeta, model.zeros(), points)
+
+
+def group_figure_data(record: dict, points: int = 4000) -> ModelFigureData:
+    """:func:`model_figure_data` of a ``/model`` group, native or imported, from its ``A, B, C,
+    D``, ``freq_hz``, ``zeta`` and ``zeros`` (as ``stagefile`` reads them)."""
+    system = System(record["A"], record["B"], record["C"], record["D"])
+    return _figure_data(system, record["freq_hz"], record["zeta"], record["zeros"], points)
+
+
+def _figure_data(system: System, freq_hz, zeta, zeros, points: int) -> ModelFigureData:
+    # without an oscillatory mode (an imported plant may have none): 1 Hz to 1 kHz
+    lo, hi = (0.5 * freq_hz[0], 1.15 * freq_hz[-1]) if len(freq_hz) else (1.0, 1e3)
     grid = np.geomspace(lo, hi, points)
     # add points around each pole so the plotted peaks reach their true height
-    near = [f * (1 + z * np.linspace(-3, 3, 25)) for f, z in zip(model.freq_hz, model.zeta)]
+    near = [f * (1 + z * np.linspace(-3, 3, 25)) for f, z in zip(freq_hz, zeta)]
     grid = np.unique(np.concatenate([grid, *near]))
-    H = model.frf(grid)
-    zero_hz = np.abs(model.zeros()) / (2 * np.pi)
-    return ModelFigureData(grid, H[:, 0], H[:, 1], model.freq_hz, model.zeta, zero_hz)
+    H = system.frequency_response(grid)[:, 0, :]
+    disturbance = H[:, 1] if H.shape[1] > 1 else None
+    zero_hz = np.abs(zeros) / (2 * np.pi)
+    return ModelFigureData(grid, H[:, 0], disturbance, freq_hz, zeta, zero_hz)

@@ -22,14 +22,17 @@ def _phase_deg(h):
     return np.degrees(np.unwrap(np.angle(h)))
 
 
-def draw_model(data) -> Figure:
+def draw_model(data, title: str = "Analytic beam model") -> Figure:
     """Magnitude and phase of control->sensor and disturbance->sensor, with the mode table.
 
     Parameters
     ----------
     data : ppftool.model.ModelFigureData
-        ``freq_hz`` and the two FRFs ``control``, ``disturbance`` on it; ``mode_freq_hz`` and
-        ``mode_zeta`` for the lines at the modes and the table.
+        ``freq_hz`` and the two FRFs ``control``, ``disturbance`` on it (``disturbance`` None:
+        a plant with the control input alone, drawn alone); ``mode_freq_hz`` and ``mode_zeta``
+        for the lines at the modes and the table.
+    title : str
+        What the plant is (``"Imported plant"`` for an imported ``/model``).
 
     Returns
     -------
@@ -45,6 +48,8 @@ def draw_model(data) -> Figure:
         (data.control, "control -> sensor"),
         (data.disturbance, "disturbance -> sensor"),
     ):
+        if h is None:
+            continue
         mag.semilogx(data.freq_hz, _db(h), label=label, lw=1)
         phase.semilogx(data.freq_hz, _phase_deg(h), lw=1)
     for f in data.mode_freq_hz:
@@ -55,13 +60,16 @@ def draw_model(data) -> Figure:
     phase.set_ylabel("phase, degrees")
     phase.set_xlabel("frequency, Hz")
     phase.grid(True, which="both", alpha=0.3)
-    mag.set_title("Analytic beam model")
+    mag.set_title(title)
     table = fig.add_subplot(grid[:, 1])
     table.axis("off")
     rows = [
         [str(i + 1), f"{f:.1f}", f"{z:.4f}"]
         for i, (f, z) in enumerate(zip(data.mode_freq_hz, data.mode_zeta))
     ]
+    if not rows:  # a plant without an oscillatory pole (an imported one may have none)
+        table.text(0.5, 0.95, "no oscillatory mode", ha="center", va="top")
+        return fig
     drawn = table.table(cellText=rows, colLabels=["mode", "Hz", "zeta"], loc="upper center")
     drawn.auto_set_font_size(False)
     drawn.set_fontsize(8)
@@ -88,16 +96,19 @@ def _phase_about_dc(h, reference):
     return (np.degrees(np.angle(h)) - centre + 180.0) % 360.0 - 180.0 + centre
 
 
-def draw_measure(freq_hz, H, coherence, model_H=None) -> Figure:
+def draw_measure(freq_hz, H, coherence, model_H=None, coherence_given: bool = True) -> Figure:
     """Measured FRF magnitude, phase and coherence (thesis Fig. 5.5), with the model's FRF
     overlaid when given (Fig. 5.7's comparison).
 
     Parameters
     ----------
     freq_hz, H, coherence : ndarray
-        The ``/measure`` lines, the FRF estimate and the coherence.
+        The ``/measure`` lines (any spacing), the FRF estimate and the coherence.
     model_H : ndarray, optional
         The analytic model's FRF on ``freq_hz``, drawn dashed.
+    coherence_given : bool
+        False for an imported FRF whose file had no coherence (``coherence`` is ones): the
+        coherence axis says so.
     """
     fig = Figure(figsize=(10, 8), layout="constrained")
     mag, phase, coh = fig.subplots(3, 1, sharex=True, height_ratios=[3, 2, 1.3])
@@ -110,7 +121,7 @@ def draw_measure(freq_hz, H, coherence, model_H=None) -> Figure:
     coh.semilogx(freq_hz, coherence, lw=0.8, color="C2")
     mag.set_ylabel("magnitude, dB (V/V)")
     phase.set_ylabel("phase, degrees")
-    coh.set_ylabel("coherence")
+    coh.set_ylabel("coherence" if coherence_given else "coherence\n(not in the file)")
     coh.set_xlim(max(freq_hz[0], 1.0), freq_hz[-1])
     coh.set_ylim(0, 1.05)
     coh.set_xlabel("frequency, Hz")

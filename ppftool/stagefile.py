@@ -39,6 +39,13 @@ HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 Record = dict
 """A group in memory: a nested dict (ndarray -> dataset, dict -> subgroup, else -> attribute)."""
 
+WRITTEN_BY = {
+    "model": "'ppftool model' or 'ppftool import plant'",
+    "measure": "'ppftool measure' or 'ppftool import frf'",
+    **{stage: f"'ppftool {stage}'" for stage in ("identify", "design", "discretize", "run")},
+}
+"""The commands that write each stage group, as messages about a missing item name them."""
+
 
 @dataclass
 class StageFile:
@@ -74,6 +81,49 @@ class StageFile:
                 f"{needed_by} needs /{stage} (made by 'ppftool {stage}'); {self.name} holds {held}"
             )
         return self.groups[stage]
+
+    def item(self, stage: str, key: str, needed_by: str):
+        """The dataset (or attribute, or subgroup) ``key`` of the group ``stage``.
+
+        Parameters
+        ----------
+        stage : str
+            The group, e.g. ``"measure"``; a missing group is reported as by :meth:`require`.
+        key : str
+            The item's name, or its path in the group (``"time/x"``).
+        needed_by : str
+            The command that needs it, for the message (``"run --plant identified"``).
+
+        Raises
+        ------
+        StageFileError
+            One line naming the group, the item and the commands that write the group
+            (:data:`WRITTEN_BY`).
+
+        Examples
+        --------
+        >>> sf = with_stage(new_stage_file(), "measure", {"freq_hz": np.ones(2)})
+        >>> sf.item("measure", "freq_hz", "identify").tolist()
+        [1.0, 1.0]
+        >>> sf.item("measure", "H", "identify")
+        Traceback (most recent call last):
+        ...
+        ppftool.errors.StageFileError: identify needs /measure/H, which (none) lacks (written by \
+'ppftool measure' or 'ppftool import frf')
+        """
+        value = self.require(stage, needed_by)
+        for part in key.split("/"):
+            if not isinstance(value, dict) or part not in value:
+                how = WRITTEN_BY.get(stage, f"'ppftool {stage}'")
+                raise StageFileError(
+                    f"{needed_by} needs /{stage}/{key}, which {self.name} lacks (written by {how})"
+                )
+            value = value[part]
+        return value
+
+    def items(self, stage: str, keys, needed_by: str) -> tuple:
+        """Several items of one group, as :meth:`item` fetches each (``keys`` in order)."""
+        return tuple(self.item(stage, key, needed_by) for key in keys)
 
 
 def read_stage_file(path: str) -> StageFile:

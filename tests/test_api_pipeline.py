@@ -139,3 +139,28 @@ def test_bad_python_arguments_are_parameter_errors_naming_the_argument(call, fra
 def test_a_scalar_damping_applies_to_every_mode():
     beam = ppftool.build_model(ppftool.BeamParameters(modes=3, zeta=0.02))
     np.testing.assert_array_equal(beam.zeta, [0.02, 0.02, 0.02])
+
+
+def test_the_import_and_export_functions_are_the_commands(tmp_path):
+    import scipy.io
+    from helpers import run_cli
+
+    f = np.linspace(1.0, 100.0, 50)
+    H = 1 / (1 - (f / 40) ** 2 + 0.04j * f / 40)
+    np.savetxt(tmp_path / "a.csv", np.column_stack([f, H.real, H.imag]), delimiter=",",
+               fmt="%.17g", header="freq_hz,H_re,H_im", comments="")  # fmt: skip
+    imported = ppftool.read_frf(str(tmp_path / "a.csv"))
+    assert imported.stage == "measure" and np.array_equal(imported.record["H"], H)
+    sf = ppftool.with_stage(
+        ppftool.new_stage_file(), imported.stage, imported.record, imported.parameters
+    )
+    from_python = scipy.io.loadmat(io.BytesIO(ppftool.export_bytes(sf, "frf", "mat")))
+    assert np.array_equal(from_python["H"].ravel(), H)
+    assert run_cli("import", "frf", tmp_path / "a.csv", "-o", tmp_path / "a.h5").returncode == 0
+    done = run_cli("export", tmp_path / "a.h5", "--what", "frf", "-o", tmp_path / "b.mat")
+    assert done.returncode == 0, done.stderr
+    from_cli = scipy.io.loadmat(tmp_path / "b.mat")  # the header's timestamp aside, the same
+    assert {k for k in from_cli if not k.startswith("__")} == {
+        k for k in from_python if not k.startswith("__")
+    }
+    assert all(np.array_equal(from_cli[k], from_python[k]) for k in ("f", "H"))

@@ -113,3 +113,17 @@ def test_robustness_example_reports_the_spread_over_the_perturbed_plants(ppf, tm
     assert hi == pytest.approx(max(values), abs=0.006)
     assert spread == pytest.approx(max(values) - min(values), abs=0.011)
     assert "over 2 plants" in line
+
+
+def test_frf_csv_example_goes_from_a_foreign_frf_to_the_c_header(ppf, tmp_path):
+    result = run_example("frf_csv_to_c_header.sh", tmp_path, ppf)
+    data = show(tmp_path / "run.h5")
+    assert data["stages"] == ["measure", "identify", "design", "discretize", "run"]  # no /model
+    # the stand-in's modes (21.4, 58.9, 121 Hz), found in the imported CSV
+    poles = [p["freq_hz"] for p in data["identify"]["poles"]]
+    assert poles == pytest.approx([21.4, 58.9, 121.0], rel=1e-5)
+    header = (tmp_path / "ppf_filters.h").read_text()
+    defines = [line for line in header.splitlines() if line.startswith("#define")]
+    assert result.stdout.splitlines()[-len(defines) :] == defines
+    assert "#define PPF_N_FILTERS 1" in defines
+    assert data["run"]["stable"] and data["run"]["reduction_db"] > 3

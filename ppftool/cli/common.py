@@ -126,16 +126,53 @@ def load_config(path: str | None, table: str) -> dict:
     return {k: v for k, v in section.items() if not isinstance(v, dict)}
 
 
-def group_system(group: dict):
-    """The state space ``A, B, C, D`` a stage group stores, as a
-    :class:`ppftool.numerics.system.System`."""
-    from ppftool.numerics.system import as_system
+def stage_system(source, stage: str, needed_by: str):
+    """The state space ``A, B, C, D`` of the group ``stage`` of ``source``, as a System.
 
-    return as_system((group["A"], group["B"], group["C"], group["D"]))
+    Raises
+    ------
+    StageFileError
+        Naming the group or the matrix the file lacks.
+    DataError
+        Naming the file and the group when the matrices do not make a system.
+    """
+    from ppftool.errors import DataError
+    from ppftool.numerics.system import System
+
+    A, B, C, D = source.items(stage, "ABCD", needed_by)
+    try:
+        return System(A, B, C, D)
+    except DataError as exc:
+        raise DataError(f"{source.name}: /{stage}/A, B, C, D: {exc}") from None
+
+
+def stage_plant(source, stage: str, needed_by: str):
+    """The design plant (:func:`ppftool.numerics.plant.plant_from_state_space`) of the group
+    ``stage``: ``/model``'s inputs [control, disturbance] or [control], ``/identify``'s control.
+
+    Raises
+    ------
+    StageFileError
+        Naming the group or the matrix the file lacks.
+    DataError
+        Naming the file and the group when the matrices are no design plant (sampled, not one
+        output, more than two inputs).
+    """
+    from ppftool.errors import DataError
+    from ppftool.numerics.plant import plant_from_state_space
+
+    system = stage_system(source, stage, needed_by)
+    try:
+        return plant_from_state_space(system)
+    except ParameterError as exc:
+        raise DataError(f"{source.name}: /{stage} is no design plant: {exc.message}") from None
 
 
 def design_plant(source, plant: str):
-    """The control -> sensor plant a design works on: the identified one or the model.
+    """The plant a design works on: the identified one or the model.
+
+    ``/model``'s disturbance is its second input; a model with the control input alone (an
+    imported plant) takes the control path's modal part, as the identified plant does.
 
     Parameters
     ----------
@@ -147,17 +184,13 @@ def design_plant(source, plant: str):
     Raises
     ------
     ParameterError
-        On ``plant`` for another name; :class:`ppftool.errors.StageFileError` when the group is
-        missing.
+        On ``plant`` for another name; :class:`ppftool.errors.StageFileError` when the group or
+        one of its matrices is missing.
     """
-    from ppftool.numerics.plant import plant_from_state_space
-
     if plant == "model":
-        m = source.require("model", "design --plant model")
-        return plant_from_state_space(group_system(m), disturbance_input=1)
+        return stage_plant(source, "model", "design --plant model")
     if plant == "identified":
-        i = source.require("identify", "design")
-        return plant_from_state_space(group_system(i))
+        return stage_plant(source, "identify", "design")
     raise ParameterError("plant", f"must be identified or model (got {plant!r})")
 
 

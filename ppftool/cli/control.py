@@ -13,11 +13,11 @@ from ppftool.cli.common import (
     check_output,
     command_line,
     design_plant,
-    group_system,
     read_input,
+    stage_plant,
     write_stage,
 )
-from ppftool.errors import DataError, ParameterError
+from ppftool.errors import DataError, ParameterError, StageFileError
 
 _METHOD = "Method"
 _CERT = "Certificates"
@@ -88,7 +88,8 @@ def design(
     plant: Annotated[
         str,
         typer.Option(
-            help="identified (from /identify) or model (the analytic /model).",
+            help="identified (from /identify) or model (/model: the analytic beam or an "
+            "imported plant).",
             rich_help_panel=_METHOD,
         ),
     ] = "identified",
@@ -145,6 +146,8 @@ def design(
         raise ParameterError("target", "give at least one mode to control, e.g. --target 33")
     source = read_input(file)
     working_plant = design_plant(source, plant)
+    # an identified plant is known up to the top of the band it was fitted in, no further
+    known_hz = source.groups["identify"].get("fmax") if plant == "identified" else None
     result = stage.design_filters(
         working_plant,
         target,
@@ -162,6 +165,7 @@ def design(
         allow_non_ni=allow_non_ni,
         max_amplification_db=max_amplification_db,
         objective=objective,
+        band_hz=None if known_hz is None else (None, min(fs / 2, float(known_hz))),
     )
     # the searched ratio is one value for every filter; placement uses none
     parameters["ratio"] = ratio or list(result.ratios[:1]) or None
@@ -233,8 +237,10 @@ def discretize(
             raise ParameterError(option, f"the folder of {path} does not exist")
     source = read_input(file)
     d = source.require("design", "discretize")
-    identified = group_system(source.groups["identify"]) if "identify" in source.groups else None
-    truth = group_system(source.groups["model"]) if "model" in source.groups else None
+    identified, truth = (
+        stage_plant(source, stage, "discretize") if stage in source.groups else None
+        for stage in ("identify", "model")
+    )
     filters = filters_from_record(d)
     if not filters:
         raise DataError(f"{source.name}: the /design group holds no filter to discretize")
@@ -259,13 +265,9 @@ def discretize(
         provenance = f"{' '.join(command_line())}; input {source.name} sha256 {source.sha256}"
         write_atomically(emit_c, emit.emit_c_header(result, provenance).encode())
     if emit_mat is not None:
-        import io
+        from ppftool.exchange.matfile import mat_bytes
 
-        import scipy.io
-
-        buffer = io.BytesIO()
-        scipy.io.savemat(buffer, emit.mat_dict(result))
-        write_atomically(emit_mat, buffer.getvalue())
+        write_atomically(emit_mat, mat_bytes(emit.mat_dict(result)))
     write_stage(source, "discretize", record, parameters, output)
 
 
@@ -298,6 +300,13 @@ def run(
     plant: Annotated[
         str, typer.Option(help="truth (/model) or identified (/identify).", rich_help_panel=_LOOP)
     ] = "truth",
+    adc_gain: Annotated[
+        float | None,
+        typer.Option(
+            help="Board gain before the ADC [/model's adc_gain, else the thesis board's 3.005].",
+            rich_help_panel=_CONVERTERS,
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option(help="Random seed.", rich_help_panel=_LOOP)] = 0,
     oversample: Annotated[
         int, typer.Option(help="Disturbance points per loop step.", rich_help_panel=_LOOP)
@@ -346,8 +355,9 @@ def run(
     import numpy as np
 
     from ppftool import run as loop_run
-    from ppftool.model import model_from_record
-    from ppftool.numerics.plant import plant_from_state_space
+    from ppftool.model import model_adc_gain
+    from ppftool.numerics.converters import ADC_GAIN
+    from ppftool.stagefile import WRITTEN_BY
     from ppftool.units import parse_number
 
     check_output(output)
@@ -364,21 +374,33 @@ def run(
     disturbances = [_load_signal(loop_run.parse_disturbance(spec)) for spec in disturbance]
     source = read_input(file)
     z = source.require("discretize", "run")
-    model = source.require("model", "run")
     loop_fs = float(z["fs"])
     if fs is not None and not np.isclose(fs, loop_fs, rtol=1e-12):
         raise ParameterError(
             "fs", f"{fs:g} Hz differs from the controller's {loop_fs:g} Hz in {source.name}"
         )
+    model = source.groups.get("model")
     if plant == "truth":
-        run_plant = plant_from_state_space(group_system(model))
+        if model is None:
+            raise StageFileError(
+                f"run --plant truth needs /model (written by {WRITTEN_BY['model']}), which "
+                f"{source.name} lacks; pass --plant identified to run the loop on /identify's plant"
+            )
+        run_plant = stage_plant(source, "model", "run")
     elif plant == "identified":
         # no disturbance path identified: as in design, the control path's modal part (no D)
-        run_plant = plant_from_state_space(
-            group_system(source.require("identify", "run --plant identified"))
-        )
+        run_plant = stage_plant(source, "identify", "run --plant identified")
     else:
         raise ParameterError("plant", f"must be truth or identified (got {plant!r})")
+    # the truth's modes where the file has them, else the identified ones
+    mode_freq_hz = (
+        source.item("model", "freq_hz", "run")
+        if model is not None
+        else source.item("identify", "modes/freq_hz", "run --plant identified")
+    )
+    if adc_gain is None:
+        adc_gain = ADC_GAIN if model is None else model_adc_gain(model)
+    parameters["adc_gain"] = adc_gain
     settings = loop_run.RunSettings(
         duration=duration,
         t_on=switch_on,
@@ -386,7 +408,7 @@ def run(
         adc_bits=adc_bits,
         dac_bits=dac_bits,
         noise=noise,
-        adc_gain=model_from_record(model).parameters.adc_gain,
+        adc_gain=adc_gain,
         delay=float(z["delay"]) if delay is None else delay,
         oversample=oversample,
         seed=seed,
@@ -409,7 +431,7 @@ def run(
         sign=float(z["sign"]),
         disturbances=disturbances,
         settings=settings,
-        mode_freq_hz=model["freq_hz"],
+        mode_freq_hz=mode_freq_hz,
         feedthrough_compensation=compensation,
         target_hz=targets,
     )

@@ -13,8 +13,10 @@ from ppftool.cli.common import (
     check_output,
     load_config,
     read_input,
+    stage_system,
     write_stage,
 )
+from ppftool.errors import DataError
 
 _MODEL = "Beam"
 _PATCH = "Patches and sensor"
@@ -223,7 +225,7 @@ def measure(
     from dataclasses import replace
 
     from ppftool.measure import MeasureSettings, measure_frf, measure_record
-    from ppftool.model import model_from_record
+    from ppftool.model import model_adc_gain
 
     check_output(output)
     if "adc_range" in given:
@@ -231,11 +233,15 @@ def measure(
     settings = replace(MeasureSettings(), **given)
     settings.validate()
     source = read_input(file)
-    plant = model_from_record(source.require("model", "measure"))
+    # input 0 is the control input of a native and an imported /model alike
+    plant = stage_system(source, "model", "measure")
     if adc_gain is None:
-        settings = replace(settings, adc_gain=plant.parameters.adc_gain)
+        settings = replace(settings, adc_gain=model_adc_gain(source.groups["model"]))
     with Progress("measure", quiet) as report:
-        result = measure_frf((plant.A, plant.B, plant.C, plant.D), settings, progress=report)
+        try:
+            result = measure_frf(plant, settings, progress=report)
+        except DataError as exc:  # an unstable or defective plant: say whose
+            raise DataError(f"{source.name}: /model: {exc}") from None
     if result.clipped_fraction > 0:
         sys.stderr.write(
             f"measure: warning: the ADC clipped {result.clipped_fraction:.3%} of samples\n"
@@ -280,6 +286,6 @@ def identify(
     settings = replace(IdentifySettings(), **given)
     settings.validate()
     source = read_input(file)
-    m = source.require("measure", "identify")
-    result = identify_modes(m["freq_hz"], m["H"], m["coherence"], settings)
+    freq_hz, H, coherence = source.items("measure", ("freq_hz", "H", "coherence"), "identify")
+    result = identify_modes(freq_hz, H, coherence, settings)
     write_stage(source, "identify", identify_record(result), asdict(settings), output)

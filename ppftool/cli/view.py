@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from ppftool.cli.common import InputArg, design_plant, read_input
+from ppftool.cli.common import InputArg, design_plant, read_input, stage_system
 from ppftool.errors import ParameterError, PpfError
 
 
@@ -55,23 +55,29 @@ def plot(
 
 def _figure_of(stage_file, stage: str, with_model: bool = False):
     from ppftool import plots
-    from ppftool.model import model_figure_data, model_from_record
+    from ppftool.model import group_figure_data
+    from ppftool.model_imported import is_imported_model
 
     groups = stage_file.groups
+    needs = f"plot of /{stage}"
     if stage == "model":
-        return plots.draw_model(model_figure_data(model_from_record(groups["model"])))
+        keys = ("A", "B", "C", "D", "freq_hz", "zeta", "zeros")
+        stage_file.items("model", keys, needs)
+        title = "Imported plant" if is_imported_model(groups["model"]) else "Analytic beam model"
+        return plots.draw_model(group_figure_data(groups["model"]), title=title)
     if stage == "measure":
-        m = groups["measure"]
+        freq_hz, H, coherence = stage_file.items("measure", ("freq_hz", "H", "coherence"), needs)
         model_H = None
         if with_model:
-            model_H = model_from_record(stage_file.require("model", "plot --with-model")).frf(
-                m["freq_hz"]
-            )[:, 0]
-        return plots.draw_measure(m["freq_hz"], m["H"], m["coherence"], model_H)
+            truth = stage_system(stage_file, "model", "plot --with-model")
+            model_H = truth.frequency_response(freq_hz)[:, 0, 0]
+        given = bool(groups["measure"].get("coherence_given", True))
+        return plots.draw_measure(freq_hz, H, coherence, model_H, coherence_given=given)
     if stage == "identify":
-        m, i = groups["measure"], groups["identify"]
+        freq_hz, H = stage_file.items("measure", ("freq_hz", "H"), needs)
+        i = groups["identify"]
         return plots.draw_identify(
-            m["freq_hz"], m["H"], i["H_fit"], i["poles"], i["zeros"], i["fmin"], i["fmax"]
+            freq_hz, H, i["H_fit"], i["poles"], i["zeros"], i["fmin"], i["fmax"]
         )
     if stage == "design":
         from ppftool.design_figure import design_figure_data

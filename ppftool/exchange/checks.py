@@ -1,0 +1,91 @@
+"""The checks every imported array goes through: numeric, a vector, real where it must be, and
+finite, each failure one :class:`~ppftool.errors.DataError` naming the file and the place."""
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ppftool.errors import DataError
+
+
+def is_whole_number(value) -> bool:
+    """True for an int (numpy's too), False for bools and everything else.
+
+    Examples
+    --------
+    >>> [is_whole_number(v) for v in (3, np.int64(3), True, 3.0)]
+    [True, True, False, False]
+    """
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+def require_finite(values: np.ndarray, label: str, position: Callable[[int], str]) -> None:
+    """Raise :class:`DataError` at the first NaN or infinite entry of ``values``.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n,)
+        Real or complex.
+    label : str
+        What the file calls them (a column, a variable).
+    position : callable
+        Index -> where that entry is in the file (``"frf.csv line 12"``).
+
+    Examples
+    --------
+    >>> require_finite(np.array([1.0, np.nan]), "y", lambda i: f"rec.npy row {i + 1}")
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.DataError: rec.npy row 2: y is nan (expected a finite number)
+    """
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        i = int(bad[0])
+        raise DataError(f"{position(i)}: {label} is {values[i]} (expected a finite number)")
+
+
+def numeric_vector(value, label: str, path: str) -> np.ndarray:
+    """``value`` as a 1-D numeric array, or :class:`DataError`: not numeric or not a vector.
+
+    Examples
+    --------
+    >>> numeric_vector(np.array([[1.0, 2.0]]), "f", "frf.mat")
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.DataError: frf.mat: f has shape (1, 2); expected a vector (one value per line)
+    """
+    value = np.asarray(value)
+    if value.dtype.kind not in "biufc":
+        raise DataError(f"{path}: {label} is not numeric (it holds {value.dtype} data)")
+    if value.ndim != 1:
+        raise DataError(
+            f"{path}: {label} has shape {value.shape}; expected a vector (one value per line)"
+        )
+    return value
+
+
+def real_vector(value, label: str, path: str) -> np.ndarray:
+    """``value`` as a 1-D float64 array, or :class:`DataError`: as :func:`numeric_vector`, or
+    complex with a nonzero imaginary part.
+
+    Examples
+    --------
+    >>> real_vector(np.array([1.0, 2.0 + 0j]), "f", "frf.mat").dtype
+    dtype('float64')
+    >>> real_vector(np.array([1.0, 2.0 + 1j]), "f", "frf.mat")
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.DataError: frf.mat: f holds complex data where real is expected
+    """
+    value = numeric_vector(value, label, path)
+    return real_values(value, label, path)
+
+
+def real_values(value: np.ndarray, label: str, path: str) -> np.ndarray:
+    """``value`` (any shape) as float64, or :class:`DataError` when it is complex with a nonzero
+    imaginary part ("complex data where real is expected")."""
+    if np.iscomplexobj(value):
+        if np.any(value.imag != 0):
+            raise DataError(f"{path}: {label} holds complex data where real is expected")
+        value = value.real
+    return np.asarray(value, dtype=float)

@@ -1,0 +1,299 @@
+"""CSV tables: a header line naming the columns, then one row of numbers per line.
+
+What analyzers, spreadsheets and ``numpy.savetxt`` write. Lines starting with ``#`` are comments,
+kept (a table can carry a setting such as ``# feedthrough = 0.05``: :meth:`CsvTable.setting`);
+blank lines are skipped. The cells are separated by commas, or by semicolons, tabs or blanks when
+the header has no comma; a UTF-8 byte-order mark (as Excel writes) is ignored. When the first line
+that is not a comment is all numbers, the header is the last comment line with as many names
+(``np.savetxt(..., header="f,re,im")`` writes it so). Numbers are written as ``%.17g``: the text
+holds every float64 exactly, so a table read back gives the very same arrays.
+"""
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ppftool.errors import DataError, ParameterError
+
+COMMENT = "#"
+"""The first character of a comment line."""
+
+
+@dataclass(frozen=True, eq=False)
+class CsvTable:
+    """A table read from a CSV file.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The column names, as the header spells them (blanks and quotes stripped).
+    data : ndarray, shape (rows, columns)
+        The cells, float64 (``nan`` and ``inf`` cells are kept as such).
+    path : str
+        The file, for messages.
+    comments : tuple of str
+        The comment lines, without the ``#`` and surrounding blanks, in file order.
+    lines : ndarray of int, shape (rows,)
+        The line number (1-based) of each row in the file, for messages.
+    """
+
+    names: tuple[str, ...]
+    data: np.ndarray
+    path: str
+    comments: tuple[str, ...] = ()
+    lines: np.ndarray | None = None
+
+    def column(self, name: str) -> np.ndarray:
+        """The column called ``name`` (a KeyError when the header has no such column)."""
+        return self.data[:, self.names.index(name)]
+
+    def line_of(self, row: int) -> int:
+        """The file's line number of row ``row`` (0-based)."""
+        return int(self.lines[row]) if self.lines is not None else row + 2
+
+    def setting(self, key: str) -> str | None:
+        """The value of the last comment line ``key = value`` (``None`` when there is none).
+
+        Examples
+        --------
+        >>> CsvTable(("t",), np.zeros((1, 1)), "r.csv", ("fs = 2500", "note")).setting("fs")
+        '2500'
+        """
+        values = [
+            c.split("=", 1)[1].strip()
+            for c in self.comments
+            if "=" in c and c.split("=", 1)[0].strip() == key
+        ]
+        return values[-1] if values else None
+
+
+def read_csv_table(path: str) -> CsvTable:
+    """Read a CSV table: a header line, then rows of numbers.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+
+    Returns
+    -------
+    CsvTable
+
+    Raises
+    ------
+    DataError
+        Naming the file: it cannot be read or is not text, has no header or no row, or a cell
+        is missing, empty or not a number (naming its line and column).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "frf.csv")
+    >>> with open(path, "w") as out:
+    ...     _ = out.write("# from the analyzer\\nfreq_hz,H_re,H_im\\n1.5,0.25,-1e-3\\n2,0.5,nan\\n")
+    >>> table = read_csv_table(path)
+    >>> table.names, table.data.shape, table.comments
+    (('freq_hz', 'H_re', 'H_im'), (2, 3), ('from the analyzer',))
+    >>> table.column("H_re").tolist(), table.line_of(1)
+    ([0.25, 0.5], 4)
+    """
+    text = _read_text(path)
+    comments, rows, numbers = [], [], []
+    for number, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith(COMMENT):
+            comments.append(stripped[len(COMMENT) :].strip())
+        else:
+            rows.append(stripped)
+            numbers.append(number)
+    if not rows:
+        raise DataError(f"{path}: no header line naming the columns and no data rows")
+    split = _splitter(rows[0])
+    header = [cell.strip().strip("\"'") for cell in split(rows[0])]
+    if all(_is_number(cell) for cell in header):
+        header = _header_from_comments(comments, len(header), path)
+    else:
+        rows, numbers = rows[1:], numbers[1:]
+    if not rows:
+        raise DataError(f"{path}: a header ({','.join(header)}) but no data rows")
+    data = np.empty((len(rows), len(header)))
+    for i, (row, line) in enumerate(zip(rows, numbers)):
+        data[i] = _parse_row(split(row), header, f"{path} line {line}")
+    return CsvTable(tuple(header), data, path, tuple(comments), np.asarray(numbers))
+
+
+def map_columns(
+    table: CsvTable,
+    mapping: Mapping[str, str] | None,
+    names: Sequence[str],
+    required: Sequence[str] = (),
+    expected: str = "",
+) -> dict[str, str]:
+    """Which column of ``table`` holds each of ppftool's ``names``.
+
+    Parameters
+    ----------
+    table : CsvTable
+        The table read.
+    mapping : mapping of str to str, optional
+        ppftool name -> the file's column name, for columns named otherwise; a name not mapped
+        is looked up as it is.
+    names : sequence of str
+        The names a column can be given.
+    required : sequence of str
+        The names that must be found.
+    expected : str
+        What the file should hold, for the message (``"x,y[,t]"``).
+
+    Returns
+    -------
+    dict of str to str
+        ppftool name -> column name, for each name found (in the order of ``names``).
+
+    Raises
+    ------
+    ParameterError
+        On ``columns``: a name not among ``names``, a mapped column the table lacks, a
+        required name not found (listing the table's columns).
+
+    Examples
+    --------
+    >>> table = CsvTable(("Time", "F", "y"), np.zeros((1, 3)), "r.csv")
+    >>> map_columns(table, {"x": "F", "t": "Time"}, ("x", "y", "t"), ("x", "y"))
+    {'x': 'F', 'y': 'y', 't': 'Time'}
+    """
+    mapping = dict(mapping or {})
+    unknown = [name for name in mapping if name not in names]
+    if unknown:
+        raise ParameterError(
+            "columns", f"unknown name {unknown[0]!r}; ppftool's names are {', '.join(names)}"
+        )
+    found = {n: mapping.get(n, n) for n in names if n in mapping or n in table.names}
+    wanted = [*mapping.values(), *(found.get(n, n) for n in required)]
+    absent = [column for column in wanted if column not in table.names]
+    if absent:
+        raise ParameterError(
+            "columns",
+            f"{table.path} has no column {absent[0]!r}; its columns: {', '.join(table.names)}"
+            + (f" (expected {expected})" if expected else ""),
+        )
+    return found
+
+
+def csv_table_bytes(
+    names: Sequence[str], columns: Sequence[np.ndarray], comments: Sequence[str] = ()
+) -> bytes:
+    """A CSV table as bytes: ``# comment`` lines, a header line, rows of ``%.17g`` numbers.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The column names (no comma, quote or line break in them).
+    columns : sequence of array_like, each shape (rows,)
+        The columns, real numbers of one length.
+    comments : sequence of str
+        Lines written first, each after ``# ``.
+
+    Returns
+    -------
+    bytes
+        UTF-8 text, lines ended by ``\\n``; :func:`read_csv_table` gives the arrays back exactly.
+
+    Raises
+    ------
+    ParameterError
+        On ``names`` or ``columns`` when they do not make a table.
+
+    Examples
+    --------
+    >>> print(csv_table_bytes(["t", "y"], [[0.0, 0.5], [0.1, 1 / 3]], ["run 1"]).decode(), end="")
+    # run 1
+    t,y
+    0,0.10000000000000001
+    0.5,0.33333333333333331
+    """
+    if len(names) != len(columns) or not names:
+        raise ParameterError(
+            "columns", f"{len(columns)} column(s) for {len(names)} name(s); give one per name"
+        )
+    bad = [name for name in names if not name or re.search(r"[,\"'\r\n]", name)]
+    if bad:
+        raise ParameterError("names", f"{bad[0]!r} cannot be a CSV column name")
+    arrays = [np.asarray(column) for column in columns]
+    if any(a.ndim != 1 or a.size != arrays[0].size for a in arrays):
+        shapes = ", ".join(str(a.shape) for a in arrays)
+        raise ParameterError("columns", f"need 1-D columns of one length (got {shapes})")
+    if any(np.iscomplexobj(a) for a in arrays):
+        raise ParameterError("columns", "complex column: write its real and imaginary parts")
+    lines = [f"{COMMENT} {line}" for comment in comments for line in str(comment).splitlines()]
+    lines.append(",".join(names))
+    table = np.column_stack([a.astype(float) for a in arrays])
+    lines.extend(",".join(f"{value:.17g}" for value in row) for row in table)
+    return ("\n".join(lines) + "\n").encode()
+
+
+def _read_text(path: str) -> str:
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read()
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a folder, expected a CSV file") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: not a text file (expected a CSV table)") from None
+    if "\x00" in text:
+        raise DataError(f"{path}: not a text file (expected a CSV table)")
+    return text
+
+
+def _splitter(header: str):
+    """The cell separator the header uses: comma, else semicolon, tab, else runs of blanks."""
+    for separator in (",", ";", "\t"):
+        if separator in header:
+            return lambda line, sep=separator: line.split(sep)
+    return str.split
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _header_from_comments(comments: list[str], width: int, path: str) -> list[str]:
+    if comments:
+        names = [cell.strip().strip("\"'") for cell in _splitter(comments[-1])(comments[-1])]
+        if len(names) == width and not any(_is_number(name) for name in names):
+            return names
+    raise DataError(
+        f"{path}: the first line is numbers, not a header naming the columns "
+        "(expected e.g. freq_hz,H_re,H_im)"
+    )
+
+
+def _parse_row(cells: list[str], header: list[str], where: str) -> list[float]:
+    if len(cells) != len(header):
+        raise DataError(
+            f"{where}: {len(cells)} cell(s) where the header names {len(header)} "
+            f"({','.join(header)})"
+        )
+    values = []
+    for k, cell in enumerate(cells):
+        text = cell.strip().strip("\"'")
+        try:
+            values.append(float(text))
+        except ValueError:
+            problem = "is empty" if not text else f"is {text!r}, not a number"
+            raise DataError(f"{where}, column {k + 1} ({header[k]}) {problem}") from None
+    return values

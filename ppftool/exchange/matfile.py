@@ -1,0 +1,141 @@
+"""Files of named variables: MATLAB/Octave ``.mat`` files (format 5, what ``save -v7`` writes),
+through scipy.io, and numpy's ``.npz`` archives.
+
+Read with ``squeeze_me=True``: a MATLAB column or row vector comes back 1-D, a 1x1 matrix as a
+0-d array, so callers reshape matrices by what they know of them. Written in format 5 with 1-D
+arrays as columns (as ``tfestimate`` returns them), loadable by :func:`scipy.io.loadmat` and by
+MATLAB's and Octave's ``load``. MATLAB's ``-v7.3`` files are HDF5, which scipy does not read: they
+get a message asking for ``-v7``.
+"""
+
+import io
+import re
+
+import numpy as np
+import scipy.io
+
+from ppftool.errors import DataError, ParameterError
+
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def read_mat(path: str) -> dict[str, np.ndarray]:
+    """The variables of a ``.mat`` file, squeezed.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Each variable by name (MATLAB's ``__header__`` and the like left out); numbers as
+        arrays (0-d for a scalar), text as 0-d string arrays.
+
+    Raises
+    ------
+    DataError
+        Naming the file: missing or unreadable, a ``-v7.3`` (HDF5) file, or not a ``.mat``
+        file.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "frf.mat")
+    >>> with open(path, "wb") as out:
+    ...     _ = out.write(mat_bytes({"f": np.array([1.0, 2.0]), "fs": 2500.0}))
+    >>> v = read_mat(path)
+    >>> sorted(v), v["f"].shape, float(v["fs"])
+    (['f', 'fs'], (2,), 2500.0)
+    """
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read()
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a folder, expected a .mat file") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    if raw[512:520] == _HDF5_SIGNATURE or raw.startswith(b"MATLAB 7.3"):
+        raise _v73(path)
+    try:
+        variables = scipy.io.loadmat(io.BytesIO(raw), squeeze_me=True)
+    except NotImplementedError:  # scipy's word for a v7.3 header
+        raise _v73(path) from None
+    except Exception as exc:  # scipy reports a damaged or foreign file in many ways
+        raise DataError(f"{path}: not a readable .mat file ({type(exc).__name__}: {exc})") from None
+    return {k: np.asarray(v) for k, v in variables.items() if not k.startswith("__")}
+
+
+def read_npz(path: str) -> dict[str, np.ndarray]:
+    """The arrays of a numpy ``.npz`` archive (``np.savez``), by name, as saved.
+
+    Raises
+    ------
+    DataError
+        Naming the file: missing, unreadable, not an ``.npz`` archive, or holding Python
+        objects (which are not loaded, for safety).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "plant.npz")
+    >>> np.savez(path, A=np.eye(2), D=np.zeros((1, 1)))
+    >>> {k: v.shape for k, v in read_npz(path).items()}
+    {'A': (2, 2), 'D': (1, 1)}
+    """
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except Exception as exc:  # numpy reports foreign or damaged files in many ways
+        raise DataError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise DataError(f"{path}: a single array, not an .npz archive of named arrays")
+    with archive:
+        try:
+            return {k: archive[k] for k in archive.files}
+        except Exception as exc:  # object arrays (pickles) and damaged members
+            raise DataError(f"{path}: cannot read its arrays ({exc})") from None
+
+
+def mat_bytes(variables: dict[str, object]) -> bytes:
+    """A ``.mat`` file (format 5) holding ``variables``, as bytes.
+
+    Parameters
+    ----------
+    variables : dict of str to array_like or str
+        Valid MATLAB names (a letter, then letters, digits, ``_``; at most 63 characters) to
+        numbers, arrays (1-D ones become columns) or text.
+
+    Returns
+    -------
+    bytes
+        What ``scipy.io.savemat`` writes; MATLAB and Octave ``load`` it.
+
+    Raises
+    ------
+    ParameterError
+        On ``variables`` for a name MATLAB would refuse.
+
+    Examples
+    --------
+    >>> data = mat_bytes({"H": np.array([1 + 2j, 3.0])})
+    >>> scipy.io.loadmat(io.BytesIO(data))["H"].shape  # a column, as tfestimate gives it
+    (2, 1)
+    """
+    for name in variables:
+        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,62}", name):
+            raise ParameterError("variables", f"{name!r} is not a valid MATLAB variable name")
+    buffer = io.BytesIO()
+    scipy.io.savemat(buffer, variables, format="5", oned_as="column")
+    return buffer.getvalue()
+
+
+def _v73(path: str) -> DataError:
+    return DataError(
+        f"{path}: a MATLAB -v7.3 (HDF5) file, which ppftool cannot read; save it with "
+        "save(..., '-v7') instead"
+    )

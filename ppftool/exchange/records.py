@@ -1,0 +1,363 @@
+"""``import records``: two recorded channels, excitation ``x`` and response ``y``, as a
+``/measure`` group estimated exactly as ``measure`` estimates its own.
+
+The records come from CSV (columns ``x``, ``y`` and optionally ``t``), ``.mat`` or ``.npz``
+(variables ``x``, ``y`` and optionally ``fs``), ``.npy`` (an (n, 2) array ``[x, y]``) or UFF 58
+time records (function type 1). H and the coherence are
+:func:`ppftool.measure.estimate_frf`'s, with measure's settings and their validation, so the same
+records and settings give ``measure``'s arrays to the last bit. The group is what ``measure
+--save-time`` writes (``excitation = "recorded"``), plus the source attributes.
+
+The sampling rate is ``fs`` when given; otherwise the file's (a CSV ``# fs = ...`` comment line,
+a ``.mat``/``.npz`` variable ``fs``), else the abscissa's mean step (a CSV ``t`` column, the UFF
+records' abscissa; uniform within 1 %), rounded to 6 significant digits as UFF ASCII holds it.
+The default ``nperseg`` suits short records: the largest power of two that leaves at least
+eight Welch averages at 50 % overlap, up to ``measure``'s 131072.
+"""
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+
+from ppftool.errors import DataError, ParameterError
+from ppftool.exchange.checks import is_whole_number, real_values, real_vector, require_finite
+from ppftool.exchange.csv_table import map_columns, read_csv_table
+from ppftool.exchange.matfile import read_mat, read_npz
+from ppftool.exchange.provenance import (
+    Imported,
+    check_options_apply,
+    file_format,
+    source_attributes,
+)
+from ppftool.exchange.uff import read_uff58
+from ppftool.measure import MeasureResult, MeasureSettings, estimate_frf, measure_record
+from ppftool.units import is_finite_number
+
+CSV_NAMES = ("x", "y", "t")
+"""The names a CSV column can be given: excitation, response, time (s, optional)."""
+
+VARIABLES = ("x", "y", "fs")
+"""The default ``.mat``/``.npz`` variables: excitation, response, sampling rate (Hz, optional)."""
+
+MIN_AVERAGES = 8
+"""The default ``nperseg`` leaves at least this many Welch averages (50 % overlap)."""
+
+_UNIFORM_RTOL = 0.01  # a sampled abscissa may be printed to few digits
+
+
+class _Channels(NamedTuple):
+    """The two channels as a file gives them, with its sampling rate if it has one."""
+
+    x: np.ndarray
+    y: np.ndarray
+    used: dict  # the choices made, for the parameters attribute
+    fs: float | None = None
+    fs_source: str = ""  # where fs came from, for the note
+
+
+def default_nperseg(n_samples: int) -> int:
+    """The default Welch segment for a record of ``n_samples``: the largest power of two with
+    at least :data:`MIN_AVERAGES` averages at 50 % overlap, at most ``measure``'s default.
+
+    Examples
+    --------
+    >>> default_nperseg(10_000), default_nperseg(2_000_000), default_nperseg(20)
+    (2048, 131072, 8)
+    """
+    top = 2 * n_samples / (MIN_AVERAGES + 1)
+    power = 2 ** int(np.floor(np.log2(max(top, 8))))
+    return int(min(max(power, 8), MeasureSettings().nperseg))
+
+
+def read_records(
+    path: str,
+    fmt: str | None = None,
+    *,
+    fs: float | None = None,
+    columns: Mapping[str, str] | None = None,
+    variables: Sequence[str] | None = None,
+    x_record: int | None = None,
+    y_record: int | None = None,
+    nperseg: int | None = None,
+    overlap: float = 0.5,
+    window: str = "hann",
+    estimator: str = "H1",
+    fmax: float | None = None,
+) -> Imported:
+    """Read two recorded channels and estimate their FRF into a ``/measure`` group.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    fmt : {"csv", "mat", "npy", "npz", "uff"}, optional
+        Its format; by default from the suffix.
+    fs : float, optional
+        Sampling rate, Hz; by default the file's (see the module's note).
+    columns : mapping of str to str, optional
+        CSV: ppftool name (``x``, ``y``, ``t``) to the file's column name.
+    variables : sequence of str, optional
+        ``.mat``/``.npz``: the excitation, response and optionally rate variables (default
+        :data:`VARIABLES`, the rate optional unless named).
+    x_record, y_record : int, optional
+        UFF: the excitation and response records, 1-based among the time records (default the
+        first two).
+    nperseg, overlap, window, estimator, fmax
+        As for ``measure`` (:class:`ppftool.measure.MeasureSettings`); ``nperseg`` defaults to
+        :func:`default_nperseg` of the record's length.
+
+    Returns
+    -------
+    Imported
+        ``stage = "measure"``; the notes say where fs came from when it was not given.
+
+    Raises
+    ------
+    ParameterError
+        On ``format``, ``fs`` (none given and none in the file), ``columns``, ``variables``,
+        ``x_record``, ``y_record``, or a setting ``measure`` refuses.
+    DataError
+        Naming the file: unreadable, non-numeric or non-finite samples, channels of different
+        lengths, complex samples, an uneven time column or abscissa, too few UFF time records.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> rng = np.random.default_rng(1)
+    >>> x = rng.standard_normal(4096)
+    >>> y = np.convolve(x, [0.5, 0.25])[: x.size]
+    >>> path = os.path.join(tempfile.mkdtemp(), "rec.npy")
+    >>> np.save(path, np.column_stack([x, y]))
+    >>> m = read_records(path, fs=1000.0).record
+    >>> m["nperseg"], m["n_averages"], m["excitation"], round(abs(complex(m["H"][0])), 3)
+    (512, 15, 'recorded', 0.75)
+    """
+    if fs is not None and not (is_finite_number(fs) and fs > 0):
+        raise ParameterError("fs", f"must be a positive number of Hz (got {fs!r})")
+    kind = file_format(path, fmt, ("csv", "mat", "npy", "npz", "uff58"))
+    check_options_apply(
+        kind,
+        path,
+        {
+            "columns": (columns, ("csv",)),
+            "variables": (variables, ("mat", "npz")),
+            "x_record": (x_record, ("uff58",)),
+            "y_record": (y_record, ("uff58",)),
+        },
+    )
+    if kind == "csv":
+        read = _from_csv(path, columns)
+    elif kind in ("mat", "npz"):
+        read = _from_variables(path, kind, variables)
+    elif kind == "npy":
+        read = _from_npy(path)
+    else:
+        read = _from_uff(path, x_record, y_record)
+    x, y = read.x, read.y
+    notes = ()
+    if fs is None:
+        if read.fs is None:
+            raise ParameterError("fs", f"{path} does not give the sampling rate; give it in Hz")
+        fs = read.fs
+        notes = (f"fs = {fs:g} Hz from {read.fs_source}",)
+    n = x.size
+    segment = default_nperseg(n) if nperseg is None else nperseg
+    if is_whole_number(segment) and segment > n:
+        raise ParameterError(
+            "nperseg", f"{segment} samples is longer than the records ({n} samples in {path})"
+        )
+    settings = replace(
+        MeasureSettings(),
+        fs=float(fs),
+        duration=n / float(fs),
+        nperseg=segment,
+        overlap=overlap,
+        window=window,
+        estimator=estimator,
+        fmax=fmax,
+    )
+    settings.validate()
+    freq_hz, H, coherence, n_averages = estimate_frf(x, y, settings)
+    result = MeasureResult(
+        freq_hz=freq_hz,
+        H=H,
+        coherence=coherence,
+        fs=settings.fs,
+        nperseg=int(settings.nperseg),
+        noverlap=settings.noverlap,
+        window=settings.welch_window,
+        n_averages=n_averages,
+        estimator=settings.estimator,
+        excitation="recorded",
+        x=x,
+        y=y,
+    )
+    record = {**measure_record(result), **source_attributes("records", path, kind)}
+    parameters = {
+        "file": path,
+        "format": "uff" if kind == "uff58" else kind,
+        **read.used,
+        "fs": settings.fs,
+        "nperseg": int(settings.nperseg),
+        "overlap": overlap,
+        "window": window,
+        "estimator": estimator,
+        "fmax": fmax,
+    }
+    return Imported("measure", record, parameters, notes)
+
+
+def rate_from_abscissa(t: np.ndarray, label: str, path: str) -> float:
+    """The sampling rate of evenly spaced times ``t`` (s): ``1 / mean step``, to 6 significant
+    digits; :class:`DataError` when the steps are not uniform within 1 %.
+
+    Examples
+    --------
+    >>> rate_from_abscissa(np.round(np.arange(1001) / 3000.0, 6), "t", "rec.csv")  # 1 us steps
+    3000.0
+    """
+    if t.size < 2:
+        raise DataError(f"{path}: {label} has {t.size} value(s); a sampled record needs two")
+    step = (t[-1] - t[0]) / (t.size - 1)
+    steps = np.diff(t)
+    uneven = np.flatnonzero(np.abs(steps - step) > _UNIFORM_RTOL * abs(step))
+    if step <= 0 or uneven.size:
+        i = int(uneven[0]) if uneven.size else 0
+        raise DataError(
+            f"{path}: {label} is not evenly spaced (step {steps[i]:.6g} s at sample {i + 1}, "
+            f"mean {step:.6g} s); give the sampling rate instead"
+        )
+    return float(f"{1 / step:.6g}")
+
+
+def _channels(x, y, labels: tuple[str, str], path: str, position: Callable[[int], str]):
+    x, y = (real_vector(v, label, path) for v, label in zip((x, y), labels))
+    if x.size != y.size:
+        raise DataError(
+            f"{path}: the channels differ in length ({labels[0]} {x.size}, {labels[1]} {y.size})"
+        )
+    for values, label in zip((x, y), labels):
+        require_finite(values, label, position)
+    return x, y
+
+
+def _from_csv(path: str, columns: Mapping[str, str] | None):
+    table = read_csv_table(path)
+    found = map_columns(
+        table, columns, CSV_NAMES, ("x", "y"), "x,y[,t] or a mapping such as x=Force,y=Strain"
+    )
+
+    def position(i: int) -> str:
+        return f"{path} line {table.line_of(i)}"
+
+    labels = (found["x"], found["y"])
+    x, y = _channels(*(table.column(c) for c in labels), labels, path, position)
+    used = {"columns": found}
+    file_fs = _setting_fs(table.setting("fs"), path)
+    if file_fs is not None:
+        return _Channels(x, y, used, file_fs, "the '# fs =' line")
+    if "t" in found:
+        t = table.column(found["t"])
+        require_finite(t, found["t"], position)
+        label = f"the {found['t']} column"
+        return _Channels(x, y, used, rate_from_abscissa(t, label, path), label)
+    return _Channels(x, y, used)
+
+
+def _setting_fs(text: str | None, path: str) -> float | None:
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0):
+        raise DataError(f"{path}: '# fs = {text}' is not a sampling rate in Hz")
+    return value
+
+
+def _from_variables(path: str, kind: str, variables: Sequence[str] | None):
+    names = tuple(VARIABLES if variables is None else variables)
+    if len(names) not in (2, 3):
+        raise ParameterError(
+            "variables", f"name the excitation, response and optionally fs (got {names!r})"
+        )
+    held = read_mat(path) if kind == "mat" else read_npz(path)
+    needed = names if variables is not None else names[:2]
+    for name in needed:
+        if name not in held:
+            holds = ", ".join(sorted(held)) or "nothing"
+            raise ParameterError(
+                "variables",
+                f"{path} has no variable {name!r}; it holds {holds} (name the excitation, "
+                "response and optionally rate variables in this order)",
+            )
+
+    def position(i: int) -> str:
+        return f"{path} element {i + 1}"
+
+    x, y = _channels(held[names[0]], held[names[1]], names[:2], path, position)
+    file_fs = None
+    if len(names) == 3 and names[2] in held:
+        value = real_values(np.asarray(held[names[2]]), names[2], path)
+        if value.size != 1 or not (np.isfinite(value.item()) and value.item() > 0):
+            raise DataError(f"{path}: {names[2]} is not a sampling rate in Hz (got {value})")
+        file_fs = float(value.item())
+    used = {"variables": list(names if file_fs is not None else names[:2])}
+    return _Channels(x, y, used, file_fs, f"the variable {names[2]!r}")
+
+
+def _from_npy(path: str):
+    try:
+        array = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except Exception as exc:
+        raise DataError(f"{path}: not a readable .npy file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(array, np.ndarray) or array.ndim != 2 or array.shape[1] != 2:
+        shape = getattr(array, "shape", "an archive")
+        raise DataError(
+            f"{path}: expected an (n, 2) array of columns [x, y] (got shape {shape}); save "
+            "np.column_stack([x, y])"
+        )
+
+    def position(i: int) -> str:
+        return f"{path} row {i + 1}"
+
+    x, y = _channels(array[:, 0], array[:, 1], ("x (column 1)", "y (column 2)"), path, position)
+    return _Channels(x, y, {})
+
+
+def _from_uff(path: str, x_record: int | None, y_record: int | None):
+    records = read_uff58(path)
+    times = [r for r in records if r.function_type == 1]
+    if len(times) < 2:
+        raise DataError(
+            f"{path}: {len(times)} time record(s) (UFF 58 function type 1); x and y need two"
+        )
+    chosen = []
+    for parameter, number, default in (("x_record", x_record, 1), ("y_record", y_record, 2)):
+        number = default if number is None else number
+        if not (is_whole_number(number) and 1 <= number <= len(times)):
+            raise ParameterError(
+                parameter, f"must be 1..{len(times)}, a time record of {path} (got {number!r})"
+            )
+        chosen.append(number)
+    rx, ry = (times[k - 1] for k in chosen)
+    if rx.x.shape != ry.x.shape or not np.allclose(rx.x, ry.x, rtol=1e-9, atol=0.0):
+        raise DataError(
+            f"{path}: time records {chosen[0]} and {chosen[1]} have different time axes"
+        )
+
+    def position(i: int) -> str:
+        return f"{path} time records {chosen[0]}/{chosen[1]} point {i + 1}"
+
+    x, y = _channels(
+        rx.data, ry.data, (f"record {chosen[0]}", f"record {chosen[1]}"), path, position
+    )
+    require_finite(rx.x, "the time axis", position)
+    label = f"time record {chosen[0]}'s abscissa"
+    used = {"x_record": chosen[0], "y_record": chosen[1]}
+    return _Channels(x, y, used, rate_from_abscissa(rx.x, label, path), label)
