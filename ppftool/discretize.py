@@ -9,7 +9,8 @@ identified and the truth plant (Table 6.1, :mod:`ppftool.discretize_prediction`)
 across rates (chapter 3's study, :mod:`ppftool.discretize_sweep`); its options are
 :class:`~ppftool.discretize_settings.DiscretizeSettings`. This module owns the stage function
 (:func:`discretize_filters`), its result (:class:`Discretization`) and the ``/discretize``
-group's record; :mod:`ppftool.emit` writes the C header and the MATLAB file.
+group's record, written and read back (:func:`discretization_from_record`); :mod:`ppftool.emit`
+writes the C header and the MATLAB file.
 
 The loop is causal, as the hardware's was (:mod:`ppftool.numerics.discrete_loop`): at step k the
 ADC reads the sensor before the DAC writes, so ``y_k`` sees through the plant's feedthrough the
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ppftool.design import filters_from_record
 from ppftool.design_checks import check_harm, spillover_record
 from ppftool.discretize_prediction import LoopPrediction, SampledPole, predict_loop
 from ppftool.discretize_settings import DEFAULT_FS, METHODS, DiscretizeSettings
@@ -38,6 +40,7 @@ from ppftool.discretize_sweep import (
 )
 from ppftool.errors import Hint, ParameterError, UnstableError, require_instance
 from ppftool.numerics.continuous_loop import PpfFilter
+from ppftool.numerics.discrete_loop import causal_loop
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.sampling import filter_bank
 from ppftool.numerics.system import System
@@ -53,6 +56,7 @@ __all__ = [
     "LoopPrediction",
     "PoleMap",
     "SampledPole",
+    "discretization_from_record",
     "discretize_filters",
     "discretize_record",
     "parse_sweep",
@@ -325,3 +329,61 @@ def discretize_record(result: Discretization, sweep: FsSweep | None = None) -> d
     if sweep is not None:
         record["sweep"] = _sweep_record(sweep)
     return record
+
+
+def discretization_from_record(record: dict) -> Discretization:
+    """The :class:`Discretization` a ``/discretize`` group stores (:func:`discretize_record`
+    read back): its settings, filters, controller and predictions' tables as stored, the blocks
+    and the loop matrices rebuilt from them; the whole-band reports are not kept (``None``).
+
+    Examples
+    --------
+    >>> w = 2 * np.pi * 10.0
+    >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+    >>> z = discretize_filters([PpfFilter(10.0, 14.5, 0.15, 0.3)], 1, mode)
+    >>> back = discretization_from_record(discretize_record(z))
+    >>> bool(np.array_equal(back.controller.A, z.controller.A))
+    True
+    >>> back.identified.poles == z.identified.poles, back.identified.kinds == z.identified.kinds
+    (True, True)
+    """
+    settings = DiscretizeSettings(
+        fs=record["fs"], method=record["method"], prewarp=record["prewarp"], delay=record["delay"]
+    )
+    filters = filters_from_record(record)
+    blocks, _ = filter_bank(filters, settings.fs, settings.method, settings.prewarp)
+    c = record["controller"]
+    controller = System(c["A"], c["B"], c["C"], c["D"], dt=settings.ts)
+    sign = int(record["sign"])
+
+    def prediction(group: dict | None) -> LoopPrediction | None:
+        if group is None:
+            return None
+        q = group["plant"]
+        plant = System(q["A"], q["B"], q["C"], q["D"], dt=settings.ts)
+        table = group["closed_loop"]
+        poles = tuple(
+            SampledPole(**{k: v[row].item() for k, v in table.items()})
+            for row in range(table["kind"].size)
+        )
+        return LoopPrediction(
+            plant=plant,
+            loop=causal_loop(plant, controller, sign, control_input=0, disturbance_input=1),
+            eigenvalues=group["eigenvalues"],
+            kinds=tuple(group["eigenvalue_kind"].tolist()),
+            poles=poles,
+            max_abs_z=float(group["max_abs_z"]),
+            gain_margin=float(group["gain_margin"]),
+        )
+
+    return Discretization(
+        settings=settings,
+        filters=filters,
+        sign=sign,
+        blocks=blocks,
+        controller=controller,
+        identified=prediction(record.get("identified")),
+        truth=prediction(record.get("truth")),
+        # a /discretize written before compensation existed ran the thesis's loop
+        feedthrough_compensation=float(record.get("feedthrough_compensation", 0.0)),
+    )

@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 
 from ppftool import __version__
-from ppftool.errors import StageFileError
+from ppftool.errors import DataError, PpfError, StageFileError
 
 FORMAT = "ppftool"
 """The root attribute ``format`` of every stage file."""
@@ -78,7 +78,8 @@ class StageFile:
         if stage not in self.groups:
             held = ", ".join(self.stages) or "no ppftool stage"
             raise StageFileError(
-                f"{needed_by} needs /{stage} (made by 'ppftool {stage}'); {self.name} holds {held}"
+                f"{needed_by} needs /{stage} (made by {WRITTEN_BY.get(stage, repr(stage))}); "
+                f"{self.name} holds {held}"
             )
         return self.groups[stage]
 
@@ -125,6 +126,67 @@ class StageFile:
         """Several items of one group, as :meth:`item` fetches each (``keys`` in order)."""
         return tuple(self.item(stage, key, needed_by) for key in keys)
 
+    def system(self, stage: str, needed_by: str):
+        """The state space ``A, B, C, D`` of the group ``stage``, as a
+        :class:`~ppftool.numerics.system.System`.
+
+        Raises
+        ------
+        StageFileError
+            Naming the group or the matrix the file lacks (as :meth:`item`).
+        DataError
+            Naming the file and the group when the matrices do not make a system.
+
+        Examples
+        --------
+        >>> record = {"A": -np.eye(1), "B": np.ones((1, 1)), "C": np.ones((1, 1))}
+        >>> sf = with_stage(new_stage_file(), "model", record)
+        >>> sf.system("model", "measure")
+        Traceback (most recent call last):
+        ...
+        ppftool.errors.StageFileError: measure needs /model/D, which (none) lacks (written by \
+'ppftool model' or 'ppftool import plant')
+        """
+        from ppftool.numerics.system import System  # scipy: only when a system is asked for
+
+        A, B, C, D = self.items(stage, "ABCD", needed_by)
+        try:
+            return System(A, B, C, D)
+        except DataError as exc:
+            raise DataError(f"{self.name}: /{stage}/A, B, C, D: {exc}") from None
+
+
+def read_file_bytes(path: str, expected: str, error: type[PpfError] = StageFileError) -> bytes:
+    """The bytes of the file ``path``, or one ``error`` naming it: missing, a folder, unreadable.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    expected : str
+        What it should be, for the message about a folder (``"a CSV file"``).
+    error : type
+        The error to raise: :class:`StageFileError` for a stage file, :class:`DataError` for
+        another tool's file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> read_file_bytes(tempfile.mkdtemp(), "a CSV file", DataError)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.DataError: /...: is a folder, expected a CSV file
+    """
+    try:
+        with open(path, "rb") as handle:
+            return handle.read()
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a folder, expected {expected}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror})") from None
+
 
 def read_stage_file(path: str) -> StageFile:
     """Read a stage file from a path, or from stdin when ``path`` is ``-``.
@@ -152,15 +214,7 @@ def read_stage_file(path: str) -> StageFile:
         if not data:
             raise StageFileError("no input on stdin: the previous command wrote nothing")
     else:
-        try:
-            with open(path, "rb") as handle:
-                data = handle.read()
-        except FileNotFoundError:
-            raise StageFileError(f"{path}: no such file") from None
-        except IsADirectoryError:
-            raise StageFileError(f"{path}: is a folder, expected a ppftool stage file") from None
-        except OSError as exc:
-            raise StageFileError(f"{path}: cannot read ({exc.strerror})") from None
+        data = read_file_bytes(path, "a ppftool stage file")
     return parse_stage_bytes(data, name)
 
 

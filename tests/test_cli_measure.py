@@ -81,5 +81,7 @@ def test_measure_needs_a_model(ppftool, tmp_path):
         h5.attrs["format"] = "ppftool"
         h5.attrs["schema_version"] = 1
     assert_one_line_error(
-        ppftool("measure", empty), 1, "measure needs /model (made by 'ppftool model')"
+        ppftool("measure", empty),
+        1,
+        "measure needs /model (made by 'ppftool model' or 'ppftool import plant')",
     )

@@ -11,7 +11,8 @@ import scipy.io
 
 from ppftool.errors import DataError, ParameterError
 from ppftool.exchange.csv_table import csv_table_bytes, read_csv_table
-from ppftool.exchange.matfile import mat_bytes, read_mat, read_npz
+from ppftool.exchange.matfile import mat_bytes, read_mat, read_npz, read_variables
+from ppftool.exchange.provenance import source_attributes
 from ppftool.exchange.uff import Uff58Record, read_uff58, uff58_bytes
 
 # Values that a short decimal form would not hold: thirds, tiny and huge, negative zero, nan, inf.
@@ -22,6 +23,27 @@ def _write(tmp_path, name, data: bytes):
     path = tmp_path / name
     path.write_bytes(data)
     return str(path)
+
+
+# --- every reader: the file itself -----------------------------------------------------------
+
+READERS = {
+    "CSV": read_csv_table,
+    ".mat": read_mat,
+    ".npz": read_npz,
+    "UFF": read_uff58,
+    "sha256": lambda path: source_attributes("frf", path, "csv"),
+}
+
+
+@pytest.mark.parametrize("reader", READERS.values(), ids=READERS.keys())
+def test_every_reader_names_a_missing_file_or_a_folder_in_one_way(tmp_path, reader):
+    with pytest.raises(DataError) as missing:
+        reader(str(tmp_path / "absent.dat"))
+    assert str(missing.value) == f"{tmp_path / 'absent.dat'}: no such file"
+    with pytest.raises(DataError) as folder:
+        reader(str(tmp_path))
+    assert str(folder.value).startswith(f"{tmp_path}: is a folder, expected a")
 
 
 # --- CSV ------------------------------------------------------------------------------------
@@ -155,6 +177,19 @@ def test_files_that_are_no_mat_or_npz_are_refused(tmp_path):
 def test_mat_bytes_refuses_names_matlab_refuses():
     with pytest.raises(ParameterError, match="not a valid MATLAB variable name"):
         mat_bytes({"2H": np.zeros(2)})
+
+
+def test_read_variables_names_the_missing_one_and_what_the_file_holds(tmp_path):
+    scipy.io.savemat(tmp_path / "r.mat", {"u": np.zeros(3), "Fs": 2500.0})
+    np.savez(tmp_path / "r.npz", x=np.zeros(3), y=np.ones(3))
+    assert sorted(read_variables(str(tmp_path / "r.npz"), "npz", ("x", "y"), "x, y")) == ["x", "y"]
+    with pytest.raises(ParameterError) as error:
+        read_variables(str(tmp_path / "r.mat"), "mat", ("x", "y"), "name x and y")
+    assert error.value.parameter == "variables"
+    assert (
+        error.value.message
+        == f"{tmp_path / 'r.mat'} has no variable 'x'; it holds Fs, u (name x and y)"
+    )
 
 
 def test_read_npz_gives_the_arrays_of_np_savez(tmp_path):

@@ -10,6 +10,7 @@ import pyuff
 import scipy.io
 from helpers import assert_one_line_error, run_cli
 
+from ppftool.exchange.export import export_bytes
 from ppftool.numerics.system import System
 from ppftool.stagefile import new_stage_file, read_stage_file, with_stage, write_stage_file
 
@@ -242,6 +243,38 @@ def test_a_plant_with_a_real_pole_has_no_modal_table(ppftool, tmp_path):
     assert not (tmp_path / "m.csv").exists()
 
 
+def test_a_hand_built_model_exports_its_matrices_and_poles(ppftool, tmp_path):
+    # A, B, C, D alone (no mode table, zeros or gains): what the group has, nothing invented
+    w = 2 * np.pi * np.array([20.0, 55.0])
+    A = np.zeros((4, 4))
+    A[[0, 2], [1, 3]] = 1.0
+    A[[1, 3], [0, 2]] = -(w**2)
+    A[[1, 3], [1, 3]] = -0.04 * w
+    record = {"A": A, "B": np.array([[0.0], [1.0], [0.0], [2.0]]), "C": np.ones((1, 4))}
+    record["D"] = np.zeros((1, 1))
+    source = tmp_path / "plant.h5"
+    write_stage_file(with_stage(new_stage_file(), "model", record), str(source))
+    v = loadmat(export(ppftool, source, "model", tmp_path / "m.mat"))
+    assert sorted(v) == ["A", "B", "C", "D", "adc_gain", "poles"]
+    expected = np.linalg.eigvals(A)
+    expected = expected[expected.imag > 0]
+    assert np.allclose(np.sort_complex(v["poles"]), np.sort_complex(expected), rtol=1e-12)
+    del record["D"]
+    write_stage_file(with_stage(new_stage_file(), "model", record), str(source))
+    result = ppftool("export", source, "--what", "model", "-o", tmp_path / "n.mat")
+    assert_one_line_error(result, 1, "export --what model needs /model/D, which")
+    assert not (tmp_path / "n.mat").exists()
+
+
+def test_an_frf_export_names_the_dataset_the_group_lacks(ppftool, tmp_path):
+    source = tmp_path / "m.h5"
+    record = {"freq_hz": np.arange(1.0, 9.0), "coherence": np.ones(8)}
+    write_stage_file(with_stage(new_stage_file(), "measure", record), str(source))
+    result = ppftool("export", source, "--what", "frf", "-o", tmp_path / "f.csv")
+    assert_one_line_error(result, 1, "export --what frf needs /measure/H, which")
+    assert not (tmp_path / "f.csv").exists()
+
+
 # --------------------------------------------------------------------------------------------
 # controller and run
 
@@ -277,9 +310,11 @@ def test_run_in_every_format_is_the_time_history(ppftool, pipeline, tmp_path):
 
 
 def test_csv_goes_to_stdout(ppftool, pipeline):
-    result = ppftool("export", pipeline["run"], "--what", "controller", "--format", "csv")
+    # --format is read as import's is, in any case
+    result = ppftool("export", pipeline["run"], "--what", "controller", "--format", "CSV")
     assert result.returncode == 0, result.stderr
     assert "target_hz,freq_hz,zeta,gain" in result.stdout.decode().splitlines()
+    assert export_bytes(read_stage_file(str(pipeline["run"])), "controller", "Csv") == result.stdout
 
 
 # --------------------------------------------------------------------------------------------
@@ -310,13 +345,20 @@ def test_refusals_are_one_line_and_write_nothing(
 # export, then import: the same datasets
 
 
+def round_trip(ppftool, source, what, out, command, *options) -> dict:
+    """Export ``what`` of ``source`` to ``out``, import it back with ``ppftool import
+    command``: the group written."""
+    export(ppftool, source, what, out)
+    back = out.parent / "back.h5"
+    result = ppftool("import", command, out, *options, "-o", back)
+    assert result.returncode == 0, result.stderr
+    return next(iter(groups(back).values()))
+
+
 @pytest.mark.parametrize("suffix", [".csv", ".mat", ".uff"])
 def test_an_exported_frf_imports_to_the_same_measure(ppftool, pipeline, tmp_path, suffix):
     m = groups(pipeline["measure"])["measure"]
-    out = export(ppftool, pipeline["measure"], "frf", tmp_path / f"frf{suffix}")
-    result = ppftool("import", "frf", out, "-o", tmp_path / "back.h5")
-    assert result.returncode == 0, result.stderr
-    back = groups(tmp_path / "back.h5")["measure"]
+    back = round_trip(ppftool, pipeline["measure"], "frf", tmp_path / f"frf{suffix}", "frf")
     for key in ("freq_hz", "H", "coherence"):
         assert np.array_equal(back[key], m[key]), key
 
@@ -324,13 +366,9 @@ def test_an_exported_frf_imports_to_the_same_measure(ppftool, pipeline, tmp_path
 @pytest.mark.parametrize("suffix", [".csv", ".mat", ".uff"])
 def test_exported_records_import_to_the_same_records_and_frf(ppftool, pipeline, tmp_path, suffix):
     m = groups(pipeline["measure"])["measure"]
-    out = export(ppftool, pipeline["measure"], "records", tmp_path / f"records{suffix}")
-    result = ppftool(
-        "import", "records", out, "--fs", m["fs"], "--nperseg", m["nperseg"], "-o",
-        tmp_path / "back.h5",
-    )  # fmt: skip
-    assert result.returncode == 0, result.stderr
-    back = groups(tmp_path / "back.h5")["measure"]
+    out = tmp_path / f"records{suffix}"
+    options = ("--fs", m["fs"], "--nperseg", m["nperseg"])
+    back = round_trip(ppftool, pipeline["measure"], "records", out, "records", *options)
     for key in ("x", "y"):
         assert np.array_equal(back["time"][key], m["time"][key]), key
     for key in ("freq_hz", "H", "coherence"):
@@ -339,20 +377,14 @@ def test_exported_records_import_to_the_same_records_and_frf(ppftool, pipeline, 
 
 def test_an_exported_model_imports_to_the_same_state_space(ppftool, pipeline, tmp_path):
     m = groups(pipeline["model"])["model"]
-    out = export(ppftool, pipeline["model"], "model", tmp_path / "model.mat")
-    result = ppftool("import", "plant", out, "-o", tmp_path / "back.h5")
-    assert result.returncode == 0, result.stderr
-    back = groups(tmp_path / "back.h5")["model"]
+    back = round_trip(ppftool, pipeline["model"], "model", tmp_path / "model.mat", "plant")
     for key in ("A", "B", "C", "D"):
         assert np.array_equal(back[key], m[key]), key
 
 
 def test_an_exported_modal_table_imports_to_the_same_frf(ppftool, pipeline, tmp_path):
     m = groups(pipeline["model"])["model"]
-    out = export(ppftool, pipeline["model"], "model", tmp_path / "model.csv")
-    result = ppftool("import", "plant", out, "-o", tmp_path / "back.h5")
-    assert result.returncode == 0, result.stderr
-    back = groups(tmp_path / "back.h5")["model"]
+    back = round_trip(ppftool, pipeline["model"], "model", tmp_path / "model.csv", "plant")
     f = np.geomspace(1.0, 1000.0, 400)
     for system in (m, back):
         assert system["B"].shape[1] == 2
@@ -372,9 +404,6 @@ def test_an_frf_imported_without_coherence_exports_without_one(ppftool, tmp_path
     np.savetxt(source, np.column_stack([f, H.real, H.imag]), fmt="%.17g", delimiter=",",
                header="freq_hz,H_re,H_im", comments="")  # fmt: skip
     assert ppftool("import", "frf", source, "-o", tmp_path / "a.h5").returncode == 0
-    out = export(ppftool, tmp_path / "a.h5", "frf", tmp_path / f"frf{suffix}")
-    result = ppftool("import", "frf", out, "-o", tmp_path / "back.h5")
-    assert result.returncode == 0, result.stderr
-    back = groups(tmp_path / "back.h5")["measure"]
+    back = round_trip(ppftool, tmp_path / "a.h5", "frf", tmp_path / f"frf{suffix}", "frf")
     assert back["coherence_given"] is False
     assert np.array_equal(back["freq_hz"], f) and np.array_equal(back["H"], H)

@@ -94,6 +94,34 @@ def test_csv_magnitude_phase_layouts_and_rad_s_under_other_names(ppftool, tmp_pa
         assert np.array_equal(m["coherence"], COH) and m["coherence_given"] is True
 
 
+def test_a_mapped_layout_wins_over_columns_named_as_ppftool_names_them(ppftool, tmp_path):
+    # H_re/H_im are tried first, but the user said the FRF is Mag [dB] and Phase
+    db, deg = 20 * np.log10(np.abs(H)), np.angle(H, deg=True)
+    header = ("freq_hz", "H_re", "H_im", "Mag", "Phase")
+    table = csv_table_bytes(header, (F, np.zeros(F.size), np.ones(F.size), db, deg))
+    path = _written(tmp_path, "both.csv", table)
+    result = ppftool(
+        "import", "frf", path, "--columns", "H_db=Mag,H_deg=Phase", "-o", tmp_path / "o.h5"
+    )
+    assert result.returncode == 0, result.stderr
+    np.testing.assert_allclose(_measure(tmp_path / "o.h5")["H"], H, rtol=1e-13)
+    # a mapped column that is not read is refused, not ignored
+    result = ppftool(
+        "import", "frf", path, "--columns", "H_re=H_re,H_db=Mag", "-o", tmp_path / "o2.h5"
+    )
+    assert_one_line_error(result, 2, "--columns: H_db=Mag is not used")
+    assert not (tmp_path / "o2.h5").exists()
+
+
+def test_a_negative_linear_magnitude_is_refused_as_a_db_column(ppftool, tmp_path):
+    db, deg = 20 * np.log10(np.abs(H)), np.angle(H, deg=True)
+    path = _written(tmp_path, "mag.csv", csv_table_bytes(("f", "mag", "ph"), (F, db, deg)))
+    result = ppftool("import", "frf", path, "--columns", "freq_hz=f,H_mag=mag,H_deg=ph")
+    k = int(np.flatnonzero(db < 0)[0])
+    assert_one_line_error(result, 1, f"{path} line {k + 2}: mag {db[k]:.6g} is negative")
+    assert "a column in dB is H_db" in result.stderr.decode()
+
+
 def test_conjugate_flips_data_of_the_other_sign_convention(ppftool, tmp_path):
     conjugated = csv_table_bytes(("freq_hz", "H_re", "H_im"), (F, H.real, -H.imag))
     path = _written(tmp_path, "other.csv", conjugated)
@@ -225,6 +253,8 @@ BAD_FRF_FILES = [
      "{path}: f holds complex data where real is expected"),
     ("coh.mat", {"f": F, "H": H, "coh": COH + 0.1j}, 1, "coh holds complex data"),
     ("matrix.mat", {"f": F, "H": np.column_stack([H, H])}, 1, "H has shape (240, 2)"),
+    ("length.mat", {"f": F, "H": H[:-1]}, 1,
+     "{path}: the variables differ in length (f 240, H 239)"),
 ]  # fmt: skip
 
 
@@ -306,6 +336,17 @@ def test_records_reproduce_measure_exactly_from_npy_mat_csv_and_uff(ppftool, tmp
         assert ("note: fs = 2500 Hz" in result.stderr.decode()) == (name in ("rec.csv", "rec.uff"))
 
 
+def test_records_under_other_names_with_no_rate_variable(ppftool, tmp_path, measured):
+    scipy.io.savemat(tmp_path / "named.mat", {"Force": measured.x, "Strain": measured.y})
+    options = ("--variables", "Force,Strain", "--fs", "2500", "--nperseg", "2048", "--fmax", "600")
+    out = tmp_path / "o.h5"
+    result = ppftool("import", "records", tmp_path / "named.mat", *options, "-o", out)
+    assert result.returncode == 0, result.stderr
+    m = _measure(out)
+    assert np.array_equal(m["H"], measured.H) and np.array_equal(m["coherence"], measured.coherence)
+    assert json.loads(m["parameters"])["variables"] == ["Force", "Strain"]
+
+
 def test_records_default_nperseg_leaves_eight_averages(ppftool, tmp_path, measured):
     np.savez(tmp_path / "rec.npz", x=measured.x, y=measured.y, fs=2500.0)
     result = ppftool("import", "records", tmp_path / "rec.npz", "-o", tmp_path / "o.h5")
@@ -328,7 +369,10 @@ def test_records_default_nperseg_leaves_eight_averages(ppftool, tmp_path, measur
         ("rec.mat", ["--fs", "2500", "--variables", "u,y"], 2,
          "--variables: {path} has no variable 'u'"),
         ("cplx.mat", ["--fs", "2500"], 1, "{path}: x holds complex data where real is expected"),
+        ("fs.mat", [], 1, "{path}: fs is not numeric"),
+        ("short.mat", ["--fs", "2500"], 1, "{path}: the channels differ in length (x 4000, y 3999"),
         ("one.uff", [], 1, "{path}: 1 time record(s)"),
+        ("two.uff", ["--y-record", "1"], 2, "--y-record: is the excitation's record too (1)"),
     ],
 )  # fmt: skip
 def test_bad_record_files_and_options_are_refused(
@@ -351,6 +395,13 @@ def test_bad_record_files_and_options_are_refused(
         scipy.io.savemat(path, {"x": x, "y": x})
     elif name == "cplx.mat":
         scipy.io.savemat(path, {"x": x + 1j, "y": x})
+    elif name == "fs.mat":
+        scipy.io.savemat(path, {"x": x, "y": x, "fs": "2500"})
+    elif name == "short.mat":
+        scipy.io.savemat(path, {"x": x, "y": x[:-1]})
+    elif name == "two.uff":
+        record = Uff58Record(1, np.arange(n) / 2500, x)
+        path.write_bytes(uff58_bytes([record, record], binary=True))
     else:
         path.write_bytes(uff58_bytes([Uff58Record(1, np.arange(n) / 2500, x)]))
     out = tmp_path / "out.h5"
@@ -415,6 +466,7 @@ def test_modal_table_gives_the_closed_form_frf(ppftool, tmp_path):
     "name, options, status, fragment",
     [
         ("sampled.mat", [], 1, "{path}: Ts = [0.001] marks a sampled system"),
+        ("text.mat", [], 1, "{path}: Ts is not numeric"),
         ("novars.mat", [], 2, "--variables: {path} has no variable 'A'; it holds sys"),
         ("shape.mat", [], 1, "{path}: C has shape (2, 2); expected (1, 2): one row, the sensor"),
         ("nan.npz", [], 1, "{path}: A(2,1) is nan"),
@@ -431,6 +483,8 @@ def test_bad_plant_files_are_refused(ppftool, tmp_path, name, options, status, f
     path = tmp_path / name
     if name == "sampled.mat":
         scipy.io.savemat(path, {"A": A2, "B": B2, "C": C2, "D": D2, "Ts": 1e-3})
+    elif name == "text.mat":
+        scipy.io.savemat(path, {"A": A2, "B": B2, "C": C2, "D": D2, "Ts": "0.001"})
     elif name == "novars.mat":
         scipy.io.savemat(path, {"sys": np.zeros(3)})
     elif name == "shape.mat":

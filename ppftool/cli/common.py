@@ -126,26 +126,6 @@ def load_config(path: str | None, table: str) -> dict:
     return {k: v for k, v in section.items() if not isinstance(v, dict)}
 
 
-def stage_system(source, stage: str, needed_by: str):
-    """The state space ``A, B, C, D`` of the group ``stage`` of ``source``, as a System.
-
-    Raises
-    ------
-    StageFileError
-        Naming the group or the matrix the file lacks.
-    DataError
-        Naming the file and the group when the matrices do not make a system.
-    """
-    from ppftool.errors import DataError
-    from ppftool.numerics.system import System
-
-    A, B, C, D = source.items(stage, "ABCD", needed_by)
-    try:
-        return System(A, B, C, D)
-    except DataError as exc:
-        raise DataError(f"{source.name}: /{stage}/A, B, C, D: {exc}") from None
-
-
 def stage_plant(source, stage: str, needed_by: str):
     """The design plant (:func:`ppftool.numerics.plant.plant_from_state_space`) of the group
     ``stage``: ``/model``'s inputs [control, disturbance] or [control], ``/identify``'s control.
@@ -161,7 +141,7 @@ def stage_plant(source, stage: str, needed_by: str):
     from ppftool.errors import DataError
     from ppftool.numerics.plant import plant_from_state_space
 
-    system = stage_system(source, stage, needed_by)
+    system = source.system(stage, needed_by)
     try:
         return plant_from_state_space(system)
     except ParameterError as exc:

@@ -90,22 +90,10 @@ def frf(
 
     Example: ppftool import frf analyzer.csv --columns freq_hz=Hz,H_db=Mag,H_deg=Phase -o frf.h5
     """
+    options = locals()
     from ppftool.exchange.frf import read_frf
 
-    check_output(output)
-    imported = read_frf(
-        file,
-        format_,
-        columns=_pairs(columns, "columns"),
-        variables=_names(variables, "variables"),
-        record=record,
-        response=_dof(response, "response"),
-        reference=_dof(reference, "reference"),
-        conjugate=conjugate,
-        estimator=estimator,
-        averages=averages,
-    )
-    _write(imported, into, output)
+    _import(read_frf, options)
 
 
 @app.command()
@@ -160,24 +148,10 @@ def records(
 
     Example: ppftool import records shaker.csv --fs 2500 --nperseg 8192 -o frf.h5
     """
+    options = locals()
     from ppftool.exchange.records import read_records
 
-    check_output(output)
-    imported = read_records(
-        file,
-        format_,
-        fs=fs,
-        columns=_pairs(columns, "columns"),
-        variables=_names(variables, "variables"),
-        x_record=x_record,
-        y_record=y_record,
-        nperseg=nperseg,
-        overlap=overlap,
-        window=window,
-        estimator=estimator,
-        fmax=fmax,
-    )
-    _write(imported, into, output)
+    _import(read_records, options)
 
 
 @app.command()
@@ -214,23 +188,24 @@ def plant(
 
     Example: ppftool import plant plant.mat -o plant.h5
     """
+    options = locals()
     from ppftool.exchange.plant import read_plant
 
-    check_output(output)
-    imported = read_plant(
-        file,
-        format_,
-        variables=_names(variables, "variables"),
-        columns=_pairs(columns, "columns"),
-        feedthrough=_numbers(feedthrough, "feedthrough"),
-        adc_gain=adc_gain,
-    )
-    _write(imported, into, output)
+    _import(read_plant, options)
 
 
-def _write(imported, into: str | None, output: str) -> None:
+def _import(read, options: dict) -> None:
+    """What every import command does: parse the option texts (``--columns``, ``--variables``,
+    ``--response``, ``--reference``, ``--feedthrough``), call ``read`` (a reader of
+    :mod:`ppftool.exchange`) with the options as its keyword arguments, print its notes and
+    write its group."""
     from ppftool.stagefile import new_stage_file
 
+    options = dict(options)
+    file, format_, into, output = (options.pop(k) for k in ("file", "format_", "into", "output"))
+    check_output(output)
+    parsed = {k: _PARSERS[k](v, k) if k in _PARSERS else v for k, v in options.items()}
+    imported = read(file, format_, **parsed)
     source = read_input(into) if into is not None else new_stage_file()
     for note in imported.notes:
         sys.stderr.write(f"import: note: {note}\n")
@@ -282,3 +257,13 @@ def _numbers(text: str | None, parameter: str) -> tuple[float, ...] | None:
     if text is None:
         return None
     return tuple(parse_number(v.strip(), parameter) for v in text.split(","))
+
+
+_PARSERS = {
+    "columns": _pairs,
+    "variables": _names,
+    "response": _dof,
+    "reference": _dof,
+    "feedthrough": _numbers,
+}
+"""The options given as text, and the parser of each."""

@@ -13,7 +13,6 @@ from ppftool.cli.common import (
     check_output,
     load_config,
     read_input,
-    stage_system,
     write_stage,
 )
 from ppftool.errors import DataError
@@ -234,7 +233,7 @@ def measure(
     settings.validate()
     source = read_input(file)
     # input 0 is the control input of a native and an imported /model alike
-    plant = stage_system(source, "model", "measure")
+    plant = source.system("model", "measure")
     if adc_gain is None:
         settings = replace(settings, adc_gain=model_adc_gain(source.groups["model"]))
     with Progress("measure", quiet) as report:

@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from ppftool.cli.common import InputArg, design_plant, read_input, stage_system
+from ppftool.cli.common import InputArg, design_plant, read_input
 from ppftool.errors import ParameterError, PpfError
 
 
@@ -69,7 +69,7 @@ def _figure_of(stage_file, stage: str, with_model: bool = False):
         freq_hz, H, coherence = stage_file.items("measure", ("freq_hz", "H", "coherence"), needs)
         model_H = None
         if with_model:
-            truth = stage_system(stage_file, "model", "plot --with-model")
+            truth = stage_file.system("model", "plot --with-model")
             model_H = truth.frequency_response(freq_hz)[:, 0, 0]
         given = bool(groups["measure"].get("coherence_given", True))
         return plots.draw_measure(freq_hz, H, coherence, model_H, coherence_given=given)

@@ -54,9 +54,7 @@ def numeric_vector(value, label: str, path: str) -> np.ndarray:
     ...
     ppftool.errors.DataError: frf.mat: f has shape (1, 2); expected a vector (one value per line)
     """
-    value = np.asarray(value)
-    if value.dtype.kind not in "biufc":
-        raise DataError(f"{path}: {label} is not numeric (it holds {value.dtype} data)")
+    value = _numeric(value, label, path)
     if value.ndim != 1:
         raise DataError(
             f"{path}: {label} has shape {value.shape}; expected a vector (one value per line)"
@@ -81,11 +79,27 @@ def real_vector(value, label: str, path: str) -> np.ndarray:
     return real_values(value, label, path)
 
 
-def real_values(value: np.ndarray, label: str, path: str) -> np.ndarray:
-    """``value`` (any shape) as float64, or :class:`DataError` when it is complex with a nonzero
-    imaginary part ("complex data where real is expected")."""
+def real_values(value, label: str, path: str) -> np.ndarray:
+    """``value`` (any shape) as float64, or :class:`DataError` when it is not numeric or complex
+    with a nonzero imaginary part ("complex data where real is expected").
+
+    Examples
+    --------
+    >>> real_values(np.asarray("0.001"), "Ts", "plant.mat")
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.DataError: plant.mat: Ts is not numeric (it holds <U5 data)
+    """
+    value = _numeric(value, label, path)
     if np.iscomplexobj(value):
         if np.any(value.imag != 0):
             raise DataError(f"{path}: {label} holds complex data where real is expected")
         value = value.real
     return np.asarray(value, dtype=float)
+
+
+def _numeric(value, label: str, path: str) -> np.ndarray:
+    value = np.asarray(value)
+    if value.dtype.kind not in "biufc":
+        raise DataError(f"{path}: {label} is not numeric (it holds {value.dtype} data)")
+    return value

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.stagefile import read_file_bytes
 
 COMMENT = "#"
 """The first character of a comment line."""
@@ -237,15 +238,7 @@ def csv_table_bytes(
 
 
 def _read_text(path: str) -> str:
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read()
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise DataError(f"{path}: is a folder, expected a CSV file") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    raw = read_file_bytes(path, "a CSV file", DataError)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:

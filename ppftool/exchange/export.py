@@ -23,30 +23,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.design import filters_from_record
-from ppftool.discretize import Discretization, DiscretizeSettings, LoopPrediction, SampledPole
+from ppftool.discretize import discretization_from_record
 from ppftool.emit import mat_dict
 from ppftool.errors import DataError, Hint, ParameterError, StageFileError
 from ppftool.exchange.csv_table import csv_table_bytes
 from ppftool.exchange.matfile import mat_bytes
 from ppftool.exchange.uff import Uff58Record, uff58_bytes
 from ppftool.model import model_adc_gain
-from ppftool.numerics.discrete_loop import causal_loop
 from ppftool.numerics.modal import modal_fractions
-from ppftool.numerics.sampling import filter_bank
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.numerics.system import System
 from ppftool.stagefile import StageFile
-
-WHATS = {
-    "frf": ("measure", ("csv", "mat", "uff")),
-    "records": ("measure", ("csv", "mat", "uff")),
-    "model": ("model", ("csv", "mat")),
-    "identified": ("identify", ("csv", "mat")),
-    "controller": ("discretize", ("csv", "mat")),
-    "run": ("run", ("csv", "mat", "uff")),
-}
-"""Each ``what``: the stage group it comes from and the formats it can be written in."""
 
 SUFFIXES = {".csv": "csv", ".mat": "mat", ".uff": "uff", ".unv": "uff"}
 """The format an output file's suffix implies when no format is given."""
@@ -129,6 +116,7 @@ def export_format(what: str, output: str, format: str | None = None) -> str:
                 f"an output ending .csv, .mat, .uff or .unv",
             )
         format = SUFFIXES[suffix]
+    format = format.lower()
     formats = WHATS[what][1]
     if format not in ("csv", "mat", "uff"):
         raise ParameterError("format", f"must be csv, mat or uff (got {format!r})")
@@ -159,16 +147,15 @@ def export_content(stage_file: StageFile, what: str, format: str):
     Raises
     ------
     StageFileError
-        When the group (or, for ``records``, ``/measure/time``) is missing.
+        Naming the group or the dataset the file lacks (for ``records``, ``/measure/time``).
     DataError
         For a plant's CSV when it is not a sum of second-order modes.
     ParameterError
         As :func:`export_format`.
     """
     format = export_format(what, "-", format)
-    stage = WHATS[what][0]
-    group = stage_file.require(stage, f"export --what {what}")
-    return _EXPORTERS[what][format](stage_file, group)
+    stage, forms = _EXPORTERS[what]
+    return forms[format](stage_file, stage_file.require(stage, f"export --what {what}"))
 
 
 def export_bytes(stage_file: StageFile, what: str, format: str, *, binary: bool = True) -> bytes:
@@ -176,10 +163,8 @@ def export_bytes(stage_file: StageFile, what: str, format: str, *, binary: bool 
 
     Parameters
     ----------
-    stage_file : StageFile
-    what : str
-        One of :data:`WHATS`.
-    format : {"csv", "mat", "uff"}
+    stage_file, what, format
+        As for :func:`export_content`.
     binary : bool
         UFF only: binary 58 records (doubles, exact) rather than ASCII ones (the writer's
         fixed-width fields, about 12 significant digits).
@@ -191,6 +176,7 @@ def export_bytes(stage_file: StageFile, what: str, format: str, *, binary: bool 
         (MATLAB 5 format, loadable by MATLAB/Octave ``load`` and ``scipy.io.loadmat``) or a UFF
         file of type 58 records.
     """
+    format = export_format(what, "-", format)
     content = export_content(stage_file, what, format)
     if format == "csv":
         return csv_table_bytes(content.names, content.columns, content.comments)
@@ -212,17 +198,22 @@ def _attribute_lines(attributes: dict) -> tuple:
     return tuple(f"{k} = {v}" for k, v in attributes.items())
 
 
-def _coherence(m: dict) -> dict:
-    """``{"coherence": ...}``, or nothing for an imported FRF that came without one (its
-    coherence is ones), so that it imports back as it was."""
-    return {"coherence": m["coherence"]} if m.get("coherence_given", True) else {}
+def _frf(stage_file: StageFile) -> tuple:
+    """``freq_hz``, ``H`` and ``{"coherence": ...}`` of ``/measure`` (or a StageFileError naming
+    the dataset it lacks); no coherence for an imported FRF that came without one (its coherence
+    is ones), so that it imports back as it was."""
+    needed = "export --what frf"
+    freq_hz, H = stage_file.items("measure", ("freq_hz", "H"), needed)
+    given = stage_file.groups["measure"].get("coherence_given", True)
+    coherence = {"coherence": stage_file.item("measure", "coherence", needed)} if given else {}
+    return freq_hz, H, coherence
 
 
 def _frf_table(stage_file: StageFile, m: dict) -> Table:
-    coherence = _coherence(m)
+    freq_hz, H, coherence = _frf(stage_file)
     return Table(
         ("freq_hz", "H_re", "H_im", *coherence),
-        (m["freq_hz"], m["H"].real, m["H"].imag, *coherence.values()),
+        (freq_hz, H.real, H.imag, *coherence.values()),
         (
             f"ppftool export --what frf of {stage_file.name} /measure",
             "freq_hz: Hz; H = H_re + j H_im: sensor volts per excitation volt (V/V), Y/X"
@@ -233,13 +224,15 @@ def _frf_table(stage_file: StageFile, m: dict) -> Table:
 
 
 def _frf_variables(stage_file: StageFile, m: dict) -> dict:
-    coherence = {"coh": m["coherence"]} if _coherence(m) else {}
-    return {"f": m["freq_hz"], "H": m["H"]} | coherence | _present(m, MEASURE_ATTRIBUTES)
+    freq_hz, H, coherence = _frf(stage_file)
+    coh = {"coh": coherence["coherence"]} if coherence else {}
+    return {"f": freq_hz, "H": H} | coh | _present(m, MEASURE_ATTRIBUTES)
 
 
 def _frf_records(stage_file: StageFile, m: dict) -> list:
+    freq_hz, H, coherence = _frf(stage_file)
     common = dict(
-        x=m["freq_hz"],
+        x=freq_hz,
         response_node=SENSOR_NODE,
         response_direction=0,
         reference_node=EXCITATION_NODE,
@@ -248,7 +241,7 @@ def _frf_records(stage_file: StageFile, m: dict) -> list:
     )
     frf = Uff58Record(
         function_type=FUNCTION_FRF,
-        data=m["H"],
+        data=H,
         id1="ppftool FRF: sensor volts per excitation volt",
         ordinate_unit="V/V",
         **common,
@@ -256,12 +249,12 @@ def _frf_records(stage_file: StageFile, m: dict) -> list:
     return [frf] + [
         Uff58Record(
             function_type=FUNCTION_COHERENCE,
-            data=coherence,
+            data=c,
             id1="ppftool coherence: sensor and excitation",
             ordinate_unit="",
             **common,
         )
-        for coherence in _coherence(m).values()
+        for c in coherence.values()
     ]
 
 
@@ -327,10 +320,6 @@ def _time_record(t, values, node: int, description: str) -> Uff58Record:
 # plants: /model and /identify
 
 
-def _group_system(group: dict) -> System:
-    return System(group["A"], group["B"], group["C"], group["D"])
-
-
 def _poles(system: System) -> np.ndarray:
     """One member of each conjugate pair (Im > 0) and every real pole, by |p| (rad/s)."""
     p = system.poles()
@@ -339,19 +328,18 @@ def _poles(system: System) -> np.ndarray:
 
 
 def _model_variables(stage_file: StageFile, m: dict) -> dict:
-    system = _group_system(m)
+    system = stage_file.system("model", "export --what model")
     out = {
         "A": system.A,
         "B": system.B,
         "C": system.C,
         "D": system.D,
         "poles": _poles(system).astype(complex),
-        "zeros": np.asarray(m["zeros"], dtype=complex),
-        "freq_hz": m["freq_hz"],
-        "zeta": m["zeta"],
-        "dc_gain": m["dc_gain"],
+        **_present(m, ("freq_hz", "zeta", "dc_gain")),
         "adc_gain": model_adc_gain(m),
     }
+    if m.get("zeros") is not None:
+        out["zeros"] = np.asarray(m["zeros"], dtype=complex)
     for key in ("input_names", "output_names"):
         if m.get(key) is not None:
             out[key] = np.array(list(m[key]), dtype=object)
@@ -376,11 +364,12 @@ def _identified_variables(stage_file: StageFile, i: dict) -> dict:
 
 
 def _model_table(stage_file: StageFile, m: dict) -> Table:
-    return _modal_table(stage_file, "model", _group_system(m))
+    return _modal_table(stage_file, "model", stage_file.system("model", "export --what model"))
 
 
 def _identified_table(stage_file: StageFile, i: dict) -> Table:
-    return _modal_table(stage_file, "identify", _group_system(i))
+    system = stage_file.system("identify", "export --what identified")
+    return _modal_table(stage_file, "identify", system)
 
 
 def _modal_table(stage_file: StageFile, stage: str, system: System) -> Table:
@@ -440,51 +429,8 @@ def _modal_table(stage_file: StageFile, stage: str, system: System) -> Table:
 # /discretize: the controller
 
 
-def _discretization(z: dict) -> Discretization:
-    """The :class:`Discretization` a ``/discretize`` group stores (its stored matrices and
-    tables; the loop matrices rebuilt from them), as :func:`ppftool.emit.mat_dict` takes it."""
-    settings = DiscretizeSettings(
-        fs=z["fs"], method=z["method"], prewarp=z["prewarp"], delay=z["delay"]
-    )
-    filters = filters_from_record(z)
-    blocks, _ = filter_bank(filters, settings.fs, settings.method, settings.prewarp)
-    c = z["controller"]
-    controller = System(c["A"], c["B"], c["C"], c["D"], dt=settings.ts)
-
-    def prediction(group: dict | None) -> LoopPrediction | None:
-        if group is None:
-            return None
-        q = group["plant"]
-        plant = System(q["A"], q["B"], q["C"], q["D"], dt=settings.ts)
-        table = group["closed_loop"]
-        poles = tuple(
-            SampledPole(**{k: v[row].item() for k, v in table.items()})
-            for row in range(table["kind"].size)
-        )
-        return LoopPrediction(
-            plant=plant,
-            loop=causal_loop(plant, controller, z["sign"], control_input=0, disturbance_input=1),
-            eigenvalues=group["eigenvalues"],
-            kinds=tuple(group["eigenvalue_kind"].tolist()),
-            poles=poles,
-            max_abs_z=float(group["max_abs_z"]),
-            gain_margin=float(group["gain_margin"]),
-        )
-
-    return Discretization(
-        settings=settings,
-        filters=filters,
-        sign=int(z["sign"]),
-        blocks=blocks,
-        controller=controller,
-        identified=prediction(z.get("identified")),
-        truth=prediction(z.get("truth")),
-        feedthrough_compensation=float(z.get("feedthrough_compensation", 0.0)),
-    )
-
-
 def _controller_variables(stage_file: StageFile, z: dict) -> dict:
-    return mat_dict(_discretization(z))
+    return mat_dict(discretization_from_record(z))
 
 
 def _controller_table(stage_file: StageFile, z: dict) -> Table:
@@ -549,10 +495,16 @@ def _run_records(stage_file: StageFile, r: dict) -> list:
 
 
 _EXPORTERS = {
-    "frf": {"csv": _frf_table, "mat": _frf_variables, "uff": _frf_records},
-    "records": {"csv": _records_table, "mat": _records_variables, "uff": _records_records},
-    "model": {"csv": _model_table, "mat": _model_variables},
-    "identified": {"csv": _identified_table, "mat": _identified_variables},
-    "controller": {"csv": _controller_table, "mat": _controller_variables},
-    "run": {"csv": _run_table, "mat": _run_variables, "uff": _run_records},
+    "frf": ("measure", {"csv": _frf_table, "mat": _frf_variables, "uff": _frf_records}),
+    "records": (
+        "measure",
+        {"csv": _records_table, "mat": _records_variables, "uff": _records_records},
+    ),
+    "model": ("model", {"csv": _model_table, "mat": _model_variables}),
+    "identified": ("identify", {"csv": _identified_table, "mat": _identified_variables}),
+    "controller": ("discretize", {"csv": _controller_table, "mat": _controller_variables}),
+    "run": ("run", {"csv": _run_table, "mat": _run_variables, "uff": _run_records}),
 }
+
+WHATS = {what: (stage, tuple(forms)) for what, (stage, forms) in _EXPORTERS.items()}
+"""Each ``what``: the stage group it comes from and the formats it can be written in."""

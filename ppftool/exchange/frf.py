@@ -19,7 +19,7 @@ import numpy as np
 from ppftool.errors import DataError, ParameterError
 from ppftool.exchange.checks import is_whole_number, numeric_vector, real_vector, require_finite
 from ppftool.exchange.csv_table import map_columns, read_csv_table
-from ppftool.exchange.matfile import read_mat
+from ppftool.exchange.matfile import read_variables
 from ppftool.exchange.provenance import (
     Imported,
     check_options_apply,
@@ -181,8 +181,15 @@ def read_frf(
 def _from_csv(path: str, columns: Mapping[str, str] | None) -> _Frf:
     table = read_csv_table(path)
     found = map_columns(table, columns, CSV_NAMES)
-    freq_name = next((n for n in ("freq_hz", "freq_rad_s") if n in found), None)
-    layout = next((pair for pair in CSV_LAYOUTS if all(n in found for n in pair)), None)
+    mapped = set(columns or {})
+
+    def first(candidates):
+        """The first candidate found, those the user mapped before the others."""
+        candidates = sorted(candidates, key=lambda c: not mapped & set(c))
+        return next((c for c in candidates if all(n in found for n in c)), None)
+
+    freq_name = first([("freq_hz",), ("freq_rad_s",)])
+    layout = first(CSV_LAYOUTS)
     if freq_name is None or layout is None:
         layouts = " or ".join(",".join(("freq_hz", *pair)) for pair in CSV_LAYOUTS)
         raise ParameterError(
@@ -190,19 +197,33 @@ def _from_csv(path: str, columns: Mapping[str, str] | None) -> _Frf:
             f"{path} has columns {', '.join(table.names)}; expected {layouts} [,coherence] "
             "(or freq_rad_s), or a mapping such as freq_hz=Frequency,H_re=Real,H_im=Imag",
         )
+    (freq_name,) = freq_name
+    used = [freq_name, *layout, *(["coherence"] if "coherence" in found else [])]
+    unused = sorted(mapped - set(used))
+    if unused:
+        raise ParameterError(
+            "columns",
+            f"{unused[0]}={found[unused[0]]} is not used: {path} is read as "
+            f"{','.join(found[n] for n in used)} ({','.join(used)}); map one layout only",
+        )
 
     def position(i: int) -> str:
         return f"{path} line {table.line_of(i)}"
 
-    used = [freq_name, *layout, *(["coherence"] if "coherence" in found else [])]
     for name in used:
         require_finite(table.column(found[name]), found[name], position)
-    first, second = (table.column(found[n]) for n in layout)
+    one, other = (table.column(found[n]) for n in layout)
     if layout == ("H_re", "H_im"):
-        H = first + 1j * second
+        H = one + 1j * other
     else:
-        magnitude = 10 ** (first / 20) if layout[0] == "H_db" else first
-        H = magnitude * np.exp(1j * np.deg2rad(second))
+        if layout[0] == "H_mag" and np.any(one < 0):
+            i = int(np.flatnonzero(one < 0)[0])
+            raise DataError(
+                f"{position(i)}: {found['H_mag']} {one[i]:.6g} is negative; H_mag is a linear "
+                "magnitude (a column in dB is H_db)"
+            )
+        magnitude = 10 ** (one / 20) if layout[0] == "H_db" else one
+        H = magnitude * np.exp(1j * np.deg2rad(other))
     return _Frf(
         path=path,
         freq=table.column(found[freq_name]),
@@ -222,20 +243,16 @@ def _from_mat(path: str, variables: Sequence[str] | None) -> _Frf:
         raise ParameterError(
             "variables", f"name the frequency, FRF and optionally coherence (got {names!r})"
         )
-    held = read_mat(path)
-    optional = variables is None and names[2] not in held
-    for name in names[:2] if optional else names:
-        if name not in held:
-            holds = ", ".join(sorted(held)) or "no variables"
-            raise ParameterError(
-                "variables",
-                f"{path} has no variable {name!r}; it holds {holds} (name the frequency, FRF "
-                "and coherence variables in this order)",
-            )
+    held = read_variables(
+        path,
+        "mat",
+        names if variables is not None else names[:2],  # the default coherence is optional
+        "name the frequency, FRF and coherence variables in this order",
+    )
     freq = real_vector(held[names[0]], names[0], path)
     H = numeric_vector(held[names[1]], names[1], path).astype(complex)
     coherence = None
-    if len(names) == 3 and not optional:
+    if len(names) == 3 and names[2] in held:
         coherence = real_vector(held[names[2]], names[2], path)
     lengths = {names[0]: freq.size, names[1]: H.size}
     if coherence is not None:

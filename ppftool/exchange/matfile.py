@@ -10,11 +10,13 @@ get a message asking for ``-v7``.
 
 import io
 import re
+from collections.abc import Sequence
 
 import numpy as np
 import scipy.io
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.stagefile import read_file_bytes
 
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
@@ -49,15 +51,7 @@ def read_mat(path: str) -> dict[str, np.ndarray]:
     >>> sorted(v), v["f"].shape, float(v["fs"])
     (['f', 'fs'], (2,), 2500.0)
     """
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read()
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise DataError(f"{path}: is a folder, expected a .mat file") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    raw = read_file_bytes(path, "a .mat file", DataError)
     if raw[512:520] == _HDF5_SIGNATURE or raw.startswith(b"MATLAB 7.3"):
         raise _v73(path)
     try:
@@ -86,10 +80,9 @@ def read_npz(path: str) -> dict[str, np.ndarray]:
     >>> {k: v.shape for k, v in read_npz(path).items()}
     {'A': (2, 2), 'D': (1, 1)}
     """
+    raw = read_file_bytes(path, "an .npz file", DataError)
     try:
-        archive = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
+        archive = np.load(io.BytesIO(raw), allow_pickle=False)
     except Exception as exc:  # numpy reports foreign or damaged files in many ways
         raise DataError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
     if not isinstance(archive, np.lib.npyio.NpzFile):
@@ -99,6 +92,48 @@ def read_npz(path: str) -> dict[str, np.ndarray]:
             return {k: archive[k] for k in archive.files}
         except Exception as exc:  # object arrays (pickles) and damaged members
             raise DataError(f"{path}: cannot read its arrays ({exc})") from None
+
+
+def read_variables(
+    path: str, kind: str, names: Sequence[str], advice: str
+) -> dict[str, np.ndarray]:
+    """The variables of a ``.mat`` or ``.npz`` file (:func:`read_mat`, :func:`read_npz`), with
+    each of ``names`` among them.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    kind : {"mat", "npz"}
+        Its format.
+    names : sequence of str
+        The variables the caller needs.
+    advice : str
+        How to name them, for the message (``"name A, B, C, D in this order"``).
+
+    Raises
+    ------
+    ParameterError
+        On ``variables``, naming the first of ``names`` the file lacks and listing what it holds.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "rec.npz")
+    >>> np.savez(path, u=np.zeros(3))
+    >>> read_variables(path, "npz", ("x", "y"), "x, y")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.ParameterError: variables: /...rec.npz has no variable 'x'; it holds u (x, y)
+    """
+    held = read_mat(path) if kind == "mat" else read_npz(path)
+    for name in names:
+        if name not in held:
+            holds = ", ".join(sorted(held)) or "nothing"
+            raise ParameterError(
+                "variables", f"{path} has no variable {name!r}; it holds {holds} ({advice})"
+            )
+    return held
 
 
 def mat_bytes(variables: dict[str, object]) -> bytes:

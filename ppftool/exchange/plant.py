@@ -26,7 +26,7 @@ import numpy as np
 from ppftool.errors import DataError, ParameterError
 from ppftool.exchange.checks import real_values, require_finite
 from ppftool.exchange.csv_table import map_columns, read_csv_table
-from ppftool.exchange.matfile import read_mat, read_npz
+from ppftool.exchange.matfile import read_variables
 from ppftool.exchange.provenance import (
     Imported,
     check_options_apply,
@@ -124,18 +124,16 @@ def _from_state_space(path: str, kind: str, variables: Sequence[str] | None):
     names = tuple(VARIABLES if variables is None else variables)
     if len(names) != 4:
         raise ParameterError("variables", f"name A, B, C and D, in this order (got {names!r})")
-    held = read_mat(path) if kind == "mat" else read_npz(path)
-    for name in names:
-        if name not in held:
-            holds = ", ".join(sorted(held)) or "nothing"
-            raise ParameterError(
-                "variables",
-                f"{path} has no variable {name!r}; it holds {holds} (from MATLAB save the "
-                "matrices: [A, B, C, D] = ssdata(sys); save(file, 'A', 'B', 'C', 'D', '-v7'))",
-            )
+    held = read_variables(
+        path,
+        kind,
+        names,
+        "from MATLAB save the matrices: [A, B, C, D] = ssdata(sys); "
+        "save(file, 'A', 'B', 'C', 'D', '-v7')",
+    )
     for name in SAMPLE_TIME_VARIABLES:
         if name in held:
-            step = real_values(np.asarray(held[name]), name, path).ravel()
+            step = real_values(held[name], name, path).ravel()
             if step.size != 1 or step[0] != 0:
                 raise DataError(
                     f"{path}: {name} = {step.tolist()} marks a sampled system; import plant takes "
@@ -162,9 +160,6 @@ def _from_state_space(path: str, kind: str, variables: Sequence[str] | None):
 
 
 def _matrix(value, name: str, path: str) -> np.ndarray:
-    value = np.asarray(value)
-    if value.dtype.kind not in "biufc":
-        raise DataError(f"{path}: {name} is not numeric (it holds {value.dtype} data)")
     value = real_values(value, name, path)
     bad = np.argwhere(~np.isfinite(value))
     if bad.size:

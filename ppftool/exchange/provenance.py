@@ -11,6 +11,7 @@ import os
 from dataclasses import dataclass, field
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.stagefile import read_file_bytes
 
 SOURCE_FORMATS = ("csv", "mat", "npy", "npz", "uff58")
 """The ``source_format`` values: the file formats ``import`` reads."""
@@ -87,13 +88,7 @@ def source_attributes(kind: str, path: str, fmt: str) -> dict:
     >>> attrs["source"], attrs["source_format"], attrs["source_sha256"][:12]
     ('import frf', 'csv', 'ba7816bf8f01')
     """
-    digest = hashlib.sha256()
-    try:
-        with open(path, "rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    digest = hashlib.sha256(read_file_bytes(path, "a file to import", DataError))
     return {
         "source": f"import {kind}",
         "source_file": str(path),

@@ -15,6 +15,7 @@ The default ``nperseg`` suits short records: the largest power of two that leave
 eight Welch averages at 50 % overlap, up to ``measure``'s 131072.
 """
 
+import io
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import NamedTuple
@@ -24,7 +25,7 @@ import numpy as np
 from ppftool.errors import DataError, ParameterError
 from ppftool.exchange.checks import is_whole_number, real_values, real_vector, require_finite
 from ppftool.exchange.csv_table import map_columns, read_csv_table
-from ppftool.exchange.matfile import read_mat, read_npz
+from ppftool.exchange.matfile import read_variables
 from ppftool.exchange.provenance import (
     Imported,
     check_options_apply,
@@ -33,6 +34,7 @@ from ppftool.exchange.provenance import (
 )
 from ppftool.exchange.uff import read_uff58
 from ppftool.measure import MeasureResult, MeasureSettings, estimate_frf, measure_record
+from ppftool.stagefile import read_file_bytes
 from ppftool.units import is_finite_number
 
 CSV_NAMES = ("x", "y", "t")
@@ -284,37 +286,32 @@ def _from_variables(path: str, kind: str, variables: Sequence[str] | None):
         raise ParameterError(
             "variables", f"name the excitation, response and optionally fs (got {names!r})"
         )
-    held = read_mat(path) if kind == "mat" else read_npz(path)
-    needed = names if variables is not None else names[:2]
-    for name in needed:
-        if name not in held:
-            holds = ", ".join(sorted(held)) or "nothing"
-            raise ParameterError(
-                "variables",
-                f"{path} has no variable {name!r}; it holds {holds} (name the excitation, "
-                "response and optionally rate variables in this order)",
-            )
+    held = read_variables(
+        path,
+        kind,
+        names if variables is not None else names[:2],  # the default rate is optional
+        "name the excitation, response and optionally rate variables in this order",
+    )
 
     def position(i: int) -> str:
         return f"{path} element {i + 1}"
 
     x, y = _channels(held[names[0]], held[names[1]], names[:2], path, position)
-    file_fs = None
-    if len(names) == 3 and names[2] in held:
-        value = real_values(np.asarray(held[names[2]]), names[2], path)
-        if value.size != 1 or not (np.isfinite(value.item()) and value.item() > 0):
-            raise DataError(f"{path}: {names[2]} is not a sampling rate in Hz (got {value})")
-        file_fs = float(value.item())
-    used = {"variables": list(names if file_fs is not None else names[:2])}
-    return _Channels(x, y, used, file_fs, f"the variable {names[2]!r}")
+    if len(names) < 3 or names[2] not in held:
+        return _Channels(x, y, {"variables": list(names[:2])})
+    value = real_values(held[names[2]], names[2], path)
+    if value.size != 1 or not (np.isfinite(value.item()) and value.item() > 0):
+        raise DataError(f"{path}: {names[2]} is not a sampling rate in Hz (got {value})")
+    return _Channels(
+        x, y, {"variables": list(names)}, float(value.item()), f"the variable {names[2]!r}"
+    )
 
 
 def _from_npy(path: str):
+    raw = read_file_bytes(path, "an .npy file", DataError)
     try:
-        array = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
-    except Exception as exc:
+        array = np.load(io.BytesIO(raw), allow_pickle=False)
+    except Exception as exc:  # numpy reports foreign or damaged files in many ways
         raise DataError(f"{path}: not a readable .npy file ({type(exc).__name__}: {exc})") from None
     if not isinstance(array, np.ndarray) or array.ndim != 2 or array.shape[1] != 2:
         shape = getattr(array, "shape", "an archive")
@@ -345,6 +342,10 @@ def _from_uff(path: str, x_record: int | None, y_record: int | None):
                 parameter, f"must be 1..{len(times)}, a time record of {path} (got {number!r})"
             )
         chosen.append(number)
+    if chosen[0] == chosen[1]:
+        raise ParameterError(
+            "y_record", f"is the excitation's record too ({chosen[0]}); x and y are two records"
+        )
     rx, ry = (times[k - 1] for k in chosen)
     if rx.x.shape != ry.x.shape or not np.allclose(rx.x, ry.x, rtol=1e-9, atol=0.0):
         raise DataError(

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.stagefile import read_file_bytes
 
 FUNCTION_TYPES = {1: "time response", 4: "FRF", 6: "coherence"}
 """The UFF 58 function types ppftool reads and writes, by number."""
@@ -97,10 +98,7 @@ def read_uff58(path: str) -> list[Uff58Record]:
     """
     import pyuff
 
-    if not os.path.exists(path):
-        raise DataError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise DataError(f"{path}: is a folder, expected a UFF file")
+    read_file_bytes(path, "a UFF file", DataError)  # one message for missing or unreadable
     try:
         uff = pyuff.UFF(path)
         indices = [int(i) for i in np.flatnonzero(np.asarray(uff.get_set_types()) == 58)]
