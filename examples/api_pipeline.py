@@ -33,7 +33,10 @@ def pipeline(
     )
     frf = ppf.measure_frf(beam.system, settings)
 
-    identified = ppf.identify_modes(frf.freq_hz, frf.H, frf.coherence)
+    # the estimate's averages and window, as the command line passes /measure's
+    identified = ppf.identify_modes(
+        frf.freq_hz, frf.H, frf.coherence, n_averages=frf.n_averages, window=frf.window
+    )
 
     # the design works on the identified plant; its disturbance is the control path's modal part
     plant = ppf.plant_from_state_space(identified.system)

@@ -5,7 +5,8 @@ SUBTF) and then improves on it:
 
 1. *Find* resonances: peaks of ``|R|`` in dB (``R`` is the FRF with every pair found so far divided
    out) whose prominence over their local baseline is at least ``prominence_db``, where coherence
-   is at least ``min_coherence``, and which stand 8 local noise standard deviations out of the
+   is at least ``min_coherence`` within 3 lines of the peak (a window's leakage lowers it at a
+   poorly resolved peak itself), and which stand 8 local noise standard deviations out of the
    scatter of the data (a noise wiggle is no resonance).
 2. *Fit* each, most prominent first, with :func:`ppftool.numerics.ratfit.fit_rational` (Levy start,
    Sanathanan-Koerner refinement, weights from the coherence) on a band holding its pole pair and
@@ -13,8 +14,11 @@ SUBTF) and then improves on it:
    background ``c0 + c1 s + c2 s^2`` for the skirts of the modes around it. The band above, the
    band below and the peak's own neighbourhood are all tried; among the fits that claim their
    anti-resonance's zero pair (else among all), the one whose pole has the smallest standard
-   error wins. The pole pair is kept if it is complex (reflected into the left half plane if the
-   fit put it in the right), lies at the peak and is no broader than it; the zero pair is kept if
+   error wins, unless the fit on the peak's own neighbourhood disagrees with it by more than 5 %
+   of the damping: the pole is then that fit's, its standard errors reach the other band's, and
+   the winner's pole and zero are what is divided out. The pole pair is kept if it is complex
+   (reflected into the left half plane if the fit put it in the right), lies at the peak and is no
+   broader than it; the zero pair is kept if
    it is lightly damped and lies at the anti-resonance. A fit that does not beat a constant on
    its band (an F statistic of 25, and 60 % of the deviation explained) is rejected: no pole
    without a peak to show it.
@@ -26,9 +30,15 @@ SUBTF) and then improves on it:
    Marquardt) on the complex log of ``H``, keeping the result only if it lowers the weighted error.
    Residues and residual fix the zeros and the gain, so this refines poles, zeros and gain together
    in a form whose realisation is direct. Each pole may move only within two standard errors of
-   its band fit: model error at the band's edges (modes beyond them) would otherwise pull every
-   pole a little to buy a small gain there. Steps 1-4 run again on ``H / H_fit``, where modes
-   hidden beside stronger ones show; what they add is kept only if it lowers the error.
+   its band fit (half its damping with fewer than 5 lines in its half-power band): model error at
+   the band's edges (modes beyond them) would otherwise pull every pole a little to buy a small
+   gain there. With the estimate's ``window`` known, the refinement compares the window-smeared
+   model with the data around the poorly resolved modes. Steps 1-4 run again on ``H / H_fit``,
+   where modes hidden beside stronger ones show; what they add is kept only if it lowers the
+   error.
+5. *Stabilise*: a pair whose absence raises the weighted error by less than 100 times its
+   parameters' share of the noise (a pair on an anti-resonance, a leftover) is dropped and the rest
+   refined again; then each mode's quality (:mod:`ppftool.identify_quality`).
 
 Weights: the variance of ``ln H1`` from ``n`` averages is about ``(1 - g2) / (2 n g2)`` in each of
 its real and imaginary parts (the random error of a frequency-response estimate, Bendat &
@@ -58,7 +68,16 @@ import numpy as np
 
 from ppftool.errors import DataError, ParameterError, require_instance
 from ppftool.identify_peeling import NOISE_GATE, Peeled, local_noise_db, peel, prominent_peaks
-from ppftool.identify_refine import ModalSum, fit_lines, fit_residues, log_cost, refine
+from ppftool.identify_quality import checked_averages, fit_error_db, mode_quality, quality_notes
+from ppftool.identify_refine import (
+    Leakage,
+    ModalSum,
+    fit_lines,
+    fit_residues,
+    least_supported,
+    log_cost,
+    refine,
+)
 from ppftool.numerics.statespace import pole_frequency_damping, transmission_zeros, upper_half
 from ppftool.numerics.system import System
 from ppftool.units import db
@@ -147,7 +166,10 @@ class ModeTable:
 
     ``band_lo_hz``, ``band_hi_hz`` are the band the pair was found and first fitted in;
     ``band_fit_error_db`` is the final model's coherence-weighted RMS of ``20 log10 |H_fit / H|``
-    over that band.
+    over that band. The quality columns (:mod:`ppftool.identify_quality`): ``std_freq_hz``,
+    ``std_zeta`` one standard deviation of the frequency and damping; ``coherence`` at the line
+    nearest the pole's frequency; ``lines_in_band`` the lines inside the half-power band,
+    ``2 zeta f / df``; ``poorly_resolved`` where those are fewer than 5.
     """
 
     freq_hz: np.ndarray
@@ -155,6 +177,11 @@ class ModeTable:
     band_lo_hz: np.ndarray
     band_hi_hz: np.ndarray
     band_fit_error_db: np.ndarray
+    std_freq_hz: np.ndarray
+    std_zeta: np.ndarray
+    coherence: np.ndarray
+    lines_in_band: np.ndarray
+    poorly_resolved: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -192,6 +219,12 @@ class Identification:
         Whether the global refinement was kept.
     initial_fit_error_db : float
         ``fit_error_db`` before the global refinement.
+    notes : tuple of str
+        One line per problem (:func:`ppftool.identify_quality.quality_notes`): a fit error above
+        1 dB, a mode with fewer than 3 lines in its half-power band or a coherence below 0.8 at
+        its peak, a pole pair the stabilisation check dropped.
+    n_averages : int or None
+        The number of averages of the estimate, as given.
 
     Examples
     --------
@@ -220,6 +253,8 @@ class Identification:
     residual: float
     refined: bool
     initial_fit_error_db: float
+    notes: tuple[str, ...] = ()
+    n_averages: int | None = None
 
     @property
     def system(self) -> System:
@@ -240,7 +275,13 @@ class Identification:
 
 
 def identify_modes(
-    freq_hz, H, coherence, settings: IdentifySettings | None = None
+    freq_hz,
+    H,
+    coherence,
+    settings: IdentifySettings | None = None,
+    *,
+    n_averages: int | None = None,
+    window: str | None = None,
 ) -> Identification:
     """Identify the poles, zeros and gain of a SISO plant from its measured FRF.
 
@@ -253,6 +294,14 @@ def identify_modes(
     coherence : array_like of float, shape (F,)
         Its magnitude-squared coherence.
     settings : IdentifySettings, optional
+    n_averages : int, optional
+        The number of averages of the estimate (``/measure/n_averages``): the standard deviations
+        are then at least the H1 estimator's (only the reported quality depends on it).
+    window : str, optional
+        The window of a Welch estimate (a scipy name, ``/measure/window`` for a random
+        excitation): its leakage is then modelled in the refinement around the modes with fewer
+        than ``COARSE_LINES`` lines in their half-power band (``identify_refine.Leakage``). None
+        (a periodic, leakage-free excitation, or an unknown one) fits the FRF as it is.
 
     Returns
     -------
@@ -261,7 +310,8 @@ def identify_modes(
     Raises
     ------
     ParameterError
-        A bad setting, or a band outside the data (``fmin``, ``fmax``).
+        A bad setting, a band outside the data (``fmin``, ``fmax``), or ``n_averages`` not a
+        whole number >= 1.
     DataError
         Non-finite ``H``, no coherent line in the band, or no resonance in it.
 
@@ -277,6 +327,7 @@ def identify_modes(
     """
     settings = require_instance(settings or IdentifySettings(), IdentifySettings, "settings")
     settings.validate()
+    n_averages = checked_averages(n_averages)
     f, H, coherence = _checked(freq_hz, H, coherence)
     lo, hi = _band(f, H, coherence, settings)
     inside = (f >= lo) & (f <= hi)
@@ -288,6 +339,8 @@ def identify_modes(
     noise_db = local_noise_db(db(Hb))
     # the global fits weigh each octave alike (see the module docstring)
     octave_weight = weight * (fb[0] / fb)
+    df = float(np.median(np.diff(fb)))
+    leakage = None if window is None else Leakage.on_grid(window, fb)
 
     peeled = Peeled([], [])
     modal, initial_error, refined = None, None, False
@@ -304,10 +357,12 @@ def identify_modes(
         fit_s, fit_H, fit_w = s[lines], Hb[lines], octave_weight[lines] * share
         candidate = fit_residues(omega, zeta, fit_s, fit_H, fit_w, settings.residual)
         if initial_error is None:
-            initial_error = _fit_error_db(candidate.response(s), Hb, gb, settings.min_coherence)
+            initial_error = fit_error_db(candidate.response(s), Hb, gb, settings.min_coherence)
         accepted = False
         if settings.refine:
-            candidate, accepted = refine(candidate, peeled.sections, fit_s, fit_H, fit_w)
+            candidate, accepted = refine(
+                candidate, peeled.sections, fit_s, fit_H, fit_w, df=df, leakage=leakage
+            )
         if modal is not None and log_cost(candidate.response(s), Hb, octave_weight) >= log_cost(
             modal.response(s), Hb, octave_weight
         ):
@@ -320,9 +375,30 @@ def identify_modes(
             f"no resonance above {settings.prominence_db:g} dB prominence with coherence > "
             f"{settings.min_coherence:g} in {lo:g}-{hi:g} Hz"
         )
+    modal = _pruned(modal, peeled, s, Hb, octave_weight, fb, settings, leakage)
+    quality = (weight, n_averages, window)
     return _result(
-        modal, peeled.sections, f, H, coherence, inside, lo, hi, settings, refined, initial_error
+        modal, peeled, f, H, coherence, inside, lo, hi, settings, refined, initial_error, quality
     )
+
+
+def _pruned(modal, peeled, s, H, weight, f, settings, leakage):
+    """``modal`` without the pairs the data do not support (the stabilisation check), each left
+    out in turn, the rest refitted and refined (:func:`least_supported`)."""
+    while True:
+        lines, share = fit_lines(f, [sec.pole for sec in peeled.sections] + peeled.zeros)
+        fit_s, fit_H, fit_w = s[lines], H[lines], weight[lines] * share
+        k = least_supported(modal, fit_s, fit_H, fit_w, f.size)
+        if k is None:
+            return modal
+        peeled.dropped.append(peeled.sections.pop(k))
+        keep = np.arange(modal.omega.size) != k
+        modal = fit_residues(
+            modal.omega[keep], modal.zeta[keep], fit_s, fit_H, fit_w, settings.residual
+        )
+        if settings.refine:
+            df = float(np.median(np.diff(f)))
+            modal, _ = refine(modal, peeled.sections, fit_s, fit_H, fit_w, df=df, leakage=leakage)
 
 
 def _checked(freq_hz, H, coherence):
@@ -413,19 +489,13 @@ def _uncut_top(f, H, coherence, lo, hi, settings):
     return hi
 
 
-def _fit_error_db(H_fit, H, coherence, min_coherence) -> float:
-    """Coherence-weighted RMS of ``20 log10 |H_fit / H|`` over coherent lines (all, if none is)."""
-    e = db(H_fit / H)
-    w = np.where(coherence >= min_coherence, coherence, 0.0)
-    if not np.any(w > 0):
-        w = coherence + 1e-300
-    return float(np.sqrt(np.sum(w * e**2) / np.sum(w)))
-
-
 def _result(
-    modal: ModalSum, sections, f, H, coherence, inside, lo, hi, settings, refined, initial_error
+    modal: ModalSum, peeled, f, H, coherence, inside, lo, hi, settings, refined, initial, quality
 ):
-    sections = [sections[i] for i in np.argsort(modal.omega)]
+    """The :class:`Identification` of the final fit; ``initial`` is the error before the
+    refinement, ``quality`` what :func:`mode_quality` needs besides: the band's weights and the
+    number of averages."""
+    sections = [peeled.sections[i] for i in np.argsort(modal.omega)]
     modal = modal.sorted()
     system = modal.system()
     A, B, C, D = system
@@ -440,19 +510,27 @@ def _result(
     )
     freq, zeta = pole_frequency_damping(upper_half(poles_all))
     band_errors = [
-        _fit_error_db(H_fit[lines], H[lines], coherence[lines], settings.min_coherence)
+        fit_error_db(H_fit[lines], H[lines], coherence[lines], settings.min_coherence)
         for lines in ((f >= sec.band[0]) & (f <= sec.band[1]) for sec in sections)
     ]
+    weight, n_averages, window = quality
+    bands = np.array([sec.band for sec in sections], dtype=float).reshape(-1, 2)
+    zeros = upper_half(zeros_all)
+    per_mode = mode_quality(
+        modal, bands, f[inside], H[inside], coherence[inside], weight, zeros, n_averages, window
+    )
     table = ModeTable(
         freq_hz=freq,
         zeta=zeta,
-        band_lo_hz=np.array([sec.band[0] for sec in sections]),
-        band_hi_hz=np.array([sec.band[1] for sec in sections]),
+        band_lo_hz=bands[:, 0],
+        band_hi_hz=bands[:, 1],
         band_fit_error_db=np.array(band_errors),
+        **vars(per_mode),
     )
+    fit_error = fit_error_db(H_fit[inside], H[inside], coherence[inside], settings.min_coherence)
     return Identification(
         poles=upper_half(poles_all),
-        zeros=upper_half(zeros_all),
+        zeros=zeros,
         gain=gain,
         dc_gain=float(modal.feedthrough + np.sum(modal.b0 / modal.omega**2)),
         A=A,
@@ -462,14 +540,16 @@ def _result(
         freq_hz=f,
         H_fit=H_fit,
         modes=table,
-        fit_error_db=_fit_error_db(
-            H_fit[inside], H[inside], coherence[inside], settings.min_coherence
-        ),
+        fit_error_db=fit_error,
         fmin=lo,
         fmax=hi,
         residual=modal.feedthrough,
         refined=refined,
-        initial_fit_error_db=initial_error,
+        initial_fit_error_db=initial,
+        notes=quality_notes(
+            freq, per_mode, fit_error, [sec.pole.omega / (2 * np.pi) for sec in peeled.dropped]
+        ),
+        n_averages=n_averages,
     )
 
 
@@ -492,7 +572,14 @@ def identify_record(result: Identification) -> dict:
             "band_lo_hz": m.band_lo_hz,
             "band_hi_hz": m.band_hi_hz,
             "band_fit_error_db": m.band_fit_error_db,
+            "std_freq_hz": m.std_freq_hz,
+            "std_zeta": m.std_zeta,
+            "coherence": m.coherence,
+            "lines_in_band": m.lines_in_band,
+            "poorly_resolved": m.poorly_resolved,
         },
+        "notes": "\n".join(result.notes),
+        "n_averages": result.n_averages,
         "fit_error_db": float(result.fit_error_db),
         "initial_fit_error_db": float(result.initial_fit_error_db),
         "fmin": float(result.fmin),

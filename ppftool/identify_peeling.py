@@ -12,7 +12,7 @@ explained) is rejected: no pole without a peak to show it. The kept pole pair (a
 divided out of ``R``, and the search goes on until no qualifying peak remains.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.ndimage
@@ -29,6 +29,13 @@ NOISE_GATE = 8.0
 # and explain at least this share of the band's deviation from a constant (1 - 1 / 2.5 = 60 %)
 _SIGNIFICANCE = 25.0
 _RELEVANCE = 2.5
+# lines either side of a peak over which its coherence is judged: more than the half-width of a
+# Hann window's main lobe (2 lines), where leakage lowers the coherence
+_LOBE_LINES = 3
+# band fits of one peak on two bands that agree to this share of its damping confirm each other
+_CONFIRMED = 0.05
+# a band fit within this share of the band's width from its end is at the data's edge
+_EDGE_SHARE = 0.02
 # the most damping a resonance peak of a lightly damped structure can have
 _MAX_ZETA = 0.2
 # band fits: a pole pair over a quartic, i.e. the mode, its zeros and a background c0 + c1 s +
@@ -66,13 +73,18 @@ class Section:
     band : tuple of float
         The band's lowest and highest line, Hz.
     sigma_log_omega, sigma_zeta : float
-        Standard errors of ``ln w`` and of ``zeta`` (first-order theory, ``_pole_standard_errors``).
+        Standard errors of ``ln w`` and of ``zeta`` (first-order theory, ``_pole_standard_errors``),
+        widened to the nearest other band's fit where the bands disagree.
+    divisor : Pair or None
+        The pole divided out with the zero pair, when it is another band's fit than ``pole``
+        (the estimate): None when they are one.
     """
 
     pole: Pair
     band: tuple[float, float]
     sigma_log_omega: float
     sigma_zeta: float
+    divisor: Pair | None = None
 
 
 @dataclass
@@ -85,10 +97,13 @@ class Peeled:
         The pole pairs, in the order found.
     zeros : list of Pair
         The zero pairs divided out with them.
+    dropped : list of Section
+        Pairs found and then dropped by the stabilisation check (the data did not support them).
     """
 
     sections: list
     zeros: list
+    dropped: list = field(default_factory=list)
 
 
 def local_noise_db(level_db, lag=4, half_window=128):
@@ -145,6 +160,9 @@ def peel(f, R, coherence, weight, noise_db, peeled: Peeled, settings) -> bool:
     s = 2j * np.pi * f
     df = f[1] - f[0]
     R = R.copy()
+    # a windowed estimate's leakage lowers the coherence at a lightly damped peak itself (its bias
+    # looks like noise to the coherence): a peak qualifies on the best coherence of its main lobe
+    near_coherence = scipy.ndimage.maximum_filter1d(coherence, 2 * _LOBE_LINES + 1, mode="nearest")
     rejected: list[float] = []
     added = False
     while len(peeled.sections) < settings.max_modes:
@@ -153,13 +171,14 @@ def peel(f, R, coherence, weight, noise_db, peeled: Peeled, settings) -> bool:
         resonant = [
             k
             for k, p in sorted(zip(peaks, prominence), key=lambda kp: -kp[1])
-            if coherence[k] >= settings.min_coherence and p >= NOISE_GATE * noise_db[k]
+            if near_coherence[k] >= settings.min_coherence and p >= NOISE_GATE * noise_db[k]
         ]
         found = [sec.pole for sec in peeled.sections]
         qualifying = [
             k
             for k in resonant
-            if not _near(f[k], found + peeled.zeros, df)
+            if not _near(f[k], found, df)
+            and not any(abs(f[k] - z.omega / (2 * np.pi)) <= 3 * df for z in peeled.zeros)
             and not any(abs(f[k] - r) <= 2 * df for r in rejected)
         ]
         if not qualifying:
@@ -175,7 +194,7 @@ def peel(f, R, coherence, weight, noise_db, peeled: Peeled, settings) -> bool:
             continue
         section, zero = fitted
         peeled.sections.append(section)
-        R = R * section.pole.factor(s)
+        R = R * (section.divisor or section.pole).factor(s)
         if zero is not None:
             peeled.zeros.append(zero)
             R = R / zero.factor(s)
@@ -238,20 +257,73 @@ def _fit_peak(f, R, level_db, weight, k, barriers, settings):
     if not variants and (left is not None or right is not None):  # both crowd the peak: the nearer
         nearer_left = right is None or (left is not None and fpk - f[left] < f[right] - fpk)
         variants = [(left, -1, None) if nearer_left else (right, +1, None)]
-    fits = []
+    fits, own = [], None
     for valley, side, other in [*variants, (None, 0, None)]:
         band = _peak_band(f, k, il, ir, core, valley, side, other, half_width)
         near = [valley] if valley is not None else [v for v in (left, right) if v is not None]
         found = _fit_band(f, R, weight, band, fpk, near, measured_width, half_width, settings)
         if found is not None:
             fits.append(found)
+            own = found if side == 0 else own
     # a fit that claims its anti-resonance's zero pair comes first: dividing out a pole without
     # its zero would leave a hump between the neighbouring anti-resonances, a peak of nothing
     with_zero = [fit for fit in fits if fit[1] is not None]
     if not fits:
         return None
     section, zero = min(with_zero or fits, key=lambda fit: _pole_uncertainty(fit[0]))
-    return section, zero
+    variants = [fit[0] for fit in fits]
+    if _confirmed(section, variants):
+        return section, zero
+    # where the bands disagree, the pole is estimated on the peak's own neighbourhood, where the
+    # background's quartic has the least to absorb (the wider bands' fits are biased by the skirts
+    # of the modes around by up to a third of the half-power half-width on the corpus); the wider
+    # band's pole and zero are what is divided out
+    estimate = own[0] if own is not None else section
+    return _widened(estimate, variants, (f[0], f[-1]), section.pole), zero
+
+
+def _spread(section: Section, variants: list) -> tuple[float, float]:
+    """How far the nearest other band's fit of the peak lies: in ``ln w`` and in ``zeta``."""
+    others = [v for v in variants if v is not section]
+    if not others:
+        return 0.0, 0.0
+    return (
+        min(abs(np.log(v.pole.omega / section.pole.omega)) for v in others),
+        min(abs(v.pole.zeta - section.pole.zeta) for v in others),
+    )
+
+
+def _confirmed(section: Section, variants: list) -> bool:
+    """Whether a second band's fit of the peak agrees with ``section`` (or there is none).
+
+    Agreement is within :data:`_CONFIRMED` of the damping (a twentieth of the half-power
+    half-width): on a fine grid the bands agree to 1e-5, and there the chosen fit, on the most
+    lines, is the best estimate.
+    """
+    return max(_spread(section, variants)) <= _CONFIRMED * section.pole.zeta
+
+
+def _widened(estimate: Section, variants: list, edges, divisor: Pair) -> Section:
+    """``estimate`` with standard errors that reach the nearest other band's fit of its peak.
+
+    A band fit's standard errors measure its noise, not its model's error (the background's
+    quartic against the skirts of overlapping modes, a window's leakage). Where the bands
+    disagree, the pole is known only to within the distance to the nearest second opinion, and the
+    global refinement may move it that far. Not at the data's edge: a global fit there is pulled by
+    the modes beyond it, which nothing models, and the band fit that stops short of them is the
+    better estimate.
+    """
+    spread_w, spread_z = _spread(estimate, variants)
+    reach = _EDGE_SHARE * (edges[1] - edges[0])
+    if any(v.band[1] > edges[1] - reach or v.band[0] < edges[0] + reach for v in variants):
+        spread_w = spread_z = 0.0
+    return Section(
+        estimate.pole,
+        estimate.band,
+        float(np.hypot(estimate.sigma_log_omega, spread_w)),
+        float(np.hypot(estimate.sigma_zeta, spread_z)),
+        divisor=divisor if divisor != estimate.pole else None,
+    )
 
 
 def _pole_uncertainty(section: Section) -> float:

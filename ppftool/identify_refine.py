@@ -12,12 +12,32 @@ fits run on a subset of the lines (:func:`fit_lines`). :class:`ModalSum` is the 
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
+from ppftool.errors import ParameterError
 from ppftool.numerics.modal import modal_blocks
+from ppftool.numerics.statespace import upper_half
 from ppftool.numerics.system import System
 
+# the leakage kernel: the window sampled at this many points, its power spectrum at 1/STEPS of a
+# line over +-LINES lines (beyond, a Hann window's power side lobes are below -60 dB)
+_KERNEL_POINTS = 1024
+_KERNEL_STEPS = 8
+_KERNEL_LINES = 4
 # the global refinement moves a pole at most this many band-fit standard errors
 _TRUST = 2.0
+#: A pole pair is kept when leaving it out raises the weighted error by at least this many times
+#: its four parameters' share of the noise (an F statistic; pure noise gives about 1, and the
+#: correlation of a windowed estimate's neighbouring lines and the model's own error a few times
+#: that). On the corpus a pair fitted on an anti-resonance scored 39, the weakest real mode 1e5.
+SUPPORT = 100.0
+# ... and a candidate for that check only when a zero pair lies within this many half-power
+# half-widths of it (a pole its zero all but cancels: a pair on an anti-resonance, a leftover)
+_CANCELLING = 2.0
+#: A mode with fewer lines than this in its half-power band (2 zeta f / df) is poorly resolved.
+COARSE_LINES = 5.0
+# ... its pole may move this many times its damping (ln w, and zeta itself) from the band fit
+_COARSE_REACH = 0.5
 
 
 @dataclass(frozen=True)
@@ -156,12 +176,183 @@ def fit_residues(omega, zeta, s, H, weight, allow_residual: bool) -> ModalSum:
     )
 
 
+def least_supported(modal: ModalSum, s, H, weight, n_lines: int):
+    """The pole pair the data support least, if they support it too little to keep.
+
+    With the poles fixed, the residues are a linear least-squares fit (:func:`fit_residues`'s),
+    and leaving pair k out removes its two columns: the weighted error then rises by
+    ``theta_k^T (C_kk)^-1 theta_k``, ``theta_k`` its two coefficients and ``C_kk`` their block of
+    ``(A^T A)^-1`` (the partial F statistic's numerator; every pair's at the cost of one solve).
+    The pair of the smallest rise is unsupported when the rise is below :data:`SUPPORT` times what
+    its four parameters would buy from noise alone (``4 sigma^2``, ``sigma^2`` the fit's residual
+    variance per real degree of freedom): a pair fitted on an anti-resonance, or on the leftover of
+    another pair, lowers the error a little where the background is imperfect; a resonance lowers
+    it by orders of magnitude more.
+
+    Parameters
+    ----------
+    modal : ModalSum
+        The fitted model (its feedthrough, zero or not, says whether the residual is fitted).
+    s, H, weight : ndarray, shape (K,)
+        The fitted lines (``j w``), the response and the weights of ``ln H``.
+    n_lines : int
+        The lines they stand for (the band's), for the degrees of freedom.
+
+    Returns
+    -------
+    int or None
+        The index of the unsupported pair in ``modal``, or None when every pair is supported.
+    """
+    n = modal.omega.size
+    if n < 2:
+        return None
+    c0, c1, _ = _modal_columns(modal.omega, modal.zeta, s)
+    columns = [c0, c1] + ([np.ones((s.size, 1))] if modal.feedthrough != 0.0 else [])
+    sqrt_wr = np.sqrt(weight) / np.abs(H)
+    M = np.hstack(columns) * sqrt_wr[:, None]
+    A = np.vstack([M.real, M.imag])
+    b = np.concatenate([(H * sqrt_wr).real, (H * sqrt_wr).imag])
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    # A = QR: theta = R^-1 Q^T b and (A^T A)^-1 = R^-1 R^-T, a third of an SVD's cost
+    Q, R = np.linalg.qr(A / scale)
+    qb = Q.T @ b
+    theta = scipy.linalg.solve_triangular(R, qb)
+    noise = max(float(b @ b - qb @ qb), 0.0) / max(2 * n_lines - 4 * n - 1, 1)
+    R_inv = scipy.linalg.solve_triangular(R, np.eye(R.shape[0]))
+    inverse = R_inv @ R_inv.T
+    rises = []
+    for k in range(n):
+        pair = [k, n + k]
+        block = inverse[np.ix_(pair, pair)]
+        rises.append(float(theta[pair] @ np.linalg.solve(block, theta[pair])))
+    # only a pair a zero pair all but cancels is a candidate: where the model misses something
+    # (a mode not found), the residual variance is model error, and every pair looks weak
+    zeros = upper_half(modal.system().zeros())
+    cancelled = [
+        zeros.size > 0 and np.min(np.abs(np.abs(zeros) - w)) < _CANCELLING * z * w
+        for w, z in zip(modal.omega, modal.zeta)
+    ]
+    rises = np.where(cancelled, rises, np.inf)
+    k = int(np.argmin(rises))
+    return k if rises[k] < SUPPORT * 4 * noise else None
+
+
 def log_cost(H_fit, H, weight) -> float:
     """The weighted squared complex log error ``sum w |ln(H_fit / H)|^2``."""
     return float(np.sum(weight * np.abs(np.log(H_fit / H)) ** 2))
 
 
-def refine(modal: ModalSum, sections, s, H, weight) -> tuple[ModalSum, bool]:
+def log_jacobian(modal: ModalSum, s, weight, with_residual: bool) -> np.ndarray:
+    """The Jacobian of the weighted log residual ``sqrt(w) ln(H_fit / H)`` of a modal sum.
+
+    Parameters, in this order: ``ln w_k``, ``zeta_k``, ``b0_k / w_k^2``, ``b1_k / w_k`` (each for
+    every term), then the feedthrough when ``with_residual``.
+
+    Returns
+    -------
+    ndarray of complex, shape (F, 4 n [+ 1])
+    """
+    m = modal
+    c0, c1, q = _modal_columns(m.omega, m.zeta, s)
+    term = (m.b1 * s[:, None] + m.b0) / q
+    d_log_w = (
+        (m.b1 * s[:, None] + 2 * m.b0) - term * (2 * m.zeta * m.omega * s[:, None] + 2 * m.omega**2)
+    ) / q
+    d_zeta = -term * 2 * m.omega * s[:, None] / q
+    blocks = [d_log_w, d_zeta, c0, c1] + ([np.ones((s.size, 1))] if with_residual else [])
+    return np.hstack(blocks) * (np.sqrt(weight) / m.response(s))[:, None]
+
+
+@dataclass(frozen=True)
+class Leakage:
+    """What a windowed (Welch) estimate does to an FRF: ``E[H1](f) = sum_j K_j H(f + d_j)``.
+
+    For an excitation white over the window's main lobe, ``E[Pxy] / E[Pxx]`` is the FRF
+    convolved with the window's normalised power spectrum ``|W(nu)|^2`` (Bendat & Piersol,
+    *Random Data*, 11.5): the kernel ``K`` sampled at ``d_j`` (Hz), a fraction of a line apart over
+    the main lobe and the first side lobes. A lightly damped peak is lowered and broadened; with
+    two or three lines in its half-power band a Hann window adds about 1 % to the damping a plain
+    fit finds.
+
+    Attributes
+    ----------
+    offsets_hz : ndarray (J,)
+        The ``d_j``.
+    weights : ndarray (J,)
+        The ``K_j``, summing to 1.
+    """
+
+    offsets_hz: np.ndarray
+    weights: np.ndarray
+
+    @classmethod
+    def of_window(cls, window: str, df: float) -> "Leakage":
+        """The kernel of a scipy window (name) on lines ``df`` apart.
+
+        Examples
+        --------
+        >>> k = Leakage.of_window("hann", 0.5)
+        >>> round(float(k.weights.sum()), 12), bool(abs(np.sum(k.weights * k.offsets_hz)) < 1e-12)
+        (1.0, True)
+        >>> k.offsets_hz[[0, -1]]  # four lines either side
+        array([-2.,  2.])
+        """
+        import scipy.signal
+
+        taper = scipy.signal.get_window(window, _KERNEL_POINTS)
+        power = np.abs(np.fft.fft(taper, _KERNEL_POINTS * _KERNEL_STEPS)) ** 2
+        j = np.arange(-_KERNEL_LINES * _KERNEL_STEPS, _KERNEL_LINES * _KERNEL_STEPS + 1)
+        weights = power[j % power.size]
+        return cls(j * df / _KERNEL_STEPS, weights / weights.sum())
+
+    @classmethod
+    def on_grid(cls, window: str, f) -> "Leakage | None":
+        """The kernel of ``window`` on the lines ``f``, or None where they are not evenly spaced
+        (a kernel in lines then means nothing).
+
+        Raises
+        ------
+        ParameterError
+            On ``window`` for a name scipy does not know.
+        """
+        import scipy.signal
+
+        try:
+            scipy.signal.get_window(window, 16)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError("window", f"{window!r} is not a scipy window: {exc}") from None
+        df = np.diff(f)
+        if np.max(np.abs(df - df[0])) > 1e-6 * df[0]:
+            return None
+        return cls.of_window(window, float(df[0]))
+
+    def smeared(self, modal: ModalSum, s) -> np.ndarray:
+        """The estimate's expected FRF at ``s = j w``: the kernel applied to the model."""
+        return self._apply(modal.response, s)
+
+    def smeared_log_jacobian(self, modal: ModalSum, s, weight, with_residual: bool):
+        """:func:`log_jacobian` of the smeared model (the kernel applied to each derivative)."""
+
+        def derivatives(points):
+            return (
+                log_jacobian(modal, points, np.ones(points.size), with_residual)
+                * (modal.response(points)[:, None])
+            )
+
+        raw = self._apply(derivatives, s)
+        return raw * (np.sqrt(weight) / self.smeared(modal, s))[:, None]
+
+    def _apply(self, function, s):
+        points = (s[:, None] + 2j * np.pi * self.offsets_hz).ravel()
+        values = function(points)
+        shaped = values.reshape(s.size, self.offsets_hz.size, *values.shape[1:])
+        return np.tensordot(self.weights, shaped, axes=(0, 1))
+
+
+def refine(
+    modal: ModalSum, sections, s, H, weight, df: float, leakage: Leakage | None = None
+) -> tuple[ModalSum, bool]:
     """Refine poles, residues and residual together on the complex log of ``H``.
 
     The residues fix the zeros and the gain, so this refines all of them at once. Each pole stays
@@ -178,6 +369,12 @@ def refine(modal: ModalSum, sections, s, H, weight) -> tuple[ModalSum, bool]:
         The band fits of ``modal``'s poles, in its order (their standard errors bound the moves).
     s, H, weight : ndarray, shape (F,)
         ``j w``, the response and the weight of ``ln H`` on the fitted lines.
+    df : float
+        The measurement's line spacing, Hz (how many lines a mode's half-power band holds).
+    leakage : Leakage, optional
+        The window of the estimate, when known: the fit then compares the smeared model with the
+        data on the lines around the poorly resolved modes (fewer than :data:`COARSE_LINES` lines
+        in the half-power band), so the damping it returns is the structure's, not the window's.
 
     Returns
     -------
@@ -188,6 +385,8 @@ def refine(modal: ModalSum, sections, s, H, weight) -> tuple[ModalSum, bool]:
     sqrt_w = np.sqrt(weight)
     n = modal.omega.size
     with_residual = modal.feedthrough != 0.0
+    log_w = np.log([sec.pole.omega for sec in sections])
+    zeta = np.array([sec.pole.zeta for sec in sections])
 
     def unpack(theta):
         omega, zeta = np.exp(theta[:n]), theta[n : 2 * n]
@@ -196,25 +395,41 @@ def refine(modal: ModalSum, sections, s, H, weight) -> tuple[ModalSum, bool]:
             omega, zeta, theta[2 * n : 3 * n] * omega**2, theta[3 * n : 4 * n] * omega, d
         )
 
+    # a band fit's errors are not all in its standard errors: with few lines in the half-power
+    # band its background quartic and the window's leakage bias the pole by a fair share of the
+    # half-width (a quarter of it on the corpus's 3-line bands), so there the reach is wider
+    lines_in_band = 2 * zeta * np.exp(log_w) / (2 * np.pi) / df
+    coarse = np.where(lines_in_band < COARSE_LINES, _COARSE_REACH * zeta, 0.0)
+    # the leakage is modelled on the lines around the poorly resolved modes, where it matters;
+    # elsewhere the response is smooth over the kernel and the plain model is the estimate's
+    smeared = np.zeros(s.size, dtype=bool)
+    if leakage is not None:
+        f = s.imag / (2 * np.pi)
+        for w, z, lines in zip(np.exp(log_w), zeta, lines_in_band):
+            if lines < COARSE_LINES:
+                reach = (_KERNEL_LINES + 2) * df + 3 * z * w / (2 * np.pi)
+                smeared |= np.abs(f - w / (2 * np.pi)) <= reach
+
+    def model(m):
+        out = m.response(s)
+        if smeared.any():
+            out[smeared] = leakage.smeared(m, s[smeared])
+        return out
+
     def residual(theta):
-        return sqrt_w * np.log(unpack(theta).response(s) / H)
+        return sqrt_w * np.log(model(unpack(theta)) / H)
 
     def jacobian(theta):
         m = unpack(theta)
-        c0, c1, q = _modal_columns(m.omega, m.zeta, s)
-        term = (m.b1 * s[:, None] + m.b0) / q
-        d_log_w = (
-            (m.b1 * s[:, None] + 2 * m.b0)
-            - term * (2 * m.zeta * m.omega * s[:, None] + 2 * m.omega**2)
-        ) / q
-        d_zeta = -term * 2 * m.omega * s[:, None] / q
-        blocks = [d_log_w, d_zeta, c0, c1] + ([np.ones((s.size, 1))] if with_residual else [])
-        return np.hstack(blocks) * (sqrt_w / m.response(s))[:, None]
+        out = log_jacobian(m, s, weight, with_residual)
+        if smeared.any():
+            out[smeared] = leakage.smeared_log_jacobian(
+                m, s[smeared], weight[smeared], with_residual
+            )
+        return out
 
-    log_w = np.log([sec.pole.omega for sec in sections])
-    zeta = np.array([sec.pole.zeta for sec in sections])
-    reach_w = _TRUST * np.array([sec.sigma_log_omega for sec in sections])
-    reach_z = _TRUST * np.array([sec.sigma_zeta for sec in sections])
+    reach_w = np.maximum(_TRUST * np.array([sec.sigma_log_omega for sec in sections]), coarse)
+    reach_z = np.maximum(_TRUST * np.array([sec.sigma_zeta for sec in sections]), coarse)
     free = np.full(2 * n + with_residual, np.inf)
     lower = np.concatenate([log_w - reach_w, np.maximum(zeta - reach_z, 1e-6), -free])
     upper = np.concatenate([log_w + reach_w, np.minimum(zeta + reach_z, 0.5), free])
@@ -224,7 +439,7 @@ def refine(modal: ModalSum, sections, s, H, weight) -> tuple[ModalSum, bool]:
     )
     theta = levenberg_marquardt(residual, jacobian, np.clip(theta0, lower, upper), lower, upper)
     candidate = unpack(theta)
-    if log_cost(candidate.response(s), H, weight) < log_cost(modal.response(s), H, weight):
+    if log_cost(model(candidate), H, weight) < log_cost(model(modal), H, weight):
         return candidate, True
     return modal, False
 

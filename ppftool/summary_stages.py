@@ -138,10 +138,29 @@ def measure_summary(group: dict) -> dict:
     }
 
 
+_QUALITY_COLUMNS = {
+    "std_freq_hz": _finite,
+    "std_zeta": _finite,
+    "lines_in_band": _finite,
+    "coherence": _finite,
+    "poorly_resolved": bool,
+}
+
+
 def identify_summary(group: dict) -> dict:
     """``show --json`` keys of ``/identify``: ``poles, zeros, gain, dc_gain, fit_error_db,
-    band_hz, residual, modes``."""
+    band_hz, residual, notes, modes``.
+
+    Each ``modes`` row: ``freq_hz, zeta, band_hz, band_fit_error_db`` and the quality columns
+    ``std_freq_hz, std_zeta, lines_in_band, coherence, poorly_resolved`` (``None`` in a file
+    from before them); ``notes`` is the list of the group's notes.
+    """
     m = group["modes"]
+    n = len(m["freq_hz"])
+    quality = {
+        key: [convert(v) for v in m[key]] if key in m else [None] * n
+        for key, convert in _QUALITY_COLUMNS.items()
+    }
     return {
         "poles": _pairs(group["poles"]),
         "zeros": _pairs(group["zeros"]),
@@ -150,14 +169,16 @@ def identify_summary(group: dict) -> dict:
         "fit_error_db": float(group["fit_error_db"]),
         "band_hz": [float(group["fmin"]), float(group["fmax"])],
         "residual": float(group["residual"]),
+        "notes": [note for note in str(group.get("notes") or "").split("\n") if note],
         "modes": [
             {
                 "freq_hz": float(m["freq_hz"][i]),
                 "zeta": float(m["zeta"][i]),
                 "band_hz": [float(m["band_lo_hz"][i]), float(m["band_hi_hz"][i])],
                 "band_fit_error_db": float(m["band_fit_error_db"][i]),
+                **{key: column[i] for key, column in quality.items()},
             }
-            for i in range(len(m["freq_hz"]))
+            for i in range(n)
         ],
     }
 

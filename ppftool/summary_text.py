@@ -167,7 +167,9 @@ def measure_text(summary: dict) -> str:
 
 
 def identify_text(summary: dict, model: dict | None) -> str:
-    """``/identify`` as text: each identified mode beside the model's truth when the file has it."""
+    """``/identify`` as text: each identified mode beside the model's truth when the file has it,
+    with its quality (standard deviations, lines per half-power band, coherence at the peak), and
+    the notes."""
     truth = model["modes"] if model else []
     true_zeros = model["zeros"] if model else []
 
@@ -189,6 +191,7 @@ def identify_text(summary: dict, model: dict | None) -> str:
                 f"{zero['freq_hz']:.3f}" if zero else "",
                 f"{tz['freq_hz']:.3f}" if tz else "",
                 f"{mode['band_fit_error_db']:.3f}",
+                *_quality_cells(mode),
             ]
         )
     lo, hi = summary["band_hz"]
@@ -207,10 +210,31 @@ def identify_text(summary: dict, model: dict | None) -> str:
             "zero Hz",
             "model zero Hz",
             "band dB",
+            "std Hz",
+            "std zeta",
+            "lines",
+            "coherence",
+            "",
         ],
         rows,
     )
-    return f"{head}\n{table}"
+    notes = "".join(f"\n  note: {n}" for n in summary.get("notes", ()))
+    return f"{head}{notes}\n{table}"
+
+
+def _quality_cells(mode: dict) -> list[str]:
+    """A mode's standard deviations, lines per half-power band, coherence at the peak and flag
+    (blank in a file from before them)."""
+    cells = [
+        (mode.get("std_freq_hz"), ".2g"),
+        (mode.get("std_zeta"), ".2g"),
+        (mode.get("lines_in_band"), ".1f"),
+        (mode.get("coherence"), ".3f"),
+    ]
+    return [
+        *("" if value is None else format(value, spec) for value, spec in cells),
+        "poorly resolved" if mode.get("poorly_resolved") else "",
+    ]
 
 
 def design_text(summary: dict) -> str:

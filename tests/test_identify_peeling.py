@@ -91,7 +91,14 @@ def test_peeling_a_clean_two_mode_frf_finds_both_poles_and_the_zero_between():
     assert peeled.zeros[0].omega == pytest.approx(zero.omega, rel=5e-3)
     for sec in sections:  # each band holds its peak
         assert sec.band[0] < sec.pole.omega / (2 * np.pi) < sec.band[1]
-        assert 0 < sec.sigma_log_omega < 1e-3 and 0 < sec.sigma_zeta < 1e-3
+        assert 0 < sec.sigma_log_omega < 1e-3 and 0 < sec.sigma_zeta < 2e-3
+    # the 230 Hz mode's wider band (with the zero) sees the 100 Hz mode's skirt and disagrees
+    # with its own neighbourhood's fit: the pole is the latter's, near exact, its errors reach the
+    # former, and the former (pole and zero together) is what was divided out
+    second = sections[1]
+    assert second.divisor is not None and second.divisor.zeta == pytest.approx(0.008, rel=0.2)
+    assert second.pole.zeta == pytest.approx(0.008, rel=1e-3)
+    assert second.sigma_zeta >= abs(second.divisor.zeta - second.pole.zeta)
 
 
 def test_peeling_stops_at_max_modes_and_finds_nothing_in_a_flat_response():

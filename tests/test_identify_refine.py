@@ -8,12 +8,15 @@ import control
 import numpy as np
 import pytest
 import scipy.optimize
+import scipy.signal
 
 from ppftool.identify_peeling import Pair, Section
 from ppftool.identify_refine import (
+    Leakage,
     ModalSum,
     fit_lines,
     fit_residues,
+    least_supported,
     levenberg_marquardt,
     log_cost,
     refine,
@@ -83,7 +86,7 @@ def test_refinement_moves_perturbed_poles_back_to_the_truth():
     weight = np.ones(s.size)
     omega, zeta = OMEGA * (1 + np.array([2e-4, -3e-4, 1e-4])), ZETA * 1.05
     start = fit_residues(omega, zeta, s, H, weight, allow_residual=True)
-    refined, accepted = refine(start, sections_around(omega, zeta, 1e-3), s, H, weight)
+    refined, accepted = refine(start, sections_around(omega, zeta, 1e-3), s, H, weight, df=0.25)
     assert accepted
     np.testing.assert_allclose(refined.omega, OMEGA, rtol=1e-7)
     np.testing.assert_allclose(refined.zeta, ZETA, rtol=1e-4)
@@ -96,7 +99,7 @@ def test_refinement_keeps_each_pole_within_two_standard_errors_of_its_band_fit()
     weight = np.ones(s.size)
     omega = OMEGA * (1 + 1e-3)  # the truth is 1e-3 away in ln w; the band fits claim 1e-5
     start = fit_residues(omega, ZETA, s, H, weight, allow_residual=True)
-    refined, _ = refine(start, sections_around(omega, ZETA, 1e-5), s, H, weight)
+    refined, _ = refine(start, sections_around(omega, ZETA, 1e-5), s, H, weight, df=0.25)
     assert np.all(np.abs(np.log(refined.omega / omega)) <= 2e-5 * (1 + 1e-9))
 
 
@@ -159,3 +162,63 @@ def test_fit_lines_keep_every_line_near_a_pair_and_account_for_all_the_others():
     widest = [distance[a : b + 1].max() for a, b in zip(lines[:-1], lines[1:])]
     assert np.all(gaps <= np.array(widest) / 8 + df + 1e-9)
     assert lines.size < 0.5 * f.size
+
+
+def test_the_leakage_kernel_is_the_windows_power_spectrum_convolved_by_brute_force():
+    # the expected H1 of a Welch estimate with N-point Hann segments, for a white input, is the
+    # FRF convolved with |W(nu)|^2 / integral |W|^2; brute force on the real window (N = 4096,
+    # 64 points a line over +-40 lines) against the kernel's 1024-point, 1/8-line, +-4-line one
+    fs, n = 1000.0, 4096
+    df = fs / n
+    mode = ModalSum(
+        np.array([2 * np.pi * 50.0]), np.array([0.0025]), np.array([1e5]), np.array([0.0]), 0.1
+    )  # fmt: skip  (half-power band: 2.05 lines)
+    f = 50.0 + df * np.arange(-6, 7)
+    nu = np.arange(-40 * 64, 40 * 64 + 1) / 64 * df
+    taper = scipy.signal.get_window("hann", n)
+    W = np.exp(-2j * np.pi * np.outer(nu, np.arange(n)) / fs) @ taper
+    kernel = np.abs(W) ** 2 / np.sum(np.abs(W) ** 2)
+    brute = np.array([np.sum(kernel * mode.response(2j * np.pi * (fk + nu))) for fk in f])
+    smeared = Leakage.of_window("hann", df).smeared(mode, 2j * np.pi * f)
+    np.testing.assert_allclose(smeared, brute, rtol=2e-3)
+    peak = np.abs(mode.response(np.array([2j * np.pi * 50.0])))[0]
+    assert np.abs(smeared[6]) < 0.85 * peak  # and leakage does lower a 2-line peak
+
+
+def test_the_smeared_jacobian_is_the_derivative_of_the_smeared_log_residual():
+    leakage = Leakage.of_window("hann", 0.25)
+    f, s = grid()
+    s = s[390:410]  # around the 100 Hz mode
+    H = TRUTH.response(s)
+    weight = np.linspace(1.0, 2.0, s.size)
+    theta = np.array([*np.log(OMEGA), *ZETA, *(TRUTH.b0 / OMEGA**2), *(TRUTH.b1 / OMEGA), 0.02])
+
+    def residual(t):
+        n = OMEGA.size
+        m = ModalSum(np.exp(t[:n]), t[n : 2 * n], t[2 * n : 3 * n] * np.exp(t[:n]) ** 2,
+                     t[3 * n : 4 * n] * np.exp(t[:n]), t[4 * n])  # fmt: skip
+        return np.sqrt(weight) * np.log(leakage.smeared(m, s) / H)
+
+    numeric = np.stack(
+        [(residual(theta + h) - residual(theta - h)) / (2 * 1e-7)
+         for h in np.eye(theta.size) * 1e-7], axis=1,
+    )  # fmt: skip
+    analytic = leakage.smeared_log_jacobian(TRUTH, s, weight, True)
+    np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-6 * np.abs(numeric).max())
+
+
+def test_a_weak_pair_fitted_at_a_dip_is_the_least_supported_and_unsupported():
+    f, s = grid()
+    rng = np.random.default_rng(3)
+    H = TRUTH.response(s) * np.exp(0.01 * (rng.standard_normal(s.size)
+                                           + 1j * rng.standard_normal(s.size)))  # fmt: skip
+    weight = np.ones(s.size)
+    assert least_supported(TRUTH, s, H, weight, s.size) is None
+    # a fourth pair at the dip of |H| between 100 and 230 Hz, with a residue that buys little
+    between = (f > 100) & (f < 230)
+    dip = f[between][np.argmin(np.abs(TRUTH.response(s[between])))]
+    spurious = ModalSum(
+        np.append(OMEGA, 2 * np.pi * dip), np.append(ZETA, 0.01),
+        np.append(TRUTH.b0, 1e2), np.append(TRUTH.b1, 0.0), TRUTH.feedthrough,
+    )  # fmt: skip
+    assert least_supported(spurious, s, H, weight, s.size) == 3

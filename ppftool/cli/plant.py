@@ -15,7 +15,7 @@ from ppftool.cli.common import (
     read_input,
     write_stage,
 )
-from ppftool.errors import DataError
+from ppftool.errors import DataError, ParameterError
 
 _MODEL = "Beam"
 _PATCH = "Patches and sensor"
@@ -270,21 +270,47 @@ def identify(
     refine: Annotated[
         bool, typer.Option("--refine/--no-refine", help="Global nonlinear refinement.")
     ] = True,
+    window: Annotated[
+        str | None,
+        typer.Option(
+            help="The estimate's window, whose leakage the refinement models around poorly "
+            "resolved modes; none to fit the FRF as it is [/measure's window for a random or "
+            "recorded excitation; none for a periodic one or an imported FRF]."
+        ),
+    ] = None,
     output: OutputOpt = "-",
 ):
     """Peel pole/zero pairs from the measured FRF, automatically, and write /identify.
 
+    Each mode gets standard deviations of its frequency and damping, its coherence and lines per
+    half-power band (ppftool show); a doubtful result is warned of on stderr.
+
     Example: ppftool model | ppftool measure | ppftool identify -o id.h5
     """
-    given = {k: v for k, v in locals().items() if k not in ("file", "output") and v is not None}
+    given = {
+        k: v for k, v in locals().items() if k not in ("file", "output", "window") and v is not None
+    }
     from dataclasses import replace
 
     from ppftool.identify import IdentifySettings, identify_modes, identify_record
+    from ppftool.identify_quality import checked_averages
 
     check_output(output)
     settings = replace(IdentifySettings(), **given)
     settings.validate()
     source = read_input(file)
     freq_hz, H, coherence = source.items("measure", ("freq_hz", "H", "coherence"), "identify")
-    result = identify_modes(freq_hz, H, coherence, settings)
-    write_stage(source, "identify", identify_record(result), asdict(settings), output)
+    try:  # the H1 variance's floor under the standard deviations, when the estimate says it
+        n_averages = checked_averages(source.groups["measure"].get("n_averages"))
+    except ParameterError as exc:
+        raise DataError(f"{source.name}: /measure/n_averages: {exc.message}") from None
+    m = source.groups["measure"]
+    if window is None:  # a periodic excitation over whole periods has no leakage
+        window = None if m.get("excitation") in ("multisine", "chirp") else m.get("window")
+    elif window.strip().lower() == "none":
+        window = None
+    result = identify_modes(freq_hz, H, coherence, settings, n_averages=n_averages, window=window)
+    for note in result.notes:
+        sys.stderr.write(f"identify: warning: {note}\n")
+    parameters = {**asdict(settings), "window": window}
+    write_stage(source, "identify", identify_record(result), parameters, output)
