@@ -336,7 +336,12 @@ def identify_modes(
         raise DataError(f"all coherence below {settings.min_coherence:g} in {lo:g}-{hi:g} Hz")
     s = 2j * np.pi * fb
     weight = gb / np.maximum(1 - gb, _INCOHERENCE_FLOOR)
-    noise_db = local_noise_db(db(Hb))
+    # the scatter's gauge, capped by the random error the coherence implies (one average at
+    # worst): on a coarse noise-free grid the curvature of the peaks themselves is no noise
+    implied_db = (
+        20 / np.log(10) * np.sqrt((1 - gb) / (2 * (n_averages or 1) * np.maximum(gb, 1e-3)))
+    )
+    noise_db = np.minimum(local_noise_db(db(Hb)), implied_db)
     # the global fits weigh each octave alike (see the module docstring)
     octave_weight = weight * (fb[0] / fb)
     df = float(np.median(np.diff(fb)))

@@ -349,3 +349,18 @@ def test_measured_frf_of_the_model_is_identified_within_issue_tolerances(beam, n
     assert required.size >= 7
     check_accuracy(plant, ident, required, scale=1.0 if noise_scale == 1 else 2.0)
     check_state_space(plant, ident, frf.freq_hz)
+
+
+def test_an_analyzers_400_lines_find_every_mode_even_one_line_wide():
+    # a 400-line analyzer display over 200 Hz, no noise: the 12 Hz mode (the largest) holds one
+    # line in its half-power band, 8 lines above the band's low edge, where the curvature of the
+    # peaks would pass for noise without the coherence's cap on the gauge
+    f = 0.5 * np.arange(1, 401)
+    s = 2j * np.pi * f
+    modes = [(12.0, 0.02, 1.0), (37.0, 0.015, 0.5), (81.0, 0.01, 0.3)]
+    w = [2 * np.pi * fn for fn, _, _ in modes]
+    H = 0.3 + sum(r * wn**2 / (s**2 + 2 * z * wn * s + wn**2) for wn, (_, z, r) in zip(w, modes))
+    ident = identify_modes(f, H, np.full(f.size, 0.999))
+    np.testing.assert_allclose(ident.modes.freq_hz, [m[0] for m in modes], rtol=1e-4)
+    np.testing.assert_allclose(ident.modes.zeta, [m[1] for m in modes], rtol=0.02)
+    assert all(ident.modes.poorly_resolved)
