@@ -328,7 +328,15 @@ def write_stage_file(stage_file: StageFile, output: str) -> None:
 
 
 def write_atomically(path: str, data: bytes) -> None:
-    """Replace ``path`` with ``data`` through a temporary file in the same folder."""
+    """Replace ``path`` with ``data`` through a temporary file in the same folder.
+
+    Raises
+    ------
+    StageFileError
+        Before anything is written, when ``path`` is a folder or its folder does not exist.
+    """
+    if os.path.isdir(path):
+        raise StageFileError(f"{path}: is a folder, expected a file")
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise StageFileError(f"{path}: folder {folder} does not exist")

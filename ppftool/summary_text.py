@@ -176,10 +176,16 @@ def identify_text(summary: dict, model: dict | None) -> str:
     def nearest(items, f):
         return min(items, key=lambda x: abs(x["freq_hz"] - f)) if items else None
 
+    def zero_after(k):
+        """The zero above pole k and below the next pole (its anti-resonance), if there is one."""
+        top = summary["poles"][k + 1]["freq_hz"] if k + 1 < len(summary["poles"]) else np.inf
+        above = [z for z in summary["zeros"] if summary["poles"][k]["freq_hz"] < z["freq_hz"] < top]
+        return min(above, key=lambda z: z["freq_hz"]) if above else None
+
     rows = []
-    for pole, mode in zip(summary["poles"], summary["modes"]):
+    for k, (pole, mode) in enumerate(zip(summary["poles"], summary["modes"])):
         t = nearest(truth, pole["freq_hz"])
-        zero = nearest(summary["zeros"], pole["freq_hz"] * 1.01)
+        zero = zero_after(k)
         tz = nearest(true_zeros, zero["freq_hz"]) if zero and true_zeros else None
         rows.append(
             [

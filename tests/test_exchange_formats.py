@@ -10,8 +10,14 @@ import pytest
 import scipy.io
 
 from ppftool.errors import DataError, ParameterError
-from ppftool.exchange.csv_table import csv_table_bytes, read_csv_table
-from ppftool.exchange.matfile import mat_bytes, read_mat, read_npz, read_variables
+from ppftool.exchange.csv_table import CsvTable, csv_table_bytes, map_columns, read_csv_table
+from ppftool.exchange.matfile import (
+    default_variables,
+    mat_bytes,
+    read_mat,
+    read_npz,
+    read_variables,
+)
 from ppftool.exchange.provenance import source_attributes
 from ppftool.exchange.uff import Uff58Record, read_uff58, uff58_bytes
 
@@ -99,6 +105,8 @@ def test_csv_setting_comment_lines_are_read_by_key(tmp_path):
         ("1,2\n3,4\n", "not a header naming the columns"),
         ("# only a remark\n", "no header line"),
         ("a,b\n", "a header (a,b) but no data rows"),
+        ("a,b,a\n1,2,3\n", "the header names the column 'a' twice (columns 1 and 3)"),
+        ("a;b\n1,5;2\n3.5;4\n", "line 3, column 1 (a) is '3.5', not a number written with a "),
         ("", "no header line"),
     ],
 )
@@ -107,6 +115,36 @@ def test_bad_csv_tables_are_refused_naming_file_line_and_column(tmp_path, text, 
     with pytest.raises(DataError, match="bad.csv") as error:
         read_csv_table(path)
     assert fragment in str(error.value)
+
+
+def test_csv_with_decimal_commas_when_semicolons_or_tabs_separate_the_cells(tmp_path):
+    values = np.array([[0.05, 0.9600089009933703, -8.869493477385266e-05], [1 / 3, -2.5e10, 0.0]])
+    for name, separator in (("semi.csv", ";"), ("tab.txt", "\t")):
+        rows = [separator.join(repr(float(v)).replace(".", ",") for v in row) for row in values]
+        text = separator.join(("Frequenz", "Real", "Imag")) + "\n" + "\n".join(rows) + "\n"
+        table = read_csv_table(_write(tmp_path, name, text.encode()))
+        assert table.names == ("Frequenz", "Real", "Imag")
+        assert np.array_equal(table.data, values)  # every digit kept
+    # points with semicolons, as before; commas separate a comma-separated table
+    table = read_csv_table(_write(tmp_path, "points.csv", b"a;b\n0.5;2\n"))
+    assert table.data.tolist() == [[0.5, 2.0]]
+
+
+def test_default_names_find_columns_ignoring_case_and_by_alias():
+    table = CsvTable(("FREQ_HZ", "h_re", "Coh"), np.zeros((1, 3)), "f.csv")
+    names, aliases = ("freq_hz", "H_re", "coherence"), {"coherence": ("coh",)}
+    found = map_columns(table, None, names, aliases=aliases)
+    assert found == {"freq_hz": "FREQ_HZ", "H_re": "h_re", "coherence": "Coh"}
+    # a mapped column is not found again under a default name
+    assert map_columns(table, {"H_re": "Coh"}, names, aliases=aliases) == {
+        "freq_hz": "FREQ_HZ",
+        "H_re": "Coh",
+    }
+    twice = CsvTable(("f", "Coh", "COH"), np.zeros((1, 3)), "f.csv")
+    with pytest.raises(ParameterError, match="columns Coh, COH, which all fit coherence"):
+        map_columns(twice, None, names, aliases=aliases)
+    with pytest.raises(ParameterError, match="H_re and coherence are mapped to one column, 'f'"):
+        map_columns(twice, {"H_re": "f", "coherence": "f"}, names)
 
 
 def test_csv_that_is_not_text_or_missing_is_refused(tmp_path):
@@ -192,6 +230,14 @@ def test_read_variables_names_the_missing_one_and_what_the_file_holds(tmp_path):
     )
 
 
+def test_default_variables_are_found_ignoring_case_unless_two_fit():
+    held = {"X": np.zeros(3), "y": np.ones(3), "Fs": 2500.0}
+    assert default_variables(held, ("x", "y", "fs"), "r.mat", "x, y") == ("X", "y", "Fs")
+    assert default_variables({"u": 1.0}, ("x",), "r.mat", "x") == ("x",)  # for the check
+    with pytest.raises(ParameterError, match="r.mat has variables FS, Fs, which all fit fs; name"):
+        default_variables({"FS": 1.0, "Fs": 2.0}, ("fs",), "r.mat", "name them")
+
+
 def test_read_npz_gives_the_arrays_of_np_savez(tmp_path):
     path = tmp_path / "p.npz"
     np.savez(path, A=np.eye(3), D=np.array([[0.5, 0.0]]))
@@ -207,19 +253,21 @@ H_TEST = (1 + 2j) / (1 + 1j * F_UNEVEN / 50.0)
 
 def _records():
     return [
-        Uff58Record(4, F_UNEVEN, H_TEST, 12, 3, 1, -3, "drive point FRF", "Hz", "V/V"),
+        Uff58Record(4, F_UNEVEN, H_TEST, 12, 3, 1, -3, "drive point FRF", "Hz", "V/V", "n = 4"),
         Uff58Record(6, F_UNEVEN, np.abs(H_TEST) / 3, 12, 3, 1, -3, "coherence", "Hz"),
         Uff58Record(1, np.arange(37) / 2500.0, H_TEST.real, 5, 0, 5, 0, "", "s", "V"),
     ]
 
 
 def test_binary_uff_round_trip_is_exact_and_keeps_the_dofs_and_labels(tmp_path):
-    path = _write(tmp_path, "b.uff", uff58_bytes(_records(), binary=True))
-    back = read_uff58(path)
-    for got, sent in zip(back, _records(), strict=True):
+    data = uff58_bytes(_records(), binary=True)
+    back = read_uff58(_write(tmp_path, "b.uff", data))
+    piped = read_uff58("stdin", data)  # the bytes as read from a pipe
+    for got, again, sent in zip(back, piped, _records(), strict=True):
         assert np.array_equal(got.x, sent.x) and np.array_equal(got.data, sent.data)
         assert (got.function_type, got.dofs, got.id1) == (sent.function_type, sent.dofs, sent.id1)
         assert (got.abscissa_unit, got.ordinate_unit) == (sent.abscissa_unit, sent.ordinate_unit)
+        assert got.id2 == sent.id2 and np.array_equal(again.data, sent.data)
     assert np.iscomplexobj(back[0].data) and not np.iscomplexobj(back[1].data)
 
 

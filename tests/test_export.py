@@ -361,6 +361,7 @@ def test_an_exported_frf_imports_to_the_same_measure(ppftool, pipeline, tmp_path
     back = round_trip(ppftool, pipeline["measure"], "frf", tmp_path / f"frf{suffix}", "frf")
     for key in ("freq_hz", "H", "coherence"):
         assert np.array_equal(back[key], m[key]), key
+    assert (back["estimator"], back["n_averages"]) == (m["estimator"], m["n_averages"])
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".mat", ".uff"])
@@ -403,7 +404,19 @@ def test_an_frf_imported_without_coherence_exports_without_one(ppftool, tmp_path
     source = tmp_path / "analyzer.csv"
     np.savetxt(source, np.column_stack([f, H.real, H.imag]), fmt="%.17g", delimiter=",",
                header="freq_hz,H_re,H_im", comments="")  # fmt: skip
-    assert ppftool("import", "frf", source, "-o", tmp_path / "a.h5").returncode == 0
+    imported = ppftool(
+        "import", "frf", source, "--estimator", "H2", "--averages", "40", "-o", tmp_path / "a.h5"
+    )
+    assert imported.returncode == 0, imported.stderr
     back = round_trip(ppftool, tmp_path / "a.h5", "frf", tmp_path / f"frf{suffix}", "frf")
     assert back["coherence_given"] is False
     assert np.array_equal(back["freq_hz"], f) and np.array_equal(back["H"], H)
+    assert (back["estimator"], back["n_averages"]) == ("H2", 40)  # the file's, in every format
+
+
+def test_a_folder_as_the_output_is_refused(ppftool, pipeline, tmp_path):
+    result = ppftool(
+        "export", pipeline["measure"], "--what", "frf", "--format", "csv", "-o", tmp_path
+    )
+    assert_one_line_error(result, 1, f"Error: {tmp_path}: is a folder, expected a file")
+    assert list(tmp_path.iterdir()) == []

@@ -225,7 +225,7 @@ def _frf_text(rows, header="freq_hz,H_re,H_im"):
     return (header + "\n" + "".join(f"{r}\n" for r in rows)).encode()
 
 
-GOOD_ROWS = [f"{k},1,0" for k in range(1, 11)]
+GOOD_ROWS = [f"{k},1,0" for k in range(1, 21)]
 
 
 # (file, content, exit status, message) of the FRF files import frf refuses
@@ -243,7 +243,14 @@ BAD_FRF_FILES = [
     ("neg.csv", _frf_text(["-1,1,0", *GOOD_ROWS]), 1, "freq_hz -1 is negative"),
     ("coh.csv", _frf_text([r + ",1.2" for r in GOOD_ROWS], "freq_hz,H_re,H_im,coherence"), 1,
      "line 2: coherence 1.2 lies outside [0, 1]"),
-    ("short.csv", _frf_text(GOOD_ROWS[:7]), 1, "7 frequency line(s) above 0 Hz"),
+    ("short.csv", _frf_text(GOOD_ROWS[:15]), 1,
+     "{path}: 15 frequency line(s) above 0 Hz; an FRF needs at least 16"),
+    ("twice.csv", _frf_text(GOOD_ROWS, "freq_hz,H_re,H_re"), 1,
+     "{path}: the header names the column 'H_re' twice (columns 2 and 3)"),
+    ("h3.csv", b"# estimator = H3\n" + _frf_text(GOOD_ROWS), 1,
+     "{path}: estimator 'H3' (from the file's comment lines) is not one of H1, H2"),
+    ("avg.csv", b"# n_averages = 4.5\n" + _frf_text(GOOD_ROWS), 1,
+     "{path}: n_averages '4.5' (from the file's comment lines) is not a whole number >= 1"),
     ("frf.xlsx", b"PK\x03\x04", 2, "--format: cannot tell the format of {path}"),
     ("nodes.uff", None, 1, "{path}: no UFF data set 58"),
     ("times.uff", None, 1, "{path}: no FRF record (UFF 58 function type 4)"),
@@ -292,6 +299,106 @@ def test_options_for_another_format_or_misspelt_are_refused(ppftool, tmp_path):
     assert_one_line_error(result, 2, "--columns: expected name=column pairs")
     result = ppftool("import", "frf", _uff_file(tmp_path), "--response", "12")
     assert_one_line_error(result, 2, "--response: expected NODE:DIR")
+    result = ppftool("import", "frf", _frf_csv(tmp_path), "--columns", "H_re=H_re,H_im=H_re")
+    assert_one_line_error(result, 2, "--columns: H_re and H_im are mapped to one column, 'H_re'")
+    scipy.io.savemat(tmp_path / "tfe.mat", {"f": F, "Txy": H})
+    result = ppftool("import", "frf", tmp_path / "tfe.mat", "--variables", "f,Txy,Cxy,extra")
+    assert_one_line_error(result, 2, "--variables: name the frequency, FRF and optionally "
+                          "coherence (got f,Txy,Cxy,extra)")  # fmt: skip
+
+
+def test_uff_record_choice_blames_the_dof_no_record_has(ppftool, tmp_path):
+    path = _uff_file(tmp_path)
+    result = ppftool("import", "frf", path, "--response", "1:3", "--reference", "2:1")
+    listing = "its FRF records: 1 (response 1:3, reference 1:3, 'drive point')"
+    assert_one_line_error(result, 2, f"--reference: no FRF record in {path} has reference 2:1; ")
+    assert listing in result.stderr.decode()
+    result = ppftool("import", "frf", path, "--response", "2:1", "--reference", "1:3")
+    assert_one_line_error(result, 2, f"--response: no FRF record in {path} has response 2:1; ")
+
+
+def test_coherence_under_other_spellings_is_read_and_a_lookalike_is_noted(ppftool, tmp_path):
+    out = tmp_path / "o.h5"
+    spelled = csv_table_bytes(("FREQ_HZ", "h_re", "H_Im", "Coh"), (F, H.real, H.imag, COH))
+    result = ppftool("import", "frf", _written(tmp_path, "spelled.csv", spelled), "-o", out)
+    assert result.returncode == 0 and result.stderr == b"", result.stderr
+    m = _measure(out)
+    assert np.array_equal(m["H"], H) and np.array_equal(m["coherence"], COH)
+    lookalike = csv_table_bytes(("freq_hz", "H_re", "H_im", "Cxy"), (F, H.real, H.imag, COH))
+    path = _written(tmp_path, "cxy.csv", lookalike)
+    result = ppftool("import", "frf", path, "-o", out)
+    assert result.returncode == 0 and _measure(out)["coherence_given"] is False
+    assert result.stderr.decode() == (
+        f"import: note: {path}: the column 'Cxy' looks like a coherence but is not read, so the "
+        "coherence is taken as ones; read it with the mapping coherence=Cxy\n"
+    )
+    result = ppftool("import", "frf", path, "--columns", "coherence=Cxy", "-o", out)
+    assert result.stderr == b"" and np.array_equal(_measure(out)["coherence"], COH)
+    scipy.io.savemat(tmp_path / "tfe.mat", {"f": F, "H": H, "Cxy": COH})
+    result = ppftool("import", "frf", tmp_path / "tfe.mat", "-o", out)
+    assert "the variable 'Cxy' looks like a coherence" in result.stderr.decode()
+    assert "read it by naming the variables f,H,Cxy\n" in result.stderr.decode()
+    scipy.io.savemat(tmp_path / "caps.mat", {"F": F, "H": H, "Coherence": COH})
+    result = ppftool("import", "frf", tmp_path / "caps.mat", "-o", out)
+    assert result.returncode == 0 and result.stderr == b"", result.stderr
+    assert np.array_equal(_measure(out)["coherence"], COH)
+
+
+def test_european_csv_with_decimal_commas_imports_exactly(ppftool, tmp_path):
+    rows = "".join(
+        ";".join(repr(float(v)).replace(".", ",") for v in row) + "\n"
+        for row in zip(F, H.real, H.imag, COH)
+    )
+    path = _written(tmp_path, "euro.csv", ("Frequenz;Real;Imag;Koh\n" + rows).encode())
+    columns = "freq_hz=Frequenz,H_re=Real,H_im=Imag,coherence=Koh"
+    result = ppftool("import", "frf", path, "--columns", columns, "-o", tmp_path / "o.h5")
+    assert result.returncode == 0, result.stderr
+    m = _measure(tmp_path / "o.h5")
+    assert np.array_equal(m["freq_hz"], F) and np.array_equal(m["H"], H)
+    assert np.array_equal(m["coherence"], COH)
+
+
+def test_estimator_and_averages_come_from_the_file_unless_given(ppftool, tmp_path):
+    table = csv_table_bytes(
+        ("freq_hz", "H_re", "H_im"), (F, H.real, H.imag), ["estimator = H2", "n_averages = 40"]
+    )
+    path, out = _written(tmp_path, "h2.csv", table), tmp_path / "o.h5"
+    result = ppftool("import", "frf", path, "-o", out)
+    assert result.stderr.decode() == (
+        "import: note: estimator = H2, n_averages = 40 from the file's comment lines\n"
+    )
+    assert (_measure(out)["estimator"], _measure(out)["n_averages"]) == ("H2", 40)
+    result = ppftool("import", "frf", path, "--estimator", "H1", "--averages", "8", "-o", out)
+    assert result.returncode == 0 and result.stderr == b""
+    assert (_measure(out)["estimator"], _measure(out)["n_averages"]) == ("H1", 8)
+    scipy.io.savemat(tmp_path / "h2.mat", {"f": F, "H": H, "estimator": "H2", "n_averages": 40})
+    assert ppftool("import", "frf", tmp_path / "h2.mat", "-o", out).returncode == 0
+    assert (_measure(out)["estimator"], _measure(out)["n_averages"]) == ("H2", 40)
+
+
+def test_a_file_piped_in_is_read_in_the_format_given(ppftool, tmp_path):
+    data, out = _frf_csv(tmp_path).read_bytes(), tmp_path / "o.h5"
+    result = ppftool("import", "frf", "-", "--format", "csv", "-o", out, stdin=data)
+    assert result.returncode == 0, result.stderr
+    m = _measure(out)
+    assert np.array_equal(m["H"], H) and np.array_equal(m["coherence"], COH)
+    assert m["source_file"] == "stdin"
+    assert m["source_sha256"] == hashlib.sha256(data).hexdigest()
+    uff = _uff_file(tmp_path).read_bytes()
+    result = ppftool("import", "frf", "-", "--format", "uff", "--record", "2", "-o", out, stdin=uff)
+    assert result.returncode == 0 and np.array_equal(_measure(out)["H"], 2 * H)
+    result = ppftool("import", "frf", "-", "-o", tmp_path / "none.h5", stdin=data)
+    assert_one_line_error(result, 2, "--format: reading the file from stdin ('-') needs it")
+    result = ppftool("import", "frf", "-", "--format", "csv", "--into", "-", stdin=data)
+    assert_one_line_error(result, 2, "--into: stdin carries the file to import")
+    assert not (tmp_path / "none.h5").exists()
+
+
+def test_a_folder_as_the_output_is_refused(ppftool, tmp_path):
+    source = _frf_csv(tmp_path)
+    result = ppftool("import", "frf", source, "-o", tmp_path)
+    assert_one_line_error(result, 1, f"Error: {tmp_path}: is a folder, expected a file")
+    assert [p.name for p in tmp_path.iterdir()] == [source.name]
 
 
 # --- import records -------------------------------------------------------------------------
@@ -347,6 +454,33 @@ def test_records_under_other_names_with_no_rate_variable(ppftool, tmp_path, meas
     assert json.loads(m["parameters"])["variables"] == ["Force", "Strain"]
 
 
+def test_records_fs_wins_over_the_t_column_with_a_note_when_they_differ(
+    ppftool, tmp_path, measured
+):
+    from ppftool.measure import MeasureSettings, estimate_frf
+
+    x, y = measured.x[:8192], measured.y[:8192]
+    settings = MeasureSettings(fs=2500.0, duration=x.size / 2500, nperseg=1024, fmax=600.0)
+    _, H_expected, _, _ = estimate_frf(x, y, settings)
+    uneven = np.arange(x.size) / 2500.0
+    uneven[10] += 1e-4
+    runs = {
+        "uneven.csv": (uneven, "the t column is not an even time axis, ignored"),
+        "slow.csv": (np.arange(x.size) / 2000.0, "the t column gives 2000 Hz, ignored"),
+        "same.csv": (np.arange(x.size) / 2500.0, None),
+    }
+    out = tmp_path / "o.h5"
+    for name, (t, note) in runs.items():
+        path = _written(tmp_path, name, csv_table_bytes(("t", "x", "y"), (t, x, y)))
+        options = ("--fs", "2500", "--nperseg", "1024", "--fmax", "600", "-o", out)
+        result = ppftool("import", "records", path, *options)
+        assert result.returncode == 0, result.stderr
+        expected = "" if note is None else f"import: note: fs = 2500 Hz as given; {note}\n"
+        assert result.stderr.decode() == expected
+        m = _measure(out)
+        assert m["fs"] == 2500.0 and np.array_equal(m["H"], H_expected), name
+
+
 def test_records_default_nperseg_leaves_eight_averages(ppftool, tmp_path, measured):
     np.savez(tmp_path / "rec.npz", x=measured.x, y=measured.y, fs=2500.0)
     result = ppftool("import", "records", tmp_path / "rec.npz", "-o", tmp_path / "o.h5")
@@ -373,6 +507,9 @@ def test_records_default_nperseg_leaves_eight_averages(ppftool, tmp_path, measur
         ("short.mat", ["--fs", "2500"], 1, "{path}: the channels differ in length (x 4000, y 3999"),
         ("one.uff", [], 1, "{path}: 1 time record(s)"),
         ("two.uff", ["--y-record", "1"], 2, "--y-record: is the excitation's record too (1)"),
+        ("rec.npy", ["--fs", "2500", "--nperseg", "32"], 1,
+         "{path}: the estimate would have 12 frequency line(s) up to 1000 Hz (32-sample segments "
+         "at 2500 Hz); an FRF needs at least 16: give a longer --nperseg or longer records"),
     ],
 )  # fmt: skip
 def test_bad_record_files_and_options_are_refused(
@@ -473,6 +610,8 @@ def test_modal_table_gives_the_closed_form_frf(ppftool, tmp_path):
         ("cplx.npz", [], 1, "{path}: B holds complex data where real is expected"),
         ("modes.csv", ["--feedthrough", "1,2,3"], 2, "--feedthrough: give 1 to 1 finite value"),
         ("zeta.csv", [], 1, "{path} line 3: zeta 0 is not positive"),
+        ("percent.csv", [], 1, "{path} line 3: zeta 1.5 is not below 1 (a mode's damping ratio "
+         "lies between 0 and 1; in percent? divide by 100)"),
         ("cols.csv", [], 2, "--columns: {path} has no column 'residue'"),
         ("modes.csv", ["--variables", "a,b,c,d"], 2, "--variables: applies to mat/npz files"),
     ],
@@ -497,6 +636,8 @@ def test_bad_plant_files_are_refused(ppftool, tmp_path, name, options, status, f
         path.write_bytes(b"freq_hz,zeta,residue\n10,0.01,5\n")
     elif name == "zeta.csv":
         path.write_bytes(b"freq_hz,zeta,residue\n10,0.01,5\n20,0,5\n")
+    elif name == "percent.csv":
+        path.write_bytes(b"freq_hz,zeta,residue\n10,0.01,5\n20,1.5,5\n")
     else:
         path.write_bytes(b"freq_hz,zeta,r\n10,0.01,5\n")
     out = tmp_path / "out.h5"

@@ -111,3 +111,12 @@ def test_not_hdf5_truncated_foreign_and_newer_files_are_refused(tmp_path):
             read_stage_file(str(tmp_path / name))
         assert fragment in str(info.value)
         assert "\n" not in str(info.value)
+
+
+def test_a_folder_as_the_output_is_refused_before_anything_is_written(tmp_path):
+    folder = tmp_path / "out"
+    folder.mkdir()
+    with pytest.raises(StageFileError) as info:
+        stagefile.write_atomically(str(folder), b"data")
+    assert str(info.value) == f"{folder}: is a folder, expected a file"
+    assert os.listdir(tmp_path) == ["out"] and os.listdir(folder) == []

@@ -5,6 +5,7 @@ Each command parses its options, calls one reader of :mod:`ppftool.exchange` and
 group it returns (``/measure`` or ``/model``) to a new stage file, or with ``--into`` added to an
 existing one's groups as a re-run of that stage would (the later stages' groups are dropped).
 Notes (a 0 Hz line dropped, a rate read from the file) go to stderr as ``import: note: ...``.
+The file ``-`` is read from stdin, in the format ``--format`` names.
 """
 
 import sys
@@ -13,7 +14,7 @@ from typing import Annotated
 import typer
 
 from ppftool.cli.common import OutputOpt, check_output, read_input, write_stage
-from ppftool.errors import ParameterError
+from ppftool.errors import DataError, ParameterError
 
 app = typer.Typer(
     help="Bring a measured FRF, recorded time series or a plant from another tool into a stage "
@@ -23,7 +24,9 @@ app = typer.Typer(
 )
 """The ``import`` command group."""
 
-FileArg = Annotated[str, typer.Argument(help="The file to import.", show_default=False)]
+FileArg = Annotated[
+    str, typer.Argument(help="The file to import ('-': stdin, with --format).", show_default=False)
+]
 FormatOpt = Annotated[
     str | None, typer.Option("--format", help="The file's format [from its suffix].")
 ]
@@ -38,7 +41,6 @@ ColumnsOpt = Annotated[
     str | None,
     typer.Option(help="CSV: ppftool name=file column pairs, e.g. freq_hz=Frequency,H_re=Real."),
 ]
-EstimatorOpt = Annotated[str, typer.Option(help="H1 or H2, how the FRF was estimated.")]
 
 _UFF = "UFF 58"
 _WELCH = "Estimate (as measure)"
@@ -75,9 +77,13 @@ def frf(
             "--conjugate", help="Conjugate H: data from a tool using the e^{-j w t} convention."
         ),
     ] = False,
-    estimator: EstimatorOpt = "H1",
+    estimator: Annotated[
+        str | None,
+        typer.Option(help="H1 or H2, how the FRF was estimated [the file's, else H1]."),
+    ] = None,
     averages: Annotated[
-        int | None, typer.Option(help="The number of averages, stored as n_averages.")
+        int | None,
+        typer.Option(help="The number of averages, stored as n_averages [the file's, else none]."),
     ] = None,
     into: IntoOpt = None,
     output: OutputOpt = "-",
@@ -85,8 +91,8 @@ def frf(
     """Import a measured FRF (CSV, .mat or UFF 58) as /measure, for identify and the rest.
 
     CSV: a header line naming the columns freq_hz (or freq_rad_s), H_re and H_im (or H_db or
-    H_mag with H_deg), optionally coherence. H is response / excitation, e^{+j w t} (MATLAB's
-    tfestimate); frequencies in Hz; any grid, increasing.
+    H_mag with H_deg), optionally coherence (or coh), in any case. H is response / excitation,
+    e^{+j w t} (MATLAB's tfestimate); frequencies in Hz; any grid, increasing; at least 16 lines.
 
     Example: ppftool import frf analyzer.csv --columns freq_hz=Hz,H_db=Mag,H_deg=Phase -o frf.h5
     """
@@ -205,11 +211,34 @@ def _import(read, options: dict) -> None:
     file, format_, into, output = (options.pop(k) for k in ("file", "format_", "into", "output"))
     check_output(output)
     parsed = {k: _PARSERS[k](v, k) if k in _PARSERS else v for k, v in options.items()}
-    imported = read(file, format_, **parsed)
+    data = None
+    if file == "-":
+        data = _stdin_bytes(format_, into)
+        file = "stdin"
+    imported = read(file, format_, **parsed, data=data)
     source = read_input(into) if into is not None else new_stage_file()
     for note in imported.notes:
         sys.stderr.write(f"import: note: {note}\n")
     write_stage(source, imported.stage, imported.record, imported.parameters, output)
+
+
+def _stdin_bytes(format_: str | None, into: str | None) -> bytes:
+    """The file to import, piped in: it needs ``--format``, and stdin cannot carry ``--into``'s
+    stage file too."""
+    if format_ is None:
+        raise ParameterError(
+            "format", "reading the file from stdin ('-') needs it: there is no suffix to tell"
+        )
+    if into == "-":
+        raise ParameterError(
+            "into", "stdin carries the file to import; give the stage file as a path"
+        )
+    if sys.stdin is None or sys.stdin.isatty():
+        raise DataError("stdin: no input (stdin is a terminal); pipe the file in, or name it")
+    data = sys.stdin.buffer.read()
+    if not data:
+        raise DataError("stdin: no input; pipe the file in, or name it")
+    return data
 
 
 def _names(text: str | None, parameter: str) -> tuple[str, ...] | None:

@@ -1,11 +1,37 @@
 """The checks every imported array goes through: numeric, a vector, real where it must be, and
-finite, each failure one :class:`~ppftool.errors.DataError` naming the file and the place."""
+finite, each failure one :class:`~ppftool.errors.DataError` naming the file and the place; the
+fewest lines an imported FRF may have; how a default name finds a file's column or variable."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
 from ppftool.errors import DataError
+
+MIN_LINES = 16
+"""Fewest frequency lines (above 0 Hz) an imported FRF may have: what ``identify`` needs."""
+
+
+def find_name(available: Iterable[str], names: Sequence[str]) -> list[str]:
+    """The names among ``available`` that one of ``names`` finds, tried in order: the first one
+    that is there as it is, else every one equal to it ignoring case (more than one: the caller
+    cannot choose).
+
+    Examples
+    --------
+    >>> find_name(["Freq", "Coherence", "coh"], ("coherence", "coh"))
+    ['Coherence']
+    >>> find_name(["Coh", "COH"], ("coherence", "coh")), find_name(["f"], ("H",))
+    (['Coh', 'COH'], [])
+    """
+    available = list(available)
+    for name in names:
+        if name in available:
+            return [name]
+        folded = [a for a in available if a.casefold() == name.casefold()]
+        if folded:
+            return folded
+    return []
 
 
 def is_whole_number(value) -> bool:

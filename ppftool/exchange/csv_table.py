@@ -3,10 +3,12 @@
 What analyzers, spreadsheets and ``numpy.savetxt`` write. Lines starting with ``#`` are comments,
 kept (a table can carry a setting such as ``# feedthrough = 0.05``: :meth:`CsvTable.setting`);
 blank lines are skipped. The cells are separated by commas, or by semicolons, tabs or blanks when
-the header has no comma; a UTF-8 byte-order mark (as Excel writes) is ignored. When the first line
-that is not a comment is all numbers, the header is the last comment line with as many names
-(``np.savetxt(..., header="f,re,im")`` writes it so). Numbers are written as ``%.17g``: the text
-holds every float64 exactly, so a table read back gives the very same arrays.
+the header has no comma; a UTF-8 byte-order mark (as Excel writes) is ignored. A table separated
+by semicolons or tabs may use decimal commas (``0,05``, as a European spreadsheet writes them),
+then in every cell. When the first line that is not a comment is all numbers, the header is the
+last comment line with as many names (``np.savetxt(..., header="f,re,im")`` writes it so). A
+column name appears once. Numbers are written as ``%.17g``: the text holds every float64 exactly,
+so a table read back gives the very same arrays.
 """
 
 import re
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.exchange.checks import find_name
 from ppftool.stagefile import read_file_bytes
 
 COMMENT = "#"
@@ -70,13 +73,15 @@ class CsvTable:
         return values[-1] if values else None
 
 
-def read_csv_table(path: str) -> CsvTable:
+def read_csv_table(path: str, data: bytes | None = None) -> CsvTable:
     """Read a CSV table: a header line, then rows of numbers.
 
     Parameters
     ----------
     path : str
-        The file.
+        The file (with ``data``: the name messages give it).
+    data : bytes, optional
+        The file's content, already read (from stdin, say); by default the file is read.
 
     Returns
     -------
@@ -85,8 +90,8 @@ def read_csv_table(path: str) -> CsvTable:
     Raises
     ------
     DataError
-        Naming the file: it cannot be read or is not text, has no header or no row, or a cell
-        is missing, empty or not a number (naming its line and column).
+        Naming the file: it cannot be read or is not text, has no header or no row, names a
+        column twice, or a cell is missing, empty or not a number (naming its line and column).
 
     Examples
     --------
@@ -100,7 +105,7 @@ def read_csv_table(path: str) -> CsvTable:
     >>> table.column("H_re").tolist(), table.line_of(1)
     ([0.25, 0.5], 4)
     """
-    text = _read_text(path)
+    text = _read_text(path, data)
     comments, rows, numbers = [], [], []
     for number, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
@@ -113,18 +118,27 @@ def read_csv_table(path: str) -> CsvTable:
             numbers.append(number)
     if not rows:
         raise DataError(f"{path}: no header line naming the columns and no data rows")
-    split = _splitter(rows[0])
-    header = [cell.strip().strip("\"'") for cell in split(rows[0])]
-    if all(_is_number(cell) for cell in header):
+    separator = _separator(rows[0])
+    # a decimal comma cannot be told from a separator in a comma-separated table
+    decimal_comma = separator in (";", "\t") and any("," in row for row in rows[1:])
+    header = [cell.strip().strip("\"'") for cell in rows[0].split(separator)]
+    if all(_is_number(cell, decimal_comma) for cell in header):
         header = _header_from_comments(comments, len(header), path)
     else:
         rows, numbers = rows[1:], numbers[1:]
+    repeated = [name for k, name in enumerate(header) if name in header[:k]]
+    if repeated:
+        first, second = [k + 1 for k, name in enumerate(header) if name == repeated[0]][:2]
+        raise DataError(
+            f"{path}: the header names the column {repeated[0]!r} twice (columns {first} and "
+            f"{second}); each column needs a name of its own"
+        )
     if not rows:
         raise DataError(f"{path}: a header ({','.join(header)}) but no data rows")
-    data = np.empty((len(rows), len(header)))
+    values = np.empty((len(rows), len(header)))
     for i, (row, line) in enumerate(zip(rows, numbers)):
-        data[i] = _parse_row(split(row), header, f"{path} line {line}")
-    return CsvTable(tuple(header), data, path, tuple(comments), np.asarray(numbers))
+        values[i] = _parse_row(row.split(separator), header, f"{path} line {line}", decimal_comma)
+    return CsvTable(tuple(header), values, path, tuple(comments), np.asarray(numbers))
 
 
 def map_columns(
@@ -133,6 +147,7 @@ def map_columns(
     names: Sequence[str],
     required: Sequence[str] = (),
     expected: str = "",
+    aliases: Mapping[str, Sequence[str]] | None = None,
 ) -> dict[str, str]:
     """Which column of ``table`` holds each of ppftool's ``names``.
 
@@ -141,14 +156,17 @@ def map_columns(
     table : CsvTable
         The table read.
     mapping : mapping of str to str, optional
-        ppftool name -> the file's column name, for columns named otherwise; a name not mapped
-        is looked up as it is.
+        ppftool name -> the file's column name, for columns named otherwise. A name not mapped
+        is looked up among the columns not mapped: as it is, else ignoring case, else by its
+        ``aliases`` (as it is, else ignoring case).
     names : sequence of str
         The names a column can be given.
     required : sequence of str
         The names that must be found.
     expected : str
         What the file should hold, for the message (``"x,y[,t]"``).
+    aliases : mapping of str to sequence of str, optional
+        Other names a column may have (``{"coherence": ("coh",)}``).
 
     Returns
     -------
@@ -158,22 +176,45 @@ def map_columns(
     Raises
     ------
     ParameterError
-        On ``columns``: a name not among ``names``, a mapped column the table lacks, a
-        required name not found (listing the table's columns).
+        On ``columns``: a name not among ``names``, two names mapped to one column, a mapped
+        column the table lacks, a name that two columns fit ignoring case, a required name not
+        found (listing the table's columns).
 
     Examples
     --------
-    >>> table = CsvTable(("Time", "F", "y"), np.zeros((1, 3)), "r.csv")
+    >>> table = CsvTable(("Time", "F", "Y"), np.zeros((1, 3)), "r.csv")
     >>> map_columns(table, {"x": "F", "t": "Time"}, ("x", "y", "t"), ("x", "y"))
-    {'x': 'F', 'y': 'y', 't': 'Time'}
+    {'x': 'F', 'y': 'Y', 't': 'Time'}
     """
     mapping = dict(mapping or {})
+    aliases = dict(aliases or {})
     unknown = [name for name in mapping if name not in names]
     if unknown:
         raise ParameterError(
             "columns", f"unknown name {unknown[0]!r}; ppftool's names are {', '.join(names)}"
         )
-    found = {n: mapping.get(n, n) for n in names if n in mapping or n in table.names}
+    shared = [n for k, n in enumerate(mapping) if mapping[n] in list(mapping.values())[:k]]
+    if shared:
+        column = mapping[shared[0]]
+        both = " and ".join(n for n in mapping if mapping[n] == column)
+        raise ParameterError(
+            "columns", f"{both} are mapped to one column, {column!r}; map each to its own column"
+        )
+    free = [column for column in table.names if column not in mapping.values()]
+    found = {}
+    for name in names:
+        if name in mapping:
+            found[name] = mapping[name]
+            continue
+        matches = find_name(free, (name, *aliases.get(name, ())))
+        if len(matches) > 1:
+            raise ParameterError(
+                "columns",
+                f"{table.path} has columns {', '.join(matches)}, which all fit {name}; map one "
+                f"(e.g. {name}={matches[0]})",
+            )
+        if matches:
+            found[name] = matches[0]
     wanted = [*mapping.values(), *(found.get(n, n) for n in required)]
     absent = [column for column in wanted if column not in table.names]
     if absent:
@@ -237,8 +278,8 @@ def csv_table_bytes(
     return ("\n".join(lines) + "\n").encode()
 
 
-def _read_text(path: str) -> str:
-    raw = read_file_bytes(path, "a CSV file", DataError)
+def _read_text(path: str, data: bytes | None) -> str:
+    raw = read_file_bytes(path, "a CSV file", DataError) if data is None else data
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -248,17 +289,25 @@ def _read_text(path: str) -> str:
     return text
 
 
-def _splitter(header: str):
-    """The cell separator the header uses: comma, else semicolon, tab, else runs of blanks."""
-    for separator in (",", ";", "\t"):
-        if separator in header:
-            return lambda line, sep=separator: line.split(sep)
-    return str.split
+def _separator(header: str) -> str | None:
+    """The cell separator the header uses: comma, else semicolon, tab, else runs of blanks
+    (``None``, as :meth:`str.split` takes it)."""
+    return next((s for s in (",", ";", "\t") if s in header), None)
 
 
-def _is_number(cell: str) -> bool:
+def _number(text: str, decimal_comma: bool) -> float:
+    """``text`` as a float; with ``decimal_comma``, ``0,5`` is one half and ``0.5`` refused
+    (a ValueError, as :func:`float` raises)."""
+    if decimal_comma:
+        if "." in text:
+            raise ValueError(text)
+        text = text.replace(",", ".")
+    return float(text)
+
+
+def _is_number(cell: str, decimal_comma: bool = False) -> bool:
     try:
-        float(cell)
+        _number(cell, decimal_comma)
     except ValueError:
         return False
     return True
@@ -266,7 +315,8 @@ def _is_number(cell: str) -> bool:
 
 def _header_from_comments(comments: list[str], width: int, path: str) -> list[str]:
     if comments:
-        names = [cell.strip().strip("\"'") for cell in _splitter(comments[-1])(comments[-1])]
+        line = comments[-1]
+        names = [cell.strip().strip("\"'") for cell in line.split(_separator(line))]
         if len(names) == width and not any(_is_number(name) for name in names):
             return names
     raise DataError(
@@ -275,7 +325,7 @@ def _header_from_comments(comments: list[str], width: int, path: str) -> list[st
     )
 
 
-def _parse_row(cells: list[str], header: list[str], where: str) -> list[float]:
+def _parse_row(cells: list[str], header: list[str], where: str, decimal_comma: bool) -> list[float]:
     if len(cells) != len(header):
         raise DataError(
             f"{where}: {len(cells)} cell(s) where the header names {len(header)} "
@@ -285,8 +335,13 @@ def _parse_row(cells: list[str], header: list[str], where: str) -> list[float]:
     for k, cell in enumerate(cells):
         text = cell.strip().strip("\"'")
         try:
-            values.append(float(text))
+            values.append(_number(text, decimal_comma))
         except ValueError:
-            problem = "is empty" if not text else f"is {text!r}, not a number"
+            if not text:
+                problem = "is empty"
+            elif decimal_comma:
+                problem = f"is {text!r}, not a number written with a decimal comma as the others"
+            else:
+                problem = f"is {text!r}, not a number"
             raise DataError(f"{where}, column {k + 1} ({header[k]}) {problem}") from None
     return values

@@ -244,6 +244,7 @@ def _frf_records(stage_file: StageFile, m: dict) -> list:
         data=H,
         id1="ppftool FRF: sensor volts per excitation volt",
         ordinate_unit="V/V",
+        id2=", ".join(_attribute_lines(_present(m, ("estimator", "n_averages")))),
         **common,
     )
     return [frf] + [

@@ -8,32 +8,46 @@ Conventions: ``H`` is response over excitation with ``e^{+j w t}`` time dependen
 C (jwI - A)^-1 B + D``, as MATLAB's ``tfestimate`` and ``scipy.signal.csd(x, y) / welch(x)``
 give it; data from a tool of the other convention is conjugated with ``conjugate=True``.
 Frequencies are in Hz (a CSV column named ``freq_rad_s`` is in rad/s). Without a coherence
-the group's ``coherence`` is ones and ``coherence_given`` false.
+the group's ``coherence`` is ones and ``coherence_given`` false; a column or variable that looks
+like one (``coh...``, ``Cxy``, ``gamma...``) but is not read gets a note. The default names are
+found ignoring case, the coherence also as ``coh`` (CSV) or ``coherence`` (``.mat``). The
+estimator and the number of averages are the options', else the file's own (CSV ``# estimator =
+H2`` and ``# n_averages = 40`` lines, ``.mat`` variables ``estimator`` and ``n_averages``, a UFF
+record's ID line 2 ``estimator = H2, n_averages = 40``, as ``export`` writes them), else H1 and
+none.
 """
 
+import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ppftool.errors import DataError, ParameterError
-from ppftool.exchange.checks import is_whole_number, numeric_vector, real_vector, require_finite
+from ppftool.exchange.checks import (
+    MIN_LINES,
+    is_whole_number,
+    numeric_vector,
+    real_vector,
+    require_finite,
+)
 from ppftool.exchange.csv_table import map_columns, read_csv_table
-from ppftool.exchange.matfile import read_variables
+from ppftool.exchange.matfile import default_variables, read_variables, require_variables
 from ppftool.exchange.provenance import (
     Imported,
     check_options_apply,
     file_format,
+    read_source,
     source_attributes,
 )
 from ppftool.exchange.uff import FUNCTION_TYPES, Uff58Record, read_uff58
 from ppftool.measure import ESTIMATORS
 
-MIN_LINES = 8
-"""Fewest frequency lines an imported FRF may have (after a 0 Hz line is dropped)."""
-
 CSV_NAMES = ("freq_hz", "freq_rad_s", "H_re", "H_im", "H_db", "H_deg", "H_mag", "coherence")
 """The names a CSV column can be given (``columns`` maps them to the file's own names)."""
+
+CSV_ALIASES = {"coherence": ("coh",)}
+"""Other names a CSV column is found by when not mapped (ignoring case, as the names are)."""
 
 CSV_LAYOUTS = (("H_re", "H_im"), ("H_db", "H_deg"), ("H_mag", "H_deg"))
 """The ways a CSV table can hold H, tried in this order: real and imaginary parts, dB and
@@ -41,6 +55,15 @@ degrees, linear magnitude and degrees."""
 
 MAT_VARIABLES = ("f", "H", "coh")
 """The default ``.mat`` variables: frequency (Hz), FRF, coherence (optional when not named)."""
+
+MAT_ALIASES = {"coh": ("coherence",)}
+"""Other names a default ``.mat`` variable is found by (ignoring case, as the defaults are)."""
+
+SETTINGS = ("estimator", "n_averages")
+"""The settings a file can state for itself (the options win)."""
+
+COHERENCE_LIKE = re.compile(r"^(coh|koh|gamma)|^cxy$", re.IGNORECASE)
+"""Names of a column or variable that is probably a coherence (noted when it is not read)."""
 
 # Rounding lets a computed coherence exceed 1 by a few ulps; it is stored as it is.
 _COHERENCE_SLACK = 1e-9
@@ -59,6 +82,9 @@ class _Frf:
     coherence_label: str
     position: Callable[[int], str]  # "frf.csv line 12", for messages
     used: dict  # the choices made, for the parameters attribute
+    settings: dict = field(default_factory=dict)  # SETTINGS as the file states them
+    settings_source: str = ""  # where, for messages
+    notes: tuple = ()
 
 
 def read_frf(
@@ -71,8 +97,9 @@ def read_frf(
     response: tuple[int, int] | None = None,
     reference: tuple[int, int] | None = None,
     conjugate: bool = False,
-    estimator: str = "H1",
+    estimator: str | None = None,
     averages: int | None = None,
+    data: bytes | None = None,
 ) -> Imported:
     """Read a measured FRF into a ``/measure`` group.
 
@@ -95,15 +122,20 @@ def read_frf(
         UFF: pick the FRF record by response and reference (node, direction) instead.
     conjugate : bool
         Conjugate H (data from a tool using ``e^{-j w t}``).
-    estimator : {"H1", "H2"}
-        How the FRF was estimated, stored.
+    estimator : {"H1", "H2"}, optional
+        How the FRF was estimated, stored; by default the file's (see the module's note), else
+        H1.
     averages : int, optional
-        The number of averages, stored as ``n_averages``.
+        The number of averages, stored as ``n_averages``; by default the file's, else none.
+    data : bytes, optional
+        The file's content, already read (``path`` then only names it); by default the file is
+        read.
 
     Returns
     -------
     Imported
-        ``stage = "measure"``; the notes say when a 0 Hz line was dropped.
+        ``stage = "measure"``; the notes say when a 0 Hz line was dropped, a setting was taken
+        from the file, or a coherence-like column or variable was not read.
 
     Raises
     ------
@@ -114,14 +146,15 @@ def read_frf(
     DataError
         Naming the file: unreadable, non-numeric or missing cells (line and column), NaN or
         infinite values, frequencies not strictly increasing or negative, a coherence outside
-        [0, 1], complex data where real is expected, fewer than :data:`MIN_LINES` lines, a UFF
-        file without an FRF record.
+        [0, 1], complex data where real is expected, fewer than
+        :data:`~ppftool.exchange.checks.MIN_LINES` lines, a UFF file without an FRF record, an
+        estimator or number of averages the file states that is not one.
 
     Examples
     --------
     >>> import os, tempfile
     >>> path = os.path.join(tempfile.mkdtemp(), "frf.csv")
-    >>> f = np.arange(0.0, 10.0)
+    >>> f = np.arange(0.0, 20.0)
     >>> with open(path, "w") as out:
     ...     _ = out.write("freq_hz,H_db,H_deg\\n")
     ...     _ = out.writelines(f"{v},0,-90\\n" for v in f)
@@ -131,7 +164,7 @@ def read_frf(
     >>> frf.notes[0].startswith("dropped the 0 Hz line"), frf.record["coherence_given"]
     (True, False)
     """
-    if estimator not in ESTIMATORS:
+    if estimator is not None and estimator not in ESTIMATORS:
         raise ParameterError(
             "estimator", f"must be one of {', '.join(ESTIMATORS)} (got {estimator!r})"
         )
@@ -150,13 +183,15 @@ def read_frf(
             "reference": (reference, uff),
         },
     )
+    raw = read_source(path, kind, data)
     if kind == "csv":
-        frf = _from_csv(path, columns)
+        frf = _from_csv(path, raw, columns)
     elif kind == "mat":
-        frf = _from_mat(path, variables)
+        frf = _from_mat(path, raw, variables)
     else:
-        frf = _from_uff(path, record, response, reference)
+        frf = _from_uff(path, raw, record, response, reference)
     freq_hz, H, coherence, notes = _checked(frf)
+    estimator, averages, taken = _settings(frf, estimator, averages)
     group = {
         "freq_hz": freq_hz,
         "H": np.conj(H) if conjugate else H,
@@ -165,7 +200,7 @@ def read_frf(
         "estimator": estimator,
         "n_averages": None if averages is None else int(averages),
         "excitation": "unknown",
-        **source_attributes("frf", path, kind),
+        **source_attributes("frf", path, kind, raw),
     }
     parameters = {
         "file": path,
@@ -175,12 +210,57 @@ def read_frf(
         "estimator": estimator,
         "averages": averages,
     }
-    return Imported("measure", group, parameters, notes)
+    return Imported("measure", group, parameters, (*notes, *taken, *frf.notes))
 
 
-def _from_csv(path: str, columns: Mapping[str, str] | None) -> _Frf:
-    table = read_csv_table(path)
-    found = map_columns(table, columns, CSV_NAMES)
+def _settings(frf: _Frf, estimator: str | None, averages: int | None):
+    """The estimator and number of averages: the options, else the file's, else H1 and none;
+    and the note saying which the file gave."""
+    taken = {}
+    if estimator is None and frf.settings.get("estimator") is not None:
+        estimator = str(frf.settings["estimator"]).strip()
+        if estimator not in ESTIMATORS:
+            raise DataError(
+                f"{frf.path}: estimator {estimator!r} (from {frf.settings_source}) is not one of "
+                f"{', '.join(ESTIMATORS)}; correct it, or give the estimator to override it"
+            )
+        taken["estimator"] = estimator
+    if averages is None and frf.settings.get("n_averages") is not None:
+        averages = _count(frf.settings["n_averages"], frf)
+        taken["n_averages"] = averages
+    note = ", ".join(f"{k} = {v}" for k, v in taken.items())
+    return estimator or "H1", averages, (f"{note} from {frf.settings_source}",) if taken else ()
+
+
+def _count(value, frf: _Frf) -> int:
+    """A number of averages as a file states it (text or a number), or a DataError."""
+    try:
+        number = float(np.asarray(value).item())
+    except (TypeError, ValueError):
+        number = float("nan")
+    if not (np.isfinite(number) and number >= 1 and number == int(number)):
+        raise DataError(
+            f"{frf.path}: n_averages {value!r} (from {frf.settings_source}) is not a whole "
+            "number >= 1; correct it, or give the averages to override it"
+        )
+    return int(number)
+
+
+def _coherence_note(path: str, unread: Sequence[str], what: str, advice: str) -> tuple:
+    """A note on the first of the names ``unread`` that looks like a coherence, if any;
+    ``advice`` (with ``{name}``) says how to read it."""
+    like = [name for name in unread if COHERENCE_LIKE.search(name)]
+    if not like:
+        return ()
+    return (
+        f"{path}: the {what} {like[0]!r} looks like a coherence but is not read, so the "
+        f"coherence is taken as ones; {advice.format(name=like[0])}",
+    )
+
+
+def _from_csv(path: str, raw: bytes, columns: Mapping[str, str] | None) -> _Frf:
+    table = read_csv_table(path, raw)
+    found = map_columns(table, columns, CSV_NAMES, aliases=CSV_ALIASES)
     mapped = set(columns or {})
 
     def first(candidates):
@@ -212,6 +292,10 @@ def _from_csv(path: str, columns: Mapping[str, str] | None) -> _Frf:
 
     for name in used:
         require_finite(table.column(found[name]), found[name], position)
+    notes = ()
+    if "coherence" not in found:
+        unread = [c for c in table.names if c not in found.values()]
+        notes = _coherence_note(path, unread, "column", "read it with the mapping coherence={name}")
     one, other = (table.column(found[n]) for n in layout)
     if layout == ("H_re", "H_im"):
         H = one + 1j * other
@@ -234,21 +318,26 @@ def _from_csv(path: str, columns: Mapping[str, str] | None) -> _Frf:
         coherence_label=found.get("coherence", ""),
         position=position,
         used={"columns": {name: found[name] for name in used}},
+        settings={k: table.setting(k) for k in SETTINGS},
+        settings_source="the file's comment lines",
+        notes=notes,
     )
 
 
-def _from_mat(path: str, variables: Sequence[str] | None) -> _Frf:
-    names = tuple(MAT_VARIABLES if variables is None else variables)
-    if len(names) not in (2, 3):
-        raise ParameterError(
-            "variables", f"name the frequency, FRF and optionally coherence (got {names!r})"
-        )
-    held = read_variables(
-        path,
-        "mat",
-        names if variables is not None else names[:2],  # the default coherence is optional
-        "name the frequency, FRF and coherence variables in this order",
-    )
+def _from_mat(path: str, raw: bytes, variables: Sequence[str] | None) -> _Frf:
+    advice = "name the frequency, FRF and coherence variables in this order"
+    if variables is not None:
+        names = tuple(variables)
+        if len(names) not in (2, 3):
+            raise ParameterError(
+                "variables",
+                f"name the frequency, FRF and optionally coherence (got {','.join(names)})",
+            )
+        held = read_variables(path, "mat", names, advice, raw)
+    else:
+        held = read_variables(path, "mat", (), advice, raw)
+        names = default_variables(held, MAT_VARIABLES, path, advice, MAT_ALIASES)
+        require_variables(held, names[:2], path, advice)  # the default coherence is optional
     freq = real_vector(held[names[0]], names[0], path)
     H = numeric_vector(held[names[1]], names[1], path).astype(complex)
     coherence = None
@@ -267,6 +356,11 @@ def _from_mat(path: str, variables: Sequence[str] | None) -> _Frf:
     for name, values in zip(names, (freq, H, coherence)):
         if values is not None:
             require_finite(values, name, position)
+    notes = ()
+    if coherence is None:
+        unread = [v for v in held if v not in names]
+        advice = f"read it by naming the variables {names[0]},{names[1]},{{name}}"
+        notes = _coherence_note(path, unread, "variable", advice)
     return _Frf(
         path=path,
         freq=freq,
@@ -277,16 +371,20 @@ def _from_mat(path: str, variables: Sequence[str] | None) -> _Frf:
         coherence_label=names[2] if coherence is not None else "",
         position=position,
         used={"variables": list(names[:2] if coherence is None else names)},
+        settings={k: held[k].tolist() for k in SETTINGS if k in held and k not in names},
+        settings_source="the file's variables",
+        notes=notes,
     )
 
 
 def _from_uff(
     path: str,
+    raw: bytes,
     record: int | None,
     response: tuple[int, int] | None,
     reference: tuple[int, int] | None,
 ) -> _Frf:
-    records = read_uff58(path)
+    records = read_uff58(path, raw)
     frfs = [r for r in records if r.function_type == 4]
     if not frfs:
         types = sorted({FUNCTION_TYPES.get(r.function_type, str(r.function_type)) for r in records})
@@ -306,16 +404,26 @@ def _from_uff(
             )
         number = record
     else:
+        asked = {"response": response, "reference": reference}
         numbers = [
             k
             for k, r in enumerate(frfs, start=1)
-            if response in (None, (r.response_node, r.response_direction))
-            and reference in (None, (r.reference_node, r.reference_direction))
+            if all(_fits(r, side, dof) for side, dof in asked.items())
         ]
         if not numbers:
-            asked = "response" if response is not None else "reference"
+            unmatched = [
+                side
+                for side, dof in asked.items()
+                if dof is not None and not any(_fits(r, side, dof) for r in frfs)
+            ]
+            blamed = (unmatched or ["reference"])[0]  # each fits some, but not together
+            wanted = " with ".join(
+                f"{side} {dof[0]}:{dof[1]}"
+                for side, dof in asked.items()
+                if dof is not None and (side == blamed or not unmatched)
+            )
             raise ParameterError(
-                asked, f"no FRF record in {path} has that {asked}; its FRF records: {listing}"
+                blamed, f"no FRF record in {path} has {wanted}; its FRF records: {listing}"
             )
         if len(numbers) > 1:
             raise ParameterError(
@@ -354,7 +462,27 @@ def _from_uff(
             "reference": f"{chosen.reference_node}:{chosen.reference_direction}",
             "coherence_record": coherence is not None,
         },
+        settings=_id_settings(chosen.id2),
+        settings_source=f"FRF record {number}'s ID line 2",
     )
+
+
+def _fits(record: Uff58Record, side: str, dof: tuple[int, int] | None) -> bool:
+    """True when ``record``'s ``side`` (response or reference) DOF is ``dof`` (None: any)."""
+    node, direction = getattr(record, f"{side}_node"), getattr(record, f"{side}_direction")
+    return dof is None or dof == (node, direction)
+
+
+def _id_settings(text: str) -> dict:
+    """The :data:`SETTINGS` an ID line states as ``key = value`` items separated by commas.
+
+    Examples
+    --------
+    >>> _id_settings("estimator = H2, n_averages = 40")
+    {'estimator': 'H2', 'n_averages': '40'}
+    """
+    items = (item.split("=", 1) for item in re.split(r"[,;]", text) if "=" in item)
+    return {k.strip(): v.strip() for k, v in items if k.strip() in SETTINGS}
 
 
 def _same_dofs(a: Uff58Record, b: Uff58Record) -> bool:
@@ -405,7 +533,8 @@ def _checked(frf: _Frf):
     count = int(keep.sum())
     if count < MIN_LINES:
         raise DataError(
-            f"{frf.path}: {count} frequency line(s) above 0 Hz; an FRF needs at least {MIN_LINES}"
+            f"{frf.path}: {count} frequency line(s) above 0 Hz; an FRF needs at least {MIN_LINES} "
+            "(what identify fits)"
         )
     coherence = None if frf.coherence is None else frf.coherence[keep].astype(float)
     return freq[keep] / frf.per_hz, frf.H[keep].astype(complex), coherence, notes

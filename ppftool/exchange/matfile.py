@@ -10,24 +10,27 @@ get a message asking for ``-v7``.
 
 import io
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import scipy.io
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.exchange.checks import find_name
 from ppftool.stagefile import read_file_bytes
 
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
-def read_mat(path: str) -> dict[str, np.ndarray]:
+def read_mat(path: str, data: bytes | None = None) -> dict[str, np.ndarray]:
     """The variables of a ``.mat`` file, squeezed.
 
     Parameters
     ----------
     path : str
-        The file.
+        The file (with ``data``: the name messages give it).
+    data : bytes, optional
+        The file's content, already read; by default the file is read.
 
     Returns
     -------
@@ -51,7 +54,7 @@ def read_mat(path: str) -> dict[str, np.ndarray]:
     >>> sorted(v), v["f"].shape, float(v["fs"])
     (['f', 'fs'], (2,), 2500.0)
     """
-    raw = read_file_bytes(path, "a .mat file", DataError)
+    raw = read_file_bytes(path, "a .mat file", DataError) if data is None else data
     if raw[512:520] == _HDF5_SIGNATURE or raw.startswith(b"MATLAB 7.3"):
         raise _v73(path)
     try:
@@ -63,8 +66,10 @@ def read_mat(path: str) -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in variables.items() if not k.startswith("__")}
 
 
-def read_npz(path: str) -> dict[str, np.ndarray]:
+def read_npz(path: str, data: bytes | None = None) -> dict[str, np.ndarray]:
     """The arrays of a numpy ``.npz`` archive (``np.savez``), by name, as saved.
+
+    ``path`` and ``data`` are as for :func:`read_mat`.
 
     Raises
     ------
@@ -80,7 +85,7 @@ def read_npz(path: str) -> dict[str, np.ndarray]:
     >>> {k: v.shape for k, v in read_npz(path).items()}
     {'A': (2, 2), 'D': (1, 1)}
     """
-    raw = read_file_bytes(path, "an .npz file", DataError)
+    raw = read_file_bytes(path, "an .npz file", DataError) if data is None else data
     try:
         archive = np.load(io.BytesIO(raw), allow_pickle=False)
     except Exception as exc:  # numpy reports foreign or damaged files in many ways
@@ -95,7 +100,7 @@ def read_npz(path: str) -> dict[str, np.ndarray]:
 
 
 def read_variables(
-    path: str, kind: str, names: Sequence[str], advice: str
+    path: str, kind: str, names: Sequence[str], advice: str, data: bytes | None = None
 ) -> dict[str, np.ndarray]:
     """The variables of a ``.mat`` or ``.npz`` file (:func:`read_mat`, :func:`read_npz`), with
     each of ``names`` among them.
@@ -110,6 +115,8 @@ def read_variables(
         The variables the caller needs.
     advice : str
         How to name them, for the message (``"name A, B, C, D in this order"``).
+    data : bytes, optional
+        The file's content, already read; by default the file is read.
 
     Raises
     ------
@@ -126,14 +133,70 @@ def read_variables(
     ...
     ppftool.errors.ParameterError: variables: /...rec.npz has no variable 'x'; it holds u (x, y)
     """
-    held = read_mat(path) if kind == "mat" else read_npz(path)
+    held = read_mat(path, data) if kind == "mat" else read_npz(path, data)
+    require_variables(held, names, path, advice)
+    return held
+
+
+def require_variables(
+    held: dict[str, np.ndarray], names: Sequence[str], path: str, advice: str
+) -> None:
+    """Refuse ``held`` (a file's variables) when it lacks one of ``names``.
+
+    Raises
+    ------
+    ParameterError
+        On ``variables``, naming the first of ``names`` missing and listing what ``held`` holds,
+        with ``advice``.
+
+    Examples
+    --------
+    >>> require_variables({"Txy": np.ones(2)}, ("f", "H"), "tfe.mat", "f, H")
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.ParameterError: variables: tfe.mat has no variable 'f'; it holds Txy (f, H)
+    """
     for name in names:
         if name not in held:
             holds = ", ".join(sorted(held)) or "nothing"
             raise ParameterError(
                 "variables", f"{path} has no variable {name!r}; it holds {holds} ({advice})"
             )
-    return held
+
+
+def default_variables(
+    held: dict[str, np.ndarray],
+    defaults: Sequence[str],
+    path: str,
+    advice: str,
+    aliases: Mapping[str, Sequence[str]] | None = None,
+) -> tuple[str, ...]:
+    """The variables of ``held`` that default names find: each as it is, else ignoring case,
+    else by its ``aliases``; a default none finds is kept as it is (for
+    :func:`require_variables` to report, or for an optional one to be absent).
+
+    Raises
+    ------
+    ParameterError
+        On ``variables`` when two variables fit one default, differing only in case.
+
+    Examples
+    --------
+    >>> held = {"F": np.ones(2), "H": np.ones(2), "Coherence": np.ones(2)}
+    >>> default_variables(held, ("f", "H", "coh"), "tfe.mat", "f, H, coh", {"coh": ("coherence",)})
+    ('F', 'H', 'Coherence')
+    """
+    aliases = dict(aliases or {})
+    names = []
+    for name in defaults:
+        matches = find_name(held, (name, *aliases.get(name, ())))
+        if len(matches) > 1:
+            raise ParameterError(
+                "variables",
+                f"{path} has variables {', '.join(matches)}, which all fit {name}; {advice}",
+            )
+        names.append(matches[0] if matches else name)
+    return tuple(names)
 
 
 def mat_bytes(variables: dict[str, object]) -> bytes:

@@ -31,6 +31,7 @@ from ppftool.exchange.provenance import (
     Imported,
     check_options_apply,
     file_format,
+    read_source,
     source_attributes,
 )
 from ppftool.model_imported import imported_model_record
@@ -55,6 +56,7 @@ def read_plant(
     columns: Mapping[str, str] | None = None,
     feedthrough: Sequence[float] | None = None,
     adc_gain: float = 1.0,
+    data: bytes | None = None,
 ) -> Imported:
     """Read a continuous plant into a ``/model`` group.
 
@@ -73,6 +75,9 @@ def read_plant(
         ``# feedthrough = ...`` line, else 0.
     adc_gain : float
         The A/D board's gain in front of the converter, stored for ``measure`` and ``run``.
+    data : bytes, optional
+        The file's content, already read (``path`` then only names it); by default the file is
+        read.
 
     Returns
     -------
@@ -86,7 +91,8 @@ def read_plant(
         not fit the file.
     DataError
         Naming the file: unreadable, a sampled system, matrices of the wrong shape, complex or
-        non-finite entries, a mode with a frequency or damping that is not positive.
+        non-finite entries, a mode with a frequency that is not positive or a damping ratio
+        outside (0, 1).
 
     Examples
     --------
@@ -108,28 +114,32 @@ def read_plant(
             "feedthrough": (feedthrough, ("csv",)),
         },
     )
+    raw = read_source(path, kind, data)
     if kind == "csv":
-        system, used = _from_table(path, columns, feedthrough)
+        system, used = _from_table(path, raw, columns, feedthrough)
     else:
-        system, used = _from_state_space(path, kind, variables)
+        system, used = _from_state_space(path, raw, kind, variables)
     record = {
         **imported_model_record(system, adc_gain=adc_gain),
-        **source_attributes("plant", path, kind),
+        **source_attributes("plant", path, kind, raw),
     }
     parameters = {"file": path, "format": kind, **used, "adc_gain": adc_gain}
     return Imported("model", record, parameters)
 
 
-def _from_state_space(path: str, kind: str, variables: Sequence[str] | None):
+def _from_state_space(path: str, raw: bytes, kind: str, variables: Sequence[str] | None):
     names = tuple(VARIABLES if variables is None else variables)
     if len(names) != 4:
-        raise ParameterError("variables", f"name A, B, C and D, in this order (got {names!r})")
+        raise ParameterError(
+            "variables", f"name A, B, C and D, in this order (got {','.join(names)})"
+        )
     held = read_variables(
         path,
         kind,
         names,
         "from MATLAB save the matrices: [A, B, C, D] = ssdata(sys); "
         "save(file, 'A', 'B', 'C', 'D', '-v7')",
+        raw,
     )
     for name in SAMPLE_TIME_VARIABLES:
         if name in held:
@@ -178,8 +188,8 @@ def _as_columns(B: np.ndarray, n: int) -> np.ndarray:
     return B
 
 
-def _from_table(path: str, columns: Mapping[str, str] | None, feedthrough):
-    table = read_csv_table(path)
+def _from_table(path: str, raw: bytes, columns: Mapping[str, str] | None, feedthrough):
+    table = read_csv_table(path, raw)
     expected = (
         "freq_hz,zeta,residue[,residue_disturbance or ,residue_rate] or a mapping such as "
         "freq_hz=Frequency,zeta=Damping,residue=Residue"
@@ -201,6 +211,13 @@ def _from_table(path: str, columns: Mapping[str, str] | None, feedthrough):
                 f"{position(i)}: {found[name]} {values[name][i]:.6g} is not positive (a mode "
                 "needs a frequency and damping above 0)"
             )
+    overdamped = np.flatnonzero(values["zeta"] >= 1)
+    if overdamped.size:
+        i = int(overdamped[0])
+        raise DataError(
+            f"{position(i)}: {found['zeta']} {values['zeta'][i]:.6g} is not below 1 (a mode's "
+            "damping ratio lies between 0 and 1; in percent? divide by 100)"
+        )
     inputs = [n for n in CSV_NAMES[2:4] if n in found]
     d = _feedthrough(table, feedthrough, len(inputs), path)
     omega = 2 * np.pi * values["freq_hz"]
@@ -227,7 +244,8 @@ def _feedthrough(table, option, inputs: int, path: str) -> list[float]:
         if not 1 <= len(values) <= inputs or not np.all(np.isfinite(values)):
             raise ParameterError(
                 "feedthrough",
-                f"give 1 to {inputs} finite value(s), one per input of {path} (got {option!r})",
+                f"give 1 to {inputs} finite value(s), one per input of {path} "
+                f"(got {','.join(map(str, option))})",
             )
     else:
         text = table.setting("feedthrough")

@@ -31,6 +31,14 @@ SUFFIXES = {
 FORMAT_OPTIONS = {"csv": "csv", "mat": "mat", "npy": "npy", "npz": "npz", "uff": "uff58"}
 """The values of ``--format`` and the format each means."""
 
+_DESCRIPTIONS = {
+    "csv": "a CSV file",
+    "mat": "a .mat file",
+    "npy": "an .npy file",
+    "npz": "an .npz file",
+    "uff58": "a UFF file",
+}
+
 
 @dataclass(frozen=True, eq=False)
 class Imported:
@@ -55,7 +63,21 @@ class Imported:
     notes: tuple[str, ...] = field(default=())
 
 
-def source_attributes(kind: str, path: str, fmt: str) -> dict:
+def read_source(path: str, fmt: str, data: bytes | None = None) -> bytes:
+    """The bytes of the file to import: ``data`` when given (read from stdin, say), else the
+    file's, or one :class:`DataError` naming it (missing, a folder, unreadable).
+
+    Examples
+    --------
+    >>> read_source("frf.csv", "csv", b"freq_hz,H_re,H_im")
+    b'freq_hz,H_re,H_im'
+    """
+    if data is not None:
+        return data
+    return read_file_bytes(path, _DESCRIPTIONS.get(fmt, "a file to import"), DataError)
+
+
+def source_attributes(kind: str, path: str, fmt: str, data: bytes | None = None) -> dict:
     """The attributes every imported group carries.
 
     Parameters
@@ -66,6 +88,8 @@ def source_attributes(kind: str, path: str, fmt: str) -> dict:
         The file read, as given.
     fmt : str
         Its format, one of :data:`SOURCE_FORMATS`.
+    data : bytes, optional
+        The file's content, already read; by default the file is read.
 
     Returns
     -------
@@ -88,7 +112,7 @@ def source_attributes(kind: str, path: str, fmt: str) -> dict:
     >>> attrs["source"], attrs["source_format"], attrs["source_sha256"][:12]
     ('import frf', 'csv', 'ba7816bf8f01')
     """
-    digest = hashlib.sha256(read_file_bytes(path, "a file to import", DataError))
+    digest = hashlib.sha256(read_source(path, fmt, data))
     return {
         "source": f"import {kind}",
         "source_file": str(path),

@@ -8,11 +8,14 @@ time records (function type 1). H and the coherence are
 records and settings give ``measure``'s arrays to the last bit. The group is what ``measure
 --save-time`` writes (``excitation = "recorded"``), plus the source attributes.
 
-The sampling rate is ``fs`` when given; otherwise the file's (a CSV ``# fs = ...`` comment line,
-a ``.mat``/``.npz`` variable ``fs``), else the abscissa's mean step (a CSV ``t`` column, the UFF
-records' abscissa; uniform within 1 %), rounded to 6 significant digits as UFF ASCII holds it.
-The default ``nperseg`` suits short records: the largest power of two that leaves at least
-eight Welch averages at 50 % overlap, up to ``measure``'s 131072.
+The sampling rate is ``fs`` when given (the file's rate and time axis are then not used; a note
+says when they disagree by more than 1e-6); otherwise the file's (a CSV ``# fs = ...`` comment
+line, a ``.mat``/``.npz`` variable ``fs``), else the abscissa's mean step (a CSV ``t`` column,
+the UFF records' abscissa; uniform within 1 %), rounded to 6 significant digits as UFF ASCII
+holds it. The default names (``x``, ``y``, ``t``, ``fs``) are found ignoring case. The default
+``nperseg`` suits short records: the largest power of two that leaves at least eight Welch
+averages at 50 % overlap, up to ``measure``'s 131072. The estimate must have at least
+:data:`~ppftool.exchange.checks.MIN_LINES` lines, as an imported FRF must.
 """
 
 import io
@@ -22,19 +25,25 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ppftool.errors import DataError, ParameterError
-from ppftool.exchange.checks import is_whole_number, real_values, real_vector, require_finite
+from ppftool.errors import DataError, Hint, ParameterError
+from ppftool.exchange.checks import (
+    MIN_LINES,
+    is_whole_number,
+    real_values,
+    real_vector,
+    require_finite,
+)
 from ppftool.exchange.csv_table import map_columns, read_csv_table
-from ppftool.exchange.matfile import read_variables
+from ppftool.exchange.matfile import default_variables, read_variables, require_variables
 from ppftool.exchange.provenance import (
     Imported,
     check_options_apply,
     file_format,
+    read_source,
     source_attributes,
 )
 from ppftool.exchange.uff import read_uff58
 from ppftool.measure import MeasureResult, MeasureSettings, estimate_frf, measure_record
-from ppftool.stagefile import read_file_bytes
 from ppftool.units import is_finite_number
 
 CSV_NAMES = ("x", "y", "t")
@@ -46,17 +55,23 @@ VARIABLES = ("x", "y", "fs")
 MIN_AVERAGES = 8
 """The default ``nperseg`` leaves at least this many Welch averages (50 % overlap)."""
 
+RATE_RTOL = 1e-6
+"""A given ``fs`` that differs from the file's rate by more than this (relative) gets a note."""
+
 _UNIFORM_RTOL = 0.01  # a sampled abscissa may be printed to few digits
 
 
 class _Channels(NamedTuple):
-    """The two channels as a file gives them, with its sampling rate if it has one."""
+    """The two channels as a file gives them, with its sampling rate or time axis if it has
+    one."""
 
     x: np.ndarray
     y: np.ndarray
     used: dict  # the choices made, for the parameters attribute
-    fs: float | None = None
-    fs_source: str = ""  # where fs came from, for the note
+    fs: float | None = None  # the rate the file states
+    fs_source: str = ""  # where fs (or the abscissa) came from, for the notes
+    abscissa: np.ndarray | None = None  # the file's sample times, s, when it states no fs
+    position: Callable[[int], str] | None = None  # where a sample time is, for messages
 
 
 def default_nperseg(n_samples: int) -> int:
@@ -87,6 +102,7 @@ def read_records(
     window: str = "hann",
     estimator: str = "H1",
     fmax: float | None = None,
+    data: bytes | None = None,
 ) -> Imported:
     """Read two recorded channels and estimate their FRF into a ``/measure`` group.
 
@@ -97,7 +113,8 @@ def read_records(
     fmt : {"csv", "mat", "npy", "npz", "uff"}, optional
         Its format; by default from the suffix.
     fs : float, optional
-        Sampling rate, Hz; by default the file's (see the module's note).
+        Sampling rate, Hz; by default the file's (see the module's note). Given, it wins over
+        the file's rate and time axis.
     columns : mapping of str to str, optional
         CSV: ppftool name (``x``, ``y``, ``t``) to the file's column name.
     variables : sequence of str, optional
@@ -109,11 +126,15 @@ def read_records(
     nperseg, overlap, window, estimator, fmax
         As for ``measure`` (:class:`ppftool.measure.MeasureSettings`); ``nperseg`` defaults to
         :func:`default_nperseg` of the record's length.
+    data : bytes, optional
+        The file's content, already read (``path`` then only names it); by default the file is
+        read.
 
     Returns
     -------
     Imported
-        ``stage = "measure"``; the notes say where fs came from when it was not given.
+        ``stage = "measure"``; the notes say where fs came from when it was not given, and when
+        a given fs differs from the file's.
 
     Raises
     ------
@@ -122,7 +143,8 @@ def read_records(
         ``x_record``, ``y_record``, or a setting ``measure`` refuses.
     DataError
         Naming the file: unreadable, non-numeric or non-finite samples, channels of different
-        lengths, complex samples, an uneven time column or abscissa, too few UFF time records.
+        lengths, complex samples, an uneven time column or abscissa (without ``fs``), too few
+        UFF time records, fewer than :data:`~ppftool.exchange.checks.MIN_LINES` lines.
 
     Examples
     --------
@@ -149,21 +171,21 @@ def read_records(
             "y_record": (y_record, ("uff58",)),
         },
     )
+    raw = read_source(path, kind, data)
     if kind == "csv":
-        read = _from_csv(path, columns)
+        read = _from_csv(path, raw, columns)
     elif kind in ("mat", "npz"):
-        read = _from_variables(path, kind, variables)
+        read = _from_variables(path, raw, kind, variables)
     elif kind == "npy":
-        read = _from_npy(path)
+        read = _from_npy(path, raw)
     else:
-        read = _from_uff(path, x_record, y_record)
+        read = _from_uff(path, raw, x_record, y_record)
     x, y = read.x, read.y
-    notes = ()
     if fs is None:
-        if read.fs is None:
-            raise ParameterError("fs", f"{path} does not give the sampling rate; give it in Hz")
-        fs = read.fs
+        fs = _file_rate(read, path)
         notes = (f"fs = {fs:g} Hz from {read.fs_source}",)
+    else:
+        notes = _rate_notes(read, float(fs), path)
     n = x.size
     segment = default_nperseg(n) if nperseg is None else nperseg
     if is_whole_number(segment) and segment > n:
@@ -181,6 +203,13 @@ def read_records(
         fmax=fmax,
     )
     settings.validate()
+    if settings.n_lines < MIN_LINES:
+        raise DataError(
+            f"{_braced(path)}: the estimate would have {settings.n_lines} frequency line(s) up to "
+            f"{settings.fmax_hz:g} Hz ({settings.nperseg}-sample segments at {settings.fs:g} Hz); "
+            f"an FRF needs at least {MIN_LINES}: give a longer {{nperseg}} or longer records",
+            nperseg=Hint("nperseg"),
+        )
     freq_hz, H, coherence, n_averages = estimate_frf(x, y, settings)
     result = MeasureResult(
         freq_hz=freq_hz,
@@ -196,7 +225,7 @@ def read_records(
         x=x,
         y=y,
     )
-    record = {**measure_record(result), **source_attributes("records", path, kind)}
+    record = {**measure_record(result), **source_attributes("records", path, kind, raw)}
     parameters = {
         "file": path,
         "format": "uff" if kind == "uff58" else kind,
@@ -209,6 +238,36 @@ def read_records(
         "fmax": fmax,
     }
     return Imported("measure", record, parameters, notes)
+
+
+def _braced(text: str) -> str:
+    """``text`` as it reads in a message template (its braces doubled)."""
+    return text.replace("{", "{{").replace("}", "}}")
+
+
+def _file_rate(read: _Channels, path: str) -> float:
+    """The file's sampling rate: the one it states, else its time axis's, else a
+    ParameterError asking for ``fs``."""
+    if read.fs is not None:
+        return read.fs
+    if read.abscissa is None:
+        raise ParameterError("fs", f"{path} does not give the sampling rate; give it in Hz")
+    require_finite(read.abscissa, read.fs_source, read.position)
+    return rate_from_abscissa(read.abscissa, read.fs_source, path)
+
+
+def _rate_notes(read: _Channels, fs: float, path: str) -> tuple[str, ...]:
+    """A note when the file's rate (stated, or of its time axis) is not the given ``fs``."""
+    stated = read.fs
+    if stated is None and read.abscissa is not None:
+        try:
+            require_finite(read.abscissa, read.fs_source, read.position)
+            stated = rate_from_abscissa(read.abscissa, read.fs_source, path)
+        except DataError:  # not finite or uneven: no rate, and none needed
+            return (f"fs = {fs:g} Hz as given; {read.fs_source} is not an even time axis, ignored",)
+    if stated is None or abs(stated - fs) <= RATE_RTOL * fs:
+        return ()
+    return (f"fs = {fs:g} Hz as given; {read.fs_source} gives {stated:.9g} Hz, ignored",)
 
 
 def rate_from_abscissa(t: np.ndarray, label: str, path: str) -> float:
@@ -245,8 +304,8 @@ def _channels(x, y, labels: tuple[str, str], path: str, position: Callable[[int]
     return x, y
 
 
-def _from_csv(path: str, columns: Mapping[str, str] | None):
-    table = read_csv_table(path)
+def _from_csv(path: str, raw: bytes, columns: Mapping[str, str] | None):
+    table = read_csv_table(path, raw)
     found = map_columns(
         table, columns, CSV_NAMES, ("x", "y"), "x,y[,t] or a mapping such as x=Force,y=Strain"
     )
@@ -262,9 +321,7 @@ def _from_csv(path: str, columns: Mapping[str, str] | None):
         return _Channels(x, y, used, file_fs, "the '# fs =' line")
     if "t" in found:
         t = table.column(found["t"])
-        require_finite(t, found["t"], position)
-        label = f"the {found['t']} column"
-        return _Channels(x, y, used, rate_from_abscissa(t, label, path), label)
+        return _Channels(x, y, used, None, f"the {found['t']} column", t, position)
     return _Channels(x, y, used)
 
 
@@ -280,18 +337,20 @@ def _setting_fs(text: str | None, path: str) -> float | None:
     return value
 
 
-def _from_variables(path: str, kind: str, variables: Sequence[str] | None):
-    names = tuple(VARIABLES if variables is None else variables)
-    if len(names) not in (2, 3):
-        raise ParameterError(
-            "variables", f"name the excitation, response and optionally fs (got {names!r})"
-        )
-    held = read_variables(
-        path,
-        kind,
-        names if variables is not None else names[:2],  # the default rate is optional
-        "name the excitation, response and optionally rate variables in this order",
-    )
+def _from_variables(path: str, raw: bytes, kind: str, variables: Sequence[str] | None):
+    advice = "name the excitation, response and optionally rate variables in this order"
+    if variables is not None:
+        names = tuple(variables)
+        if len(names) not in (2, 3):
+            raise ParameterError(
+                "variables",
+                f"name the excitation, response and optionally fs (got {','.join(names)})",
+            )
+        held = read_variables(path, kind, names, advice, raw)
+    else:
+        held = read_variables(path, kind, (), advice, raw)
+        names = default_variables(held, VARIABLES, path, advice)
+        require_variables(held, names[:2], path, advice)  # the default rate is optional
 
     def position(i: int) -> str:
         return f"{path} element {i + 1}"
@@ -307,8 +366,7 @@ def _from_variables(path: str, kind: str, variables: Sequence[str] | None):
     )
 
 
-def _from_npy(path: str):
-    raw = read_file_bytes(path, "an .npy file", DataError)
+def _from_npy(path: str, raw: bytes):
     try:
         array = np.load(io.BytesIO(raw), allow_pickle=False)
     except Exception as exc:  # numpy reports foreign or damaged files in many ways
@@ -327,8 +385,8 @@ def _from_npy(path: str):
     return _Channels(x, y, {})
 
 
-def _from_uff(path: str, x_record: int | None, y_record: int | None):
-    records = read_uff58(path)
+def _from_uff(path: str, raw: bytes, x_record: int | None, y_record: int | None):
+    records = read_uff58(path, raw)
     times = [r for r in records if r.function_type == 1]
     if len(times) < 2:
         raise DataError(
@@ -358,7 +416,6 @@ def _from_uff(path: str, x_record: int | None, y_record: int | None):
     x, y = _channels(
         rx.data, ry.data, (f"record {chosen[0]}", f"record {chosen[1]}"), path, position
     )
-    require_finite(rx.x, "the time axis", position)
     label = f"time record {chosen[0]}'s abscissa"
     used = {"x_record": chosen[0], "y_record": chosen[1]}
-    return _Channels(x, y, used, rate_from_abscissa(rx.x, label, path), label)
+    return _Channels(x, y, used, None, label, rx.x, position)

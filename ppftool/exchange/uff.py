@@ -45,6 +45,8 @@ class Uff58Record:
         ID line 1, the function's description.
     abscissa_unit, ordinate_unit : str
         The axis unit labels (``""`` when the file has none).
+    id2 : str
+        ID line 2 (``ppftool export`` puts the estimator and the number of averages there).
     """
 
     function_type: int
@@ -57,6 +59,7 @@ class Uff58Record:
     id1: str = ""
     abscissa_unit: str = ""
     ordinate_unit: str = ""
+    id2: str = ""
 
     @property
     def dofs(self) -> str:
@@ -67,13 +70,16 @@ class Uff58Record:
         )
 
 
-def read_uff58(path: str) -> list[Uff58Record]:
+def read_uff58(path: str, data: bytes | None = None) -> list[Uff58Record]:
     """Every data set 58 of a UFF file, in file order.
 
     Parameters
     ----------
     path : str
-        The file (ASCII or binary records; other data sets are skipped).
+        The file (ASCII or binary records; other data sets are skipped); with ``data``, the
+        name messages give it.
+    data : bytes, optional
+        The file's content, already read (from stdin, say); by default the file is read.
 
     Returns
     -------
@@ -96,15 +102,15 @@ def read_uff58(path: str) -> list[Uff58Record]:
     >>> back.function_type, back.dofs, back.id1, bool(np.array_equal(back.data, frf.data))
     (4, 'response 3:0, reference 1:0', 'drive point', True)
     """
-    import pyuff
-
-    read_file_bytes(path, "a UFF file", DataError)  # one message for missing or unreadable
-    try:
-        uff = pyuff.UFF(path)
-        indices = [int(i) for i in np.flatnonzero(np.asarray(uff.get_set_types()) == 58)]
-        sets = uff.read_sets(indices) if indices else []
-    except Exception as exc:  # pyuff raises bare Exceptions for every kind of damage
-        raise DataError(f"{path}: not a readable UFF file ({exc})") from None
+    if data is None:
+        read_file_bytes(path, "a UFF file", DataError)  # one message for missing or unreadable
+        indices, sets = _read_sets(path, path)
+    else:
+        with tempfile.TemporaryDirectory() as folder:  # pyuff reads files only
+            copy = os.path.join(folder, "data.uff")
+            with open(copy, "wb") as out:
+                out.write(data)
+            indices, sets = _read_sets(copy, path)
     if not indices:
         raise DataError(
             f"{path}: no UFF data set 58 (function at nodal DOF) in it; an FRF or time record "
@@ -112,6 +118,19 @@ def read_uff58(path: str) -> list[Uff58Record]:
         )
     sets = [sets] if isinstance(sets, dict) else sets
     return [_record(s, path) for s in sets]
+
+
+def _read_sets(path: str, name: str) -> tuple[list[int], list | dict]:
+    """The indices of the file's data sets 58 and pyuff's reading of them; ``name`` for
+    messages."""
+    import pyuff
+
+    try:
+        uff = pyuff.UFF(path)
+        indices = [int(i) for i in np.flatnonzero(np.asarray(uff.get_set_types()) == 58)]
+        return indices, uff.read_sets(indices) if indices else []
+    except Exception as exc:  # pyuff raises bare Exceptions for every kind of damage
+        raise DataError(f"{name}: not a readable UFF file ({exc})") from None
 
 
 def uff58_bytes(records: Sequence[Uff58Record], binary: bool = False) -> bytes:
@@ -178,6 +197,7 @@ def _record(dataset: dict, path: str) -> Uff58Record:
             id1=text("id1"),
             abscissa_unit=text("abscissa_axis_units_lab"),
             ordinate_unit=text("ordinate_axis_units_lab"),
+            id2=text("id2"),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise DataError(f"{path}: a damaged UFF data set 58 ({exc})") from None
@@ -201,6 +221,7 @@ def _dataset(record: Uff58Record, binary: bool, k: int) -> dict:
     return pyuff.prepare_58(
         binary=int(binary),
         id1=record.id1[:80] or "NONE",
+        id2=record.id2[:80] or "NONE",
         func_type=int(record.function_type),
         rsp_node=int(record.response_node),
         rsp_dir=int(record.response_direction),
