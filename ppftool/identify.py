@@ -380,14 +380,14 @@ def identify_modes(
             f"no resonance above {settings.prominence_db:g} dB prominence with coherence > "
             f"{settings.min_coherence:g} in {lo:g}-{hi:g} Hz"
         )
-    modal = _pruned(modal, peeled, s, Hb, octave_weight, fb, settings, leakage)
+    modal = _pruned(modal, peeled, s, Hb, octave_weight, fb, settings, df, leakage)
     quality = (weight, n_averages, window)
     return _result(
         modal, peeled, f, H, coherence, inside, lo, hi, settings, refined, initial_error, quality
     )
 
 
-def _pruned(modal, peeled, s, H, weight, f, settings, leakage):
+def _pruned(modal, peeled, s, H, weight, f, settings, df, leakage):
     """``modal`` without the pairs the data do not support (the stabilisation check), each left
     out in turn, the rest refitted and refined (:func:`least_supported`)."""
     while True:
@@ -402,7 +402,6 @@ def _pruned(modal, peeled, s, H, weight, f, settings, leakage):
             modal.omega[keep], modal.zeta[keep], fit_s, fit_H, fit_w, settings.residual
         )
         if settings.refine:
-            df = float(np.median(np.diff(f)))
             modal, _ = refine(modal, peeled.sections, fit_s, fit_H, fit_w, df=df, leakage=leakage)
 
 

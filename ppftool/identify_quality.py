@@ -214,9 +214,9 @@ def _windowed(modal, f, s, where, window: str):
     """The model as an estimate with ``window`` would see it on ``s`` (only ``where``: elsewhere,
     and on a grid that is not uniform, the model itself)."""
     out = modal.response(s)
-    df = np.diff(f)
-    if np.any(where) and np.all(np.abs(df - df[0]) <= 1e-6 * df[0]):
-        out[where] = Leakage.of_window(window, float(df[0])).smeared(modal, s[where])
+    leakage = Leakage.on_grid(window, f) if np.any(where) else None
+    if leakage is not None:
+        out[where] = leakage.smeared(modal, s[where])
     return out
 
 

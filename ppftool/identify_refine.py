@@ -129,6 +129,22 @@ def _modal_columns(omega, zeta, s):
     return omega**2 / q, omega * s[:, None] / q, q
 
 
+def _residue_rows(c0, c1, with_residual: bool, H, weight):
+    """The real least-squares rows of the residues (and the residual) for fixed poles.
+
+    ``sum w |H - H_fit|^2 / |H|^2`` as ``|A theta - b|^2``, real and imaginary parts stacked;
+    ``scale`` is each column's norm (1 for an empty one), for the solvers' conditioning.
+    """
+    columns = [c0, c1] + ([np.ones((H.size, 1))] if with_residual else [])
+    sqrt_wr = np.sqrt(weight) / np.abs(H)
+    M = np.hstack(columns) * sqrt_wr[:, None]
+    A = np.vstack([M.real, M.imag])
+    b = np.concatenate([(H * sqrt_wr).real, (H * sqrt_wr).imag])
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    return A, b, scale
+
+
 def fit_residues(omega, zeta, s, H, weight, allow_residual: bool) -> ModalSum:
     """Residues (and the quasi-static residual) for fixed poles by weighted linear least squares.
 
@@ -152,15 +168,9 @@ def fit_residues(omega, zeta, s, H, weight, allow_residual: bool) -> ModalSum:
         The poles given, the residues fitted; ``feedthrough`` 0 without the residual.
     """
     c0, c1, _ = _modal_columns(omega, zeta, s)
-    sqrt_wr = np.sqrt(weight) / np.abs(H)
     best = None
     for with_residual in (False, True) if allow_residual else (False,):
-        columns = [c0, c1] + ([np.ones((s.size, 1))] if with_residual else [])
-        M = np.hstack(columns) * sqrt_wr[:, None]
-        A = np.vstack([M.real, M.imag])
-        b = np.concatenate([(H * sqrt_wr).real, (H * sqrt_wr).imag])
-        scale = np.linalg.norm(A, axis=0)
-        scale[scale == 0] = 1.0
+        A, b, scale = _residue_rows(c0, c1, with_residual, H, weight)
         theta = np.linalg.lstsq(A / scale, b, rcond=None)[0] / scale
         sse = float(np.sum((A @ theta - b) ** 2))
         if best is None or sse < 0.99 * best[0]:
@@ -207,13 +217,7 @@ def least_supported(modal: ModalSum, s, H, weight, n_lines: int):
     if n < 2:
         return None
     c0, c1, _ = _modal_columns(modal.omega, modal.zeta, s)
-    columns = [c0, c1] + ([np.ones((s.size, 1))] if modal.feedthrough != 0.0 else [])
-    sqrt_wr = np.sqrt(weight) / np.abs(H)
-    M = np.hstack(columns) * sqrt_wr[:, None]
-    A = np.vstack([M.real, M.imag])
-    b = np.concatenate([(H * sqrt_wr).real, (H * sqrt_wr).imag])
-    scale = np.linalg.norm(A, axis=0)
-    scale[scale == 0] = 1.0
+    A, b, scale = _residue_rows(c0, c1, modal.feedthrough != 0.0, H, weight)
     # A = QR: theta = R^-1 Q^T b and (A^T A)^-1 = R^-1 R^-T, a third of an SVD's cost
     Q, R = np.linalg.qr(A / scale)
     qb = Q.T @ b

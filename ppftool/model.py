@@ -561,19 +561,12 @@ class ModelFigureData:
     zero_freq_hz: np.ndarray
 
 
-def model_figure_data(model: BeamModel, points: int = 4000) -> ModelFigureData:
-    """FRFs from 0.5 x the first mode to 1.15 x the last, dense enough to resolve every peak."""
-    return _figure_data(model.system, model.freq_hz, model.zeta, model.zeros(), points)
-
-
 def group_figure_data(record: dict, points: int = 4000) -> ModelFigureData:
-    """:func:`model_figure_data` of a ``/model`` group, native or imported, from its ``A, B, C,
-    D``, ``freq_hz``, ``zeta`` and ``zeros`` (as ``stagefile`` reads them)."""
+    """The model figure's data of a ``/model`` group, native or imported, from its ``A, B, C,
+    D``, ``freq_hz``, ``zeta`` and ``zeros`` (as ``stagefile`` reads them): FRFs from 0.5 x the
+    first mode to 1.15 x the last, dense enough to resolve every peak."""
     system = System(record["A"], record["B"], record["C"], record["D"])
-    return _figure_data(system, record["freq_hz"], record["zeta"], record["zeros"], points)
-
-
-def _figure_data(system: System, freq_hz, zeta, zeros, points: int) -> ModelFigureData:
+    freq_hz, zeta, zeros = record["freq_hz"], record["zeta"], record["zeros"]
     # without an oscillatory mode (an imported plant may have none): 1 Hz to 1 kHz
     lo, hi = (0.5 * freq_hz[0], 1.15 * freq_hz[-1]) if len(freq_hz) else (1.0, 1e3)
     grid = np.geomspace(lo, hi, points)
