@@ -288,8 +288,12 @@ def _random_record(chain, rms, total, noise, rng, report) -> tuple[np.ndarray, n
     # the band-limited voltage v = g . [Re z, Im z] fixes the scale of the held white values
     g = np.concatenate([chain.voltage.real, -chain.voltage.imag])
     scale = rms / math.sqrt(g @ cov @ g)
+    # the start is drawn through the covariance's unique symmetric square root: eigh's
+    # eigenvectors are fixed only up to sign, which LAPACK's kernels choose differently on
+    # different CPUs (AVX-512 against AVX2), and the seed must give the same record on both
     eigval, eigvec = scipy.linalg.eigh(cov)
-    start = eigvec @ (np.sqrt(np.clip(eigval, 0.0, None)) * rng.standard_normal(2 * n))
+    root = (eigvec * np.sqrt(np.clip(eigval, 0.0, None))) @ eigvec.T
+    start = root @ rng.standard_normal(2 * n)
     state = scale * (start[:n] + 1j * start[n:])
     out = np.empty((2, total))
     bounds = [(b, min(b + _CHUNK, total)) for b in range(0, total, _CHUNK)]

@@ -20,6 +20,7 @@ from ppftool.measure_chain import (
     BAND_LIMIT_ORDER,
     AnalyzerChain,
     analyzer_chain,
+    analyzer_records,
     stationary_covariance,
 )
 from ppftool.numerics.modal import modal_fractions
@@ -103,3 +104,28 @@ def test_both_channels_are_the_filters_and_the_plant_in_series(pinned, band_limi
     plant = frequency_response(A, B[:, :1], C, D[:, :1], f)[:, 0, 0]
     np.testing.assert_allclose(_channel(chain, chain.outputs[0], f), filters, rtol=1e-9)
     np.testing.assert_allclose(_channel(chain, chain.outputs[1], f), filters * plant, rtol=1e-8)
+
+
+def test_random_record_does_not_depend_on_the_eigenvectors_signs(pinned, monkeypatch):
+    # eigh fixes each eigenvector only up to sign, and LAPACK kernels (AVX2, AVX-512) choose
+    # differently: the same seed must still draw the same stationary start and record
+    plant = _control_fractions(pinned)
+    chain = analyzer_chain(plant, 2500.0, 4, 1000.0)
+
+    def record():
+        return analyzer_records(
+            chain, excitation="random", rms=1.0, n_samples=4096, period=4096, n_lines=0,
+            noise=0.0, rng=np.random.default_rng(7), progress=lambda _: None,
+        )  # fmt: skip
+
+    x, y = record()
+    eigh = scipy.linalg.eigh
+
+    def flipped(a):
+        w, v = eigh(a)
+        return w, v * np.where(np.arange(w.size) % 2, -1.0, 1.0)
+
+    monkeypatch.setattr(scipy.linalg, "eigh", flipped)
+    x_flipped, y_flipped = record()
+    np.testing.assert_allclose(x_flipped, x, rtol=0, atol=1e-12 * np.abs(x).max())
+    np.testing.assert_allclose(y_flipped, y, rtol=0, atol=1e-12 * np.abs(y).max())
