@@ -9,7 +9,7 @@ PPF := $(BIN)/ppftool
 SMOKE := build/smoke
 DEMO := build/demo
 
-.PHONY: test smoke demo lint bench clean
+.PHONY: test test-fast smoke demo lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -17,14 +17,27 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# --dist loadgroup: the tests that share an expensive fixture (xdist_group) run on one worker
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
+
+# everything but the tests marked slow (the example scripts, the chapter builds): CI runs all
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not slow"
 
 lint: $(STAMP)
 	$(BIN)/ruff check ppftool tests bench
 	$(BIN)/ruff format --check ppftool tests bench
 
-bench: $(STAMP)
+# The bench's own baselines (sdypy-EMA): installed once; a failed install leaves their rows skipped.
+BENCH_STAMP := $(VENV)/.bench-installed
+$(BENCH_STAMP): bench/requirements.txt $(STAMP)
+	$(BIN)/python -m pip install --quiet -r bench/requirements.txt && touch $@ \
+	  || echo "bench: could not install bench/requirements.txt; those baselines are skipped"
+
+# Every benchmark's table (about 10 minutes; BENCH_QUICK=1 for a short check, BENCH_ONLY=startup,run
+# for some scripts): see bench/README.md.
+bench: $(STAMP) $(BENCH_STAMP)
 	$(BIN)/python bench/run_all.py
 
 # A short pipeline through every stage, through files and through stdin/stdout (under a minute).

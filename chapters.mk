@@ -46,7 +46,9 @@ CH_RUN_OK = 2> $@.log || [ $$? -eq 4 ] || (cat $@.log; false)
 
 .PHONY: chapters chapter3 chapter4 chapter5 chapter6 chapters-smoke
 
+# after the pages, one line per chapter: the page, its stage files and figures, the time taken
 chapters: chapter3 chapter4 chapter5 chapter6
+	@$(CHX) summary $(CHAPTERS_OUT)
 
 chapters-smoke:
 	$(MAKE) -j2 chapters CHAPTERS_OUT=build/chapters-smoke \

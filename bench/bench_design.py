@@ -8,16 +8,19 @@ Cases, each against a plain route timed in the same process:
   polynomial route's poles are from the eigenvalues;
 - the gain margin by march and bisection on eigenvalues against a brute-force scan of 2000 scales
   (resolution 1e-3 of the margin, where the bisection gives 1e-10);
-- one evaluation of the optimiser's sampled disturbance -> sensor response (loop algebra on the
-  plant's precomputed sampled response) against the state-space sampled loop's response on the
-  same grid;
+- the optimiser's sampled disturbance -> sensor response (loop algebra on the plant's sampled
+  response) against the state-space sampled loop's response on the same grid: first with the
+  precompute (``SampledObjective``'s construction against the loop's own ZOH sampling of the
+  plant), then one evaluation after it (both sides given the sampled plant);
 - the whole ``--method optimize`` design of three filters against the ``rule`` design it starts
-  from (the ratio says what the optimiser costs).
+  from (the ratio says what the optimiser costs; one run each).
+
+Every other side is the best of ``timing.REPEATS`` runs.
 """
 
 import control
 import numpy as np
-from timing import best_of, row
+from timing import REPEATS, best_of, row
 
 from ppftool import design as d
 from ppftool.design_optimize import SampledObjective
@@ -42,13 +45,13 @@ def _locus_case(plant, rule):
     A_base = loop.matrix(np.append(continuous_loop.filter_gains(closed), 0.0))
     E = loop.derivative([0.0, 0.0, 1.0])
     gains = np.linspace(0, rule.steps[2].stable_gain, 121)
-    ours, locus = best_of(3, lambda: root_locus(A_base, E, gains))
+    ours, locus = best_of(REPEATS, lambda: root_locus(A_base, E, gains))
     # the same loop for python-control: loop gain L = -K_unit(s) H(s), negative feedback with gain g
     # on L is positive feedback with g on sign * K_unit * H (sign folded into E above)
     H = loop.actuator_to_sensor(np.append(continuous_loop.filter_gains(closed), 0.0)).to_control()
     K = new.with_gain(1.0).block().to_control()
     L = -rule.sign * K * H
-    base, roots = best_of(1, lambda: control.root_locus_map(L, gains).loci)
+    base, roots = best_of(REPEATS, lambda: control.root_locus_map(L, gains).loci)
     exact = np.array([np.linalg.eigvals(A_base + g * E) for g in gains[[30, 60, 90]]])
     error = 0.0
     for eig, poly in zip(exact, roots[[30, 60, 90]]):
@@ -63,35 +66,56 @@ def _locus_case(plant, rule):
 def _margin_case(plant, rule):
     loop = continuous_loop.continuous_loop(plant, rule.filters, rule.sign)
     g = continuous_loop.filter_gains(rule.filters)
-    ours, margin = best_of(3, lambda: stability_limit(lambda a: loop.matrix(a * g)))
+    ours, margin = best_of(REPEATS, lambda: stability_limit(lambda a: loop.matrix(a * g)))
 
     def scan():
         scales = np.linspace(0, 2 * margin, 2000)
         stable = [np.max(np.linalg.eigvals(loop.matrix(a * g)).real) < 0 for a in scales]
         return scales[int(np.argmin(stable))]
 
-    base, _ = best_of(1, scan)
+    base, _ = best_of(REPEATS, scan)
     return row(
         "design", "gain margin, 3 filters (bisection)", ours, "eigenvalue scan, 2000 scales", base
     )
 
 
-def _objective_case(plant, rule):
+def _objective_cases(plant, rule):
+    """The optimiser's sampled response with its precompute, and one evaluation after it."""
     poles = d.select_targets(plant, TARGETS, d.DEFAULT_FS)
-    obj = SampledObjective(plant, rule.sign, poles, d.DEFAULT_FS, False)
     filters = list(rule.filters)
-    ours, fast = best_of(20, lambda: obj.response(filters))
 
-    def state_space():
+    def precompute_and_evaluate():
+        obj = SampledObjective(plant, rule.sign, poles, d.DEFAULT_FS, False)
+        return obj, obj.response(filters)
+
+    first, (obj, fast) = best_of(REPEATS, precompute_and_evaluate)
+
+    def state_space(plant_d=None):
         return discrete_loop.sampled_loop(
-            plant, filters, rule.sign, d.DEFAULT_FS, plant_d=obj.plant_d
+            plant, filters, rule.sign, d.DEFAULT_FS, plant_d=plant_d
         ).frequency_response(obj.grid)
 
-    base, slow = best_of(1, state_space)
+    base_first, slow = best_of(REPEATS, state_space)
     assert np.allclose(fast, slow, rtol=1e-8)
-    return row(
-        "design", f"sampled T(f), {obj.grid.size} points", ours, "state-space sampled loop", base
-    )
+    ours, _ = best_of(REPEATS, lambda: obj.response(filters))
+    base, _ = best_of(REPEATS, lambda: state_space(obj.plant_d))
+    points = obj.grid.size
+    return [
+        row(
+            "design",
+            f"sampled T(f), {points} points, with precompute",
+            first,
+            "state-space sampled loop (own ZOH)",
+            base_first,
+        ),
+        row(
+            "design",
+            f"sampled T(f), {points} points, 1 evaluation",
+            ours,
+            "state-space sampled loop",
+            base,
+        ),
+    ]
 
 
 def _optimize_case(plant):
@@ -108,7 +132,7 @@ def _cases():
     rows = [
         locus_row,
         _margin_case(plant, rule),
-        _objective_case(plant, rule),
+        *_objective_cases(plant, rule),
         _optimize_case(plant),
     ]
     return rows, locus_error

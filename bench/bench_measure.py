@@ -4,8 +4,10 @@
 against the plain route: the same plant and the same 1 M-sample excitation record simulated with
 python-control ``forced_response`` and with scipy ``lsim``, then the same Welch estimate
 (scipy.signal.welch, welch, csd). The plain route simulates less (no anti-aliasing filters, no
-internal rate), so the ratio is a lower bound. Run alone (``python bench/bench_measure.py``) it
-also prints the peak memory traced during ``measure_frf`` against the record's size.
+internal rate), so the ratio is a lower bound. Both sides are the best of ``timing.REPEATS``
+runs (``measure_frf``'s first call, untimed, loads its compiled kernel). Run alone
+(``python bench/bench_measure.py``) it also prints the peak memory traced during
+``measure_frf`` against the record's size.
 """
 
 import tracemalloc
@@ -14,7 +16,7 @@ from dataclasses import replace
 import control
 import numpy as np
 import scipy.signal
-from timing import best_of, row
+from timing import REPEATS, best_of, row
 
 from ppftool.measure import MeasureSettings, measure_frf
 from ppftool.model import build_model
@@ -34,7 +36,7 @@ def _cases():
     model = build_model()
     A, B, C, D = model.A, model.B[:, :1], model.C, model.D[:, :1]
     measure_frf((A, B, C, D), SETTINGS)  # loads the compiled kernel
-    ours, _ = best_of(3, lambda: measure_frf((A, B, C, D), SETTINGS))
+    ours, _ = best_of(REPEATS, lambda: measure_frf((A, B, C, D), SETTINGS))
     record = measure_frf((A, B, C, D), replace(SETTINGS, save_time=True))
     x = record.x
     t = np.arange(x.size) / SETTINGS.fs
@@ -54,7 +56,7 @@ def _cases():
         ("control.forced_response + welch", with_control),
         ("scipy.signal.lsim + welch", with_lsim),
     ):
-        baseline, _ = best_of(1, func)
+        baseline, _ = best_of(REPEATS, func)
         rows.append(row("measure", case, ours, name, baseline))
     return rows, (A, B, C, D), x.size
 

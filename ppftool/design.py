@@ -13,6 +13,7 @@ the root locus of each design step) and its refusal below ``min_gain_margin``, t
 group's record and the design figure's data.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -233,6 +234,7 @@ def design_filters(
     allow_non_ni: bool = False,
     max_amplification_db: float | None = None,
     objective: str = "band",
+    progress: Callable[[float], None] | None = None,
 ) -> PpfDesign:
     """Design PPF filters for the targeted modes and certify the loop (the ``design`` stage).
 
@@ -287,6 +289,10 @@ def design_filters(
     objective : {"band", "targeted"}
         ``optimize``: ``band`` holds the amplification over the whole band at or below the rule
         design's while minimising the targeted peaks; ``targeted`` minimises them alone.
+    progress : callable, optional
+        Called with the fraction done (0 to 1, non-decreasing; an estimate for ``optimize``,
+        whose iteration count is not known beforehand) after each ratio the rule's search tries,
+        at every evaluation of the optimiser's constraints, and with 1.0 at the end. None: silent.
 
     Returns
     -------
@@ -412,6 +418,11 @@ def design_filters(
     directions = mode_directions(plant, sign, poles) if non_ni and allow_non_ni else None
     report = None
 
+    tick = progress or (lambda fraction: None)
+
+    def rule_tick(fraction):  # after each ratio (the rule is a quarter of the optimiser's time)
+        tick((0.25 if method == "optimize" else 0.9) * fraction)
+
     if method == "placement":
         filters, placed = placement_filters(plant, sign, poles, zeta_targets)
         notes += placed
@@ -421,7 +432,7 @@ def design_filters(
     elif search_ratio:
         # a margin below 1 would accept unstable loops: the search asks at least for stability
         ratios, filters, steps, note = rule_with_ratio_search(
-            plant, sign, poles, zetas, past, max(min_gain_margin, 1.0), directions
+            plant, sign, poles, zetas, past, max(min_gain_margin, 1.0), directions, rule_tick
         )
         notes += [note] if note else []
     else:
@@ -440,6 +451,7 @@ def design_filters(
             frequency_tolerance,
             objective=objective,
             compensation=dc,
+            progress=lambda f: tick(0.25 + 0.7 * f),
         )
         notes += extra
 
@@ -484,6 +496,7 @@ def design_filters(
     if not allow_unstable:
         check_design(result, min_gain_margin, remedy(method, gains is not None, search_ratio))
         check_harm(result.spillover, f"the {method} design", max_amplification_db)
+    tick(1.0)
     return result
 
 

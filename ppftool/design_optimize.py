@@ -20,10 +20,10 @@ module owns the objective (:class:`SampledObjective`), the search and its report
 (:class:`OptimizeReport`).
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize, minimize_scalar
 
 from ppftool.design_rule import top_down
 from ppftool.errors import ParameterError
@@ -279,6 +279,8 @@ def _refined_max(fun_db, grid, values):
     """``(max, where)`` of ``values = fun_db(grid)``, refined between the maximum's neighbours."""
     k = int(np.argmax(values))
     lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    from scipy.optimize import minimize_scalar
+
     best = minimize_scalar(
         lambda f: -float(fun_db(np.array([f]))[0]),
         bounds=(lo, hi),
@@ -325,7 +327,7 @@ def _smooth_max(values, jac, starts):
     return top + np.log(total) / _KS_RHO, smooth_jac
 
 
-def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=None):
+def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits, progress):
     """Minimise the largest targeted peak of the sampled loop from ``start`` (SLSQP).
 
     ``objs`` are the nominal plant's :class:`SampledObjective` first, then those of its
@@ -404,21 +406,20 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=
     def stability(x):
         filters = filters_of(x)
         g = filter_gains(filters)
-        cont = -np.max(
-            np.linalg.eigvals(continuous_loop(plant, filters, sign).matrix(scale * g)).real
-        )
-        disc = 1 - sampled_loop(plant, filters, sign, fs, prewarp, nominal_d).max_abs_eigenvalue(
-            scale
-        )
+        cont = -np.max(continuous_loop(plant, filters, sign).eigenvalues(scale * g).real)
+        loop_d = sampled_loop(plant, filters, sign, fs, prewarp, nominal_d)
+        disc = 1 - loop_d.max_abs_eigenvalue(scale)
         return np.array(
             [cont / w_low, 100 * disc, 1 - scale * sign * plant.control_dc_gain() * g.sum()]
         )
 
-    cache = {}
+    cache, evaluations = {}, [0]
 
     def constraints(y):
         key = y.tobytes()
         if key not in cache:
+            evaluations[0] += 1
+            progress(evaluations[0] / (evaluations[0] + 60))
             x, t = y[:-1], y[-1]
             peaks_db, jac = response_db(x)
             base = stability(x)
@@ -453,6 +454,8 @@ def _optimize(objs, plant, sign, start, window_limits, fs, prewarp, band_limits=
     # floor for t: out of the stable region SLSQP's relaxed subproblem would send it to -1e7
     t_floor = float(np.max(response_db(x0)[0][:nt])) - 60.0
 
+    from scipy.optimize import minimize
+
     def search(x_start):
         return minimize(
             lambda y: y[-1],
@@ -486,6 +489,7 @@ def optimized_design(
     tolerance=0.0,
     objective: str = DEFAULT_OBJECTIVE,
     compensation: float = 0.0,
+    progress: Callable[[float], None] | None = None,
 ):
     """Run the optimiser from the rule design; keep its result only if feasible and better.
 
@@ -510,7 +514,8 @@ def optimized_design(
     that, nor spill more than 1 dB onto any other mode. With ``tolerance`` > 0 the objective and
     the window constraints cover the plant with its frequencies scaled by ``1 -+ tolerance`` too;
     the report's targeted peaks are then the worst over the three plants, its untargeted peaks
-    the nominal plant's.
+    the nominal plant's. ``progress`` (optional) gets an estimate of the fraction done at every
+    evaluation of SLSQP's constraints: k / (k + 60) after k (their count is not known before).
     """
     if objective not in OBJECTIVES:
         raise ParameterError(
@@ -538,27 +543,22 @@ def optimized_design(
     band_limits = rule_amplification if objective == "band" else None
 
     def margins(filters):
-        return (
-            gain_margin(plant, filters, sign),
-            sampled_loop(plant, filters, sign, fs, prewarp, nominal.plant_d).gain_margin(),
-        )
+        sampled = sampled_loop(plant, filters, sign, fs, prewarp, nominal.plant_d)
+        return gain_margin(plant, filters, sign), sampled.gain_margin()
 
-    candidate, result = _optimize(objs, plant, sign, rule_filters, limits, fs, prewarp, band_limits)
+    args = objs, plant, sign, rule_filters, limits, fs, prewarp, band_limits
+    candidate, result = _optimize(*args, progress or (lambda fraction: None))
     peaks, windows = measure(candidate)
     margin, d_margin = margins(candidate)
-    feasible = min(margin, d_margin) >= OPTIMIZE_GAIN_MARGIN and all(
-        bool(np.all(w <= lim + 1e-9)) for w, lim in zip(windows, limits)
-    )
-    feasible &= all(
-        o.amplification(candidate)[0] <= b + 1e-9 for o, b in zip(objs, band_limits or [])
-    )
+    within = all(bool(np.all(w <= lim + 1e-9)) for w, lim in zip(windows, limits))
+    feasible = min(margin, d_margin) >= OPTIMIZE_GAIN_MARGIN and within
+    pairs = zip(objs, band_limits or [])
+    feasible &= all(o.amplification(candidate)[0] <= b + 1e-9 for o, b in pairs)
     improved = feasible and peaks.max() < rule_peaks.max()
     notes = []
     if improved:
-        filters = candidate
-        _, steps = top_down(
-            plant, sign, [f.with_gain(0.0) for f in filters], poles, 0.0, [f.gain for f in filters]
-        )
+        filters, shapes = candidate, [f.with_gain(0.0) for f in candidate]
+        _, steps = top_down(plant, sign, shapes, poles, 0.0, [f.gain for f in filters])
     else:
         filters, steps, peaks, windows = rule_filters, rule_steps, rule_peaks, rule_windows
         margin, d_margin = margins(filters)

@@ -136,7 +136,11 @@ def locus_step(
     unit[-1] = direction
     E = loop.derivative(unit)
     g_ref = reference_gain(plant)
-    stable_gain = g_ref * stability_limit(lambda a: A_base + a * g_ref * E)
+    solver = loop.solver(g_closed, unit)  # structured eigenvalues, O(n^2) per gain
+    stable_gain = g_ref * stability_limit(
+        lambda a: A_base + a * g_ref * E,
+        eigenvalues=None if solver is None else lambda a, guess: solver(a * g_ref, guess),
+    )
     g_hi = stable_gain if np.isfinite(stable_gain) and stable_gain > 0 else 2 * g_ref
     if chosen_gain is not None:
         g_hi = max(g_hi, 1.1 * chosen_gain)
@@ -147,7 +151,9 @@ def locus_step(
     start = np.concatenate([so_far.poles, fpoles])
     kinds = tuple(so_far.kinds) + ("filter", "filter")
     origin = np.concatenate([so_far.start, fpoles])
-    locus = root_locus(A_base, E, np.linspace(0.0, g_hi, _LOCUS_POINTS), start=start)
+    locus = root_locus(
+        A_base, E, np.linspace(0.0, g_hi, _LOCUS_POINTS), start=start, eigenvalues=solver
+    )
 
     structural = np.array([k == "structure" for k in kinds])
     structure_branch = int(np.argmin(np.where(structural, np.abs(origin - target_pole), np.inf)))
@@ -159,10 +165,13 @@ def locus_step(
         structure_branch,
         filter_branch,
         max_gain=stable_gain if stable_gain > 0 else np.inf,
+        eigenvalues=solver,
     )
     gain = coalescence * (1.0 + past) if chosen_gain is None else float(chosen_gain)
     below = int(np.searchsorted(locus.gains, gain, side="right")) - 1
-    tail = root_locus(A_base, E, [locus.gains[below], gain], start=locus.poles[below])
+    tail = root_locus(
+        A_base, E, [locus.gains[below], gain], start=locus.poles[below], eigenvalues=solver
+    )
     locus = locus.merged(tail)
     f0, _ = pole_frequency_damping(origin)
     return DesignStep(
@@ -264,7 +273,7 @@ def rule_design(
 
 
 def rule_with_ratio_search(
-    plant, sign: float, target_poles, zetas, past, min_gain_margin, directions=None
+    plant, sign: float, target_poles, zetas, past, min_gain_margin, directions=None, progress=None
 ):
     """The rule at the first of :data:`DEFAULT_RATIO_STEPS` whose design reaches the margin.
 
@@ -278,6 +287,8 @@ def rule_with_ratio_search(
         Which ratio was used and why (None at :data:`DEFAULT_RATIO`); when no step reaches the
         margin, the step with the largest margin is returned (which
         :func:`ppftool.design.check_design` then refuses unless unstable designs are allowed).
+
+    ``progress`` (optional) is called with the fraction of the ratios tried after each.
     """
     count = len(target_poles)
     floor = COALESCENCE_FLOOR * reference_gain(plant)
@@ -288,6 +299,8 @@ def rule_with_ratio_search(
         )
         coalesced = all(step.coalescence_gain > floor for step in steps)
         tried.append((r, filters, steps, gain_margin(plant, filters, sign), coalesced))
+        if progress is not None:
+            progress(len(tried) / len(DEFAULT_RATIO_STEPS))
         if tried[-1][3] >= min_gain_margin and coalesced:
             break
     else:

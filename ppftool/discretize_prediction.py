@@ -15,7 +15,7 @@ import numpy as np
 
 from ppftool.discretize_settings import DiscretizeSettings
 from ppftool.numerics.continuous_loop import certify
-from ppftool.numerics.discrete_loop import CausalLoop, causal_loop
+from ppftool.numerics.discrete_loop import CausalLoop, causal_loop, with_structure
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.rootlocus import root_locus
 from ppftool.numerics.sampling import filter_bank, zoh_with_delay
@@ -255,8 +255,10 @@ def predict_loop(
     blocks, controller = filter_bank(filters, fs, settings.method, settings.prewarp)
     plant_d = zoh_with_delay(p, fs, settings.delay)
     loop = causal_loop(plant_d, controller, sign, control_input=0, disturbance_input=1)
+    loop = with_structure(loop, plant_d, blocks, sign)
     start, kinds, sources, s_open, angle0 = _open_loop_labels(p, blocks, filters, loop, ts)
-    locus = root_locus(loop.A0, loop.E, np.linspace(0.0, 1.0, _HOMOTOPY_POINTS), start=start)
+    homotopy = np.linspace(0.0, 1.0, _HOMOTOPY_POINTS)
+    locus = root_locus(loop.A0, loop.E, homotopy, start=start, eigenvalues=loop.solver())
     z = locus.poles[-1]
     # the angle of each branch, unwrapped along the homotopy from its open-loop value
     raw = np.unwrap(np.angle(locus.poles), axis=0)

@@ -14,7 +14,7 @@ import numpy as np
 from ppftool.discretize_prediction import predict_loop
 from ppftool.discretize_settings import DiscretizeSettings
 from ppftool.errors import ParameterError
-from ppftool.numerics.discrete_loop import causal_loop
+from ppftool.numerics.discrete_loop import causal_loop, with_structure
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.sampling import filter_bank, sampled_zeros, zoh, zoh_with_delay
 
@@ -98,6 +98,7 @@ def pole_map(plant, filters, sign: float, settings: DiscretizeSettings, fs: floa
     blocks, controller = filter_bank(filters, fs, settings.method, settings.prewarp)
     plant_d = zoh_with_delay(p, fs, settings.delay)
     loop = causal_loop(plant_d, controller, sign, control_input=0, disturbance_input=1)
+    loop = with_structure(loop, plant_d, blocks, sign)
     return PoleMap(
         float(fs),
         np.exp(p.poles() / fs),
@@ -149,6 +150,7 @@ def sweep_fs(
     settings: DiscretizeSettings | None = None,
     map_fs=MAP_FS,
     margins: bool = True,
+    progress=None,
 ) -> FsSweep:
     """Chapter 3's sampling-rate study: the sampled closed loop at ``n`` rates from lo to hi.
 
@@ -168,6 +170,8 @@ def sweep_fs(
         Rates of the z-plane maps; those not above twice the highest filter are left out.
     margins : bool
         Compute the gain margin at every rate (the costliest part).
+    progress : callable, optional
+        Called with the fraction of the rates done (0..1), for a progress bar.
 
     Returns
     -------
@@ -192,11 +196,16 @@ def sweep_fs(
     settings.check_filters(filters, "sweep_fs", lo)
     p = plant_from_state_space(plant, parameter="plant")
     rates = np.linspace(lo, hi, int(n))
-    runs = [predict_loop(p, filters, sign, settings, fs=f, design_poles=(), margin=margins)
-            for f in rates]  # fmt: skip
+    runs = []
+    for f in rates:
+        runs.append(predict_loop(p, filters, sign, settings, fs=f, design_poles=(), margin=margins))
+        if progress is not None:
+            progress(len(runs) / (len(rates) + 1))  # the z-plane maps are the last share
     first = runs[0].poles
     top = max(f.freq_hz for f in filters)
     maps = tuple(pole_map(p, filters, sign, settings, f) for f in map_fs if f > 2 * top)
+    if progress is not None:
+        progress(1.0)
     return FsSweep(
         fs=rates,
         kind=np.array([r.kind for r in first], dtype=str),

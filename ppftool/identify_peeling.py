@@ -15,8 +15,6 @@ divided out of ``R``, and the search goes on until no qualifying peak remains.
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.ndimage
-import scipy.signal
 
 from ppftool.numerics.ratfit import fit_rational
 from ppftool.numerics.statespace import pole_frequency_damping
@@ -128,6 +126,8 @@ def local_noise_db(level_db, lag=4, half_window=128):
     ndarray, shape (F,)
         The standard deviation at each line, dB.
     """
+    import scipy.ndimage  # here, not at the top: the stages' start-up does not pay for it
+
     d2 = np.abs(level_db[2 * lag :] - 2 * level_db[lag:-lag] + level_db[: -2 * lag])
     d2 = np.concatenate([np.full(lag, d2[0]), d2, np.full(lag, d2[-1])])
     med = scipy.ndimage.median_filter(d2, size=2 * half_window + 1, mode="nearest")
@@ -157,6 +157,8 @@ def peel(f, R, coherence, weight, noise_db, peeled: Peeled, settings) -> bool:
     bool
         Whether any pole pair was added.
     """
+    import scipy.ndimage
+
     s = 2j * np.pi * f
     df = f[1] - f[0]
     R = R.copy()
@@ -211,6 +213,8 @@ def prominent_peaks(level_db, prominence_db):
     valley and up again, cost more than all the rest of the identification. Pooling keeps every
     peak's height and changes a valley's depth by at most the curve's variation over ``q`` lines.
     """
+    import scipy.signal
+
     q = max(1, level_db.size // 8192)
     if q == 1:
         peaks, props = scipy.signal.find_peaks(level_db, prominence=prominence_db)

@@ -50,7 +50,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from ppftool.errors import DataError, ParameterError, require_instance
 from ppftool.measure_chain import ANTI_ALIAS_PASSBAND, EXCITATIONS, analyzer_chain, analyzer_records
@@ -221,6 +220,8 @@ class MeasureSettings:
             )
         if not (_is_int(self.seed) and self.seed >= 0):
             raise ParameterError("seed", f"must be a whole number >= 0 (got {self.seed!r})")
+        import scipy.signal  # here, not at the top: `import frf` reads ESTIMATORS from here
+
         try:
             scipy.signal.get_window(self.window, 16)
         except (TypeError, ValueError) as exc:
@@ -429,6 +430,8 @@ def estimate_frf(x: np.ndarray, y: np.ndarray, s: MeasureSettings):
     n_averages : int
         The number of Welch segments.
     """
+    import scipy.signal
+
     spectral = dict(
         fs=s.fs, window=s.welch_window, nperseg=s.nperseg, noverlap=s.noverlap, detrend=False
     )

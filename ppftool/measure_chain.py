@@ -22,11 +22,10 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
+from ppftool.numerics.jit import lazy_njit
 from ppftool.numerics.modal import ModalFractions, zpk_fractions
 
 #: The anti-aliasing filter: elliptic, passband edge 0.4 fs, at least 100 dB down from 0.6 fs.
@@ -124,7 +123,7 @@ class AnalyzerChain:
         return out
 
 
-@numba.njit(cache=True, nogil=True)
+@lazy_njit(nogil=True)
 def _run_modes(u, oversample, step_re, step_im, in_re, in_im, out_re, out_im, z_re, z_im, out):
     """out[k, i] = sum_m Re(out_km z_m[i]); z_m[i + 1] = step_m z_m[i] + sum_j in_jm u[i M + j]."""
     n_modes = step_re.size
@@ -189,6 +188,8 @@ def analyzer_chain(
     -------
     AnalyzerChain
     """
+    import scipy.signal  # here, not at the top: the stages' start-up does not pay for it
+
     wp = 2 * np.pi * ANTI_ALIAS_PASSBAND * fs
     anti_alias = zpk_fractions(
         *scipy.signal.ellip(
@@ -323,6 +324,8 @@ def _sensor_noise(noise: float, rng, n: int):
 
 def _periodic_excitation(chain, excitation, rms, period, n_lines, rng) -> np.ndarray:
     """One period of held values at the internal rate, RMS ``rms``."""
+    import scipy.signal
+
     held = period * chain.oversample
     if excitation == "multisine":
         spectrum = np.zeros(held // 2 + 1, dtype=complex)

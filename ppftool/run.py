@@ -1,14 +1,16 @@
 """The ``run`` stage: the sampled PPF loop on the truth plant, as the thesis's real-time loop ran.
 
-This module owns the stage's settings (:class:`RunSettings`), the simulation driver
-(:func:`simulate`: the loop of appendix B's PPF_T8.C, ADC, feedthrough compensation ``y_c = y -
-Dc u_held``, ``u = sign (Cd x + Dd y_c)``, switch-on, saturation, DAC, ``x = Ad x + Bd y_c``,
-zero-order hold after the computational delay, the continuous plant integrated exactly between
-samples; sine disturbances in their steady state from the start) and the ``/run`` group it writes
-(:func:`run_record`). Its parts: the disturbances in :mod:`ppftool.run_disturbances`, the
-measures of chapter 6 in :mod:`ppftool.run_metrics`, the numerics in
-:mod:`ppftool.numerics.modal_sampling` and :mod:`ppftool.numerics.simulation`. It reads no file:
-a ``file:`` disturbance's samples are loaded by the caller (:meth:`FileSignal.with_samples`).
+This module owns the simulation driver (:func:`simulate`: the loop of appendix B's PPF_T8.C,
+ADC, feedthrough compensation ``y_c = y - Dc u_held``, ``u = sign (Cd x + Dd y_c)``, switch-on,
+saturation, DAC, ``x = Ad x + Bd y_c``, zero-order hold after the computational delay, the
+continuous plant integrated exactly between samples; sine disturbances in their steady state
+from the start; a long run simulated, measured and handed on :data:`CHUNK_STEPS` steps at a
+time) and the ``/run`` group it writes (:func:`run_record`). Its parts: the settings in
+:mod:`ppftool.run_settings` (re-exported here), the disturbances in
+:mod:`ppftool.run_disturbances`, the measures of chapter 6 in :mod:`ppftool.run_metrics` (kept
+as sums while the run goes), the numerics in :mod:`ppftool.numerics.modal_sampling` and
+:mod:`ppftool.numerics.simulation`. It reads no file: a ``file:`` disturbance's samples are
+loaded by the caller (:meth:`FileSignal.with_samples`).
 """
 
 import math
@@ -16,19 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.errors import Hint, ParameterError, require_instance
-from ppftool.numerics.converters import ADC_GAIN, DAC_RANGE_V, adc_step
+from ppftool.errors import ParameterError, require_instance
 from ppftool.numerics.modal_sampling import (
-    disturbance_response,
-    fine_response,
+    DisturbanceResponse,
+    FineResponse,
     modal_plant,
     sample_modes,
     sine_steady_state,
 )
 from ppftool.numerics.simulation import (
-    Converters,
+    LoopStepper,
     loop_input,
-    loop_kernel,
     loop_spectral_radius,
 )
 from ppftool.numerics.system import as_system
@@ -36,17 +36,23 @@ from ppftool.run_disturbances import (
     DISTURBANCE_GRAMMAR,
     Chirp,
     Disturbance,
+    DisturbanceStream,
     FileSignal,
     RandomSignal,
     Sine,
-    disturbance_signal,
     parse_disturbance,
     random_streams,
 )
-from ppftool.run_metrics import RunMetrics, run_metrics
+from ppftool.run_metrics import RunMeasures, RunMetrics
+from ppftool.run_settings import SINE_STARTS, STORE_MODES, RunSettings
 
-#: The values of :attr:`RunSettings.sine_start`.
-SINE_STARTS = ("steady", "rest")
+#: Loop steps simulated, measured and handed on at a time: a run holds a few such stretches of
+#: its records and of its fine-rate disturbance, whatever its duration.
+CHUNK_STEPS = 1 << 16
+
+#: The records a run hands on, in the order of each stretch.
+RECORDS = ("t", "y", "u", "d")
+FINE_RECORDS = ("t_fine", "y_fine")
 
 __all__ = [
     "DISTURBANCE_GRAMMAR",
@@ -56,165 +62,14 @@ __all__ = [
     "RandomSignal",
     "RunResult",
     "RunSettings",
+    "SINE_STARTS",
+    "STORE_MODES",
     "Sine",
     "parse_disturbance",
     "run_record",
     "simulate",
     "switch_on_step",
 ]
-
-
-@dataclass(frozen=True)
-class RunSettings:
-    """Every option of the run, SI units; defaults are the thesis's experiment.
-
-    Attributes
-    ----------
-    duration : float
-        Simulated time, s.
-    t_on : float or None
-        Controller switch-on time, s (PPF_T8.C: 5000 loops at 2500 Hz); ``None`` or ``inf``:
-        never. Must lie below ``duration``.
-    saturation : float or None
-        ``|u|`` limit, V; ``None`` or ``inf``: none.
-    adc_bits, dac_bits : int
-        Converter resolution; 0 = ideal. ADC: ``2 * 10 V / 2**bits / adc_gain`` sensor volts per
-        code, clipped to its range; DAC: ``code = round((2**bits - 2) / 20 * u + 2**(bits-1) -
-        1)`` clipped to ``0 .. 2**bits - 1`` (204.7 u + 2047 at 12 bits).
-    adc_gain : float
-        The A/D board's gain in front of the converter (the model's ``adc_gain``; the thesis:
-        3.005, a step of 1.625 mV at 12 bits).
-    noise : float
-        Sensor noise added before the ADC, V RMS (Gaussian, white at the loop rate).
-    delay : float
-        Computational delay between the ADC read and the DAC write, in samples (whole samples
-        and/or a fraction).
-    oversample : int
-        Fine points of the disturbance per loop step (linear between them).
-    seed : int
-        Seeds every random signal (``numpy.random.default_rng``).
-    store_fine : bool
-        Also return the response at the fine rate.
-    decimate : int
-        Keep every ``decimate``-th sample of ``t, y, u, d`` (metrics use every sample).
-    nperseg : int or None
-        Welch segment length of the random-run FRFs; ``None``: a power of two giving about
-        four averages.
-    divergence_bound : float
-        The run stops, unstable, when the sensor or the unclipped controller output exceeds it, V.
-    sine_start : str
-        ``steady``: each sine disturbance has run since long before t = 0 (the lab's shaker runs
-        before the controller is switched on), so the sensor's response to it is its exact
-        steady state from the first sample and the amplitude before switch-on is the open-loop
-        steady state; ``rest``: the sine starts at t = 0 on the plant at rest and a lightly
-        damped mode is still building up when the controller comes on. Other disturbances
-        always start from rest.
-
-    Examples
-    --------
-    >>> s = RunSettings(duration=3.0, t_on=1.0, saturation=None)
-    >>> s.adc_bits, s.oversample, s.t_on
-    (12, 8, 1.0)
-    """
-
-    duration: float = 8.0
-    t_on: float | None = 2.0
-    saturation: float | None = 1.2
-    adc_bits: int = 12
-    dac_bits: int = 12
-    adc_gain: float = ADC_GAIN
-    noise: float = 0.0
-    delay: float = 0.0
-    oversample: int = 8
-    seed: int = 0
-    store_fine: bool = False
-    decimate: int = 1
-    nperseg: int | None = None
-    divergence_bound: float = 1e6
-    sine_start: str = "steady"
-
-    @property
-    def switch_on(self) -> float | None:
-        """``t_on`` with "never" as ``None``."""
-        return None if self.t_on is None or math.isinf(self.t_on) else float(self.t_on)
-
-    def validate(self) -> None:
-        """Raise :class:`ParameterError` naming the field of the first bad value.
-
-        Examples
-        --------
-        >>> try:
-        ...     RunSettings(duration=1.0, t_on=2.0).validate()
-        ... except ParameterError as err:
-        ...     print(err.parameter, "-", err.message[:38])
-        t_on - 2.0 s is not before the end of the run
-        """
-        if not (math.isfinite(self.duration) and self.duration > 0):
-            raise ParameterError("duration", f"must be a positive time in s (got {self.duration})")
-        t_on = self.switch_on
-        if t_on is not None:
-            if not t_on >= 0:
-                raise ParameterError("t_on", f"must be a time >= 0 s or never (got {t_on})")
-            if t_on >= self.duration:
-                raise ParameterError(
-                    "t_on",
-                    f"{t_on} s is not before the end of the run (duration {self.duration} s); "
-                    "give {never} to run with the controller off",
-                    never=Hint("t_on", "None", "never"),
-                )
-        sat = self.saturation
-        if sat is not None and not sat > 0:
-            raise ParameterError("saturation", f"must be a positive voltage or none (got {sat})")
-        for name, bits in (("adc_bits", self.adc_bits), ("dac_bits", self.dac_bits)):
-            if not (isinstance(bits, int | np.integer) and (bits == 0 or 2 <= bits <= 24)):
-                raise ParameterError(name, f"must be 0 (ideal) or 2..24 bits (got {bits!r})")
-        if not (math.isfinite(self.adc_gain) and self.adc_gain > 0):
-            raise ParameterError("adc_gain", f"must be a positive gain (got {self.adc_gain})")
-        if not (math.isfinite(self.noise) and self.noise >= 0):
-            raise ParameterError("noise", f"must be an RMS voltage >= 0 (got {self.noise})")
-        if not (math.isfinite(self.delay) and self.delay >= 0):
-            raise ParameterError("delay", f"must be >= 0 samples (got {self.delay})")
-        for name, value in (("oversample", self.oversample), ("decimate", self.decimate)):
-            if not (isinstance(value, int | np.integer) and value >= 1):
-                raise ParameterError(name, f"must be a whole number >= 1 (got {value!r})")
-        if self.nperseg is not None and not (
-            isinstance(self.nperseg, int | np.integer) and self.nperseg >= 16
-        ):
-            raise ParameterError("nperseg", f"must be a whole number >= 16 (got {self.nperseg!r})")
-        if not self.divergence_bound > 0:
-            raise ParameterError(
-                "divergence_bound", f"must be positive (got {self.divergence_bound})"
-            )
-        if self.sine_start not in SINE_STARTS:
-            raise ParameterError("sine_start", f"must be steady or rest (got {self.sine_start!r})")
-
-    def converters(self) -> Converters:
-        """The converters and the saturation in the loop kernel's terms.
-
-        Examples
-        --------
-        >>> c = RunSettings().converters()
-        >>> round(c.adc_step * 1e3, 3), c.adc_hi, round(c.dac_scale, 2), c.saturation
-        (1.625, 2047, 204.7, 1.2)
-        """
-        c = {}
-        if self.adc_bits:
-            half = 2 ** (self.adc_bits - 1)
-            c.update(
-                adc_step=adc_step(self.adc_bits, gain=self.adc_gain),
-                adc_lo=-half,
-                adc_hi=half - 1,
-            )
-        if self.dac_bits:
-            codes = 2**self.dac_bits
-            c.update(
-                dac_scale=(codes - 2) / (2 * DAC_RANGE_V),
-                dac_offset=codes / 2 - 1,
-                dac_max=codes - 1,
-            )
-        if self.saturation is not None:
-            c["saturation"] = float(self.saturation)
-        return Converters(**c)
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,11 +80,13 @@ class RunResult:
     ----------
     fs : float
         The loop rate, Hz (``t, y, u, d`` are at ``fs / decimate``).
-    t, y, u, d : ndarray
+    t, y, u, d : ndarray or None
         Sample time (s), sensor as the ADC read it, control as the DAC wrote it, and the
-        disturbance, V; cut short at divergence.
+        disturbance, V; cut short at divergence. ``None`` when the run handed them to its
+        ``records`` (:func:`simulate`) or kept none (``store="none"``).
     t_fine, y_fine : ndarray or None
-        The continuous sensor at ``fs * oversample`` (``store_fine``).
+        The continuous sensor at ``fs * oversample`` (``store_fine``; ``None`` also when handed
+        to ``records``).
     n_steps : int
         Loop steps simulated (fewer than asked when the loop diverged).
     metrics : RunMetrics
@@ -252,10 +109,10 @@ class RunResult:
     """
 
     fs: float
-    t: np.ndarray
-    y: np.ndarray
-    u: np.ndarray
-    d: np.ndarray
+    t: np.ndarray | None
+    y: np.ndarray | None
+    u: np.ndarray | None
+    d: np.ndarray | None
     t_fine: np.ndarray | None
     y_fine: np.ndarray | None
     n_steps: int
@@ -296,6 +153,8 @@ def simulate(
     mode_freq_hz=(),
     feedthrough_compensation: float = 0.0,
     target_hz=(),
+    records=None,
+    progress=None,
 ) -> RunResult:
     """Run the sampled PPF loop on a continuous plant (the ``run`` stage).
 
@@ -324,6 +183,16 @@ def simulate(
     target_hz : sequence of float
         The targeted modes, Hz: a random run reports each one's band reduction
         (:class:`ppftool.run_metrics.BandReduction`).
+    records : object with ``append(name, values)``, optional
+        Where the kept samples go as they are simulated, a stretch of :data:`CHUNK_STEPS` loop
+        steps at a time: ``append("t", ...)``, then ``"y"``, ``"u"``, ``"d"`` and with
+        ``store_fine`` ``"t_fine"``, ``"y_fine"`` (:data:`RECORDS`, :data:`FINE_RECORDS`), each
+        stretch's values in order. A run handed its records holds only a few stretches of them
+        and of its disturbance at once, whatever its duration
+        (:class:`ppftool.stagefile.StageWriter` writes them to a stage file as they come); its
+        result's arrays are then ``None``. Default: the result holds them.
+    progress : callable, optional
+        Called as ``progress(steps_done, steps_asked)`` after each stretch (a progress bar).
 
     Returns
     -------
@@ -380,7 +249,7 @@ def simulate(
 
     steady = settings.sine_start == "steady" and any(isinstance(i, Sine) for i in disturbances)
     # sines in steady state come in closed form, the rest of the disturbance from rest
-    w = disturbance_signal(
+    stream = DisturbanceStream(
         disturbances,
         fs=fs,
         oversample=M,
@@ -390,14 +259,8 @@ def simulate(
     )
     modal = modal_plant(plant)
     modes = sample_modes(modal, fs, settings.delay)
-    y_d = disturbance_response(modal, w, fs, M, K)
-    if steady:
-        y_d += _steady_sines(modal, disturbances, np.arange(K) / fs)
-    if settings.noise > 0:
-        stream = random_streams(settings.seed, len(disturbances))[0]
-        noise = settings.noise * stream.standard_normal(K)
-    else:
-        noise = np.zeros(0)
+    response = None if stream.silent else DisturbanceResponse(modal, fs, M)
+    noise = random_streams(settings.seed, len(disturbances))[0] if settings.noise > 0 else None
     t_on = settings.switch_on
     k_on = switch_on_step(t_on, fs, K)
     loop = loop_input(
@@ -405,57 +268,93 @@ def simulate(
         modes,
         controller,
         sign=sign,
-        disturbance_response=y_d,
-        noise=noise,
+        disturbance_response=np.zeros(0),  # each stretch brings its own
+        noise=np.zeros(0),
         converters=settings.converters(),
         switch_on_step=k_on,
         divergence_bound=settings.divergence_bound,
         feedthrough_compensation=feedthrough_compensation,
     )
-    out = loop_kernel(loop)
-    n, y, u = out.n_steps, out.y, out.u
-    t = np.arange(n) / fs
-    d = w[: n * M : M].copy()
-    for item in _sines(disturbances) if steady else ():
-        d += item.amplitude * np.sin(2 * np.pi * item.freq_hz * t)
-    on_steps = max(0, n - k_on)
-    radius = loop_spectral_radius(loop) if k_on < K else None
-    metrics = run_metrics(
-        t,
-        y,
-        d,
+    stepper = LoopStepper(loop)
+    fine = FineResponse(modal, modes, fs, M) if settings.store_fine else None
+    measures = RunMeasures(
         fs=fs,
         t_on=t_on,
         n_requested=K,
-        diverged=bool(out.diverged),
-        saturated_fraction=out.n_clipped / on_steps if on_steps else 0.0,
-        spectral_radius=radius,
         disturbances=disturbances,
         mode_freq_hz=mode_freq_hz,
         nperseg=settings.nperseg,
         target_hz=tuple(float(f) for f in target_hz),
     )
-    t_fine = y_fine = None
-    if settings.store_fine:
-        y_fine = fine_response(modal, modes, u, w, fs, M)
-        t_fine = np.arange(y_fine.size) / (fs * M)
+    kept = _Collected() if records is None else records
+    every = settings.kept_every
+    for k0 in range(0, K, CHUNK_STEPS):
+        n = min(CHUNK_STEPS, K - k0)
+        w = stream.fine(k0 * M, (k0 + n) * M + 1)
+        y_d = np.zeros(n) if response is None else response.advance(w, n)
+        t = np.arange(k0, k0 + n) / fs
         if steady:
-            y_fine += _steady_sines(modal, disturbances, t_fine)
-    step = settings.decimate
+            y_d += _steady_sines(modal, disturbances, t)
+        out = stepper.advance(
+            y_d, np.zeros(0) if noise is None else settings.noise * noise.standard_normal(n)
+        )
+        n = out.y.size
+        t = t[:n]
+        d = w[: n * M : M].copy()
+        for item in _sines(disturbances) if steady else ():
+            d += item.amplitude * np.sin(2 * np.pi * item.freq_hz * t)
+        measures.add(k0, out.y, d)
+        if every:
+            first = -k0 % every  # the stretch's first kept sample (every-th of the run)
+            for name, values in zip(RECORDS, (t, out.y, out.u, d)):
+                kept.append(name, values[first::every])
+        if fine is not None:
+            t_fine = np.arange(k0 * M, (k0 + n) * M) / (fs * M)
+            y_fine = fine.advance(out.u, w[: n * M + 1])
+            if steady:
+                y_fine += _steady_sines(modal, disturbances, t_fine)
+            kept.append("t_fine", t_fine)
+            kept.append("y_fine", y_fine)
+        if progress is not None:
+            progress(stepper.n_steps, K)
+        if out.diverged:
+            break
+    n = stepper.n_steps
+    on_steps = max(0, n - k_on)
+    metrics = measures.finish(
+        n,
+        diverged=stepper.diverged,
+        saturated_fraction=stepper.n_clipped / on_steps if on_steps else 0.0,
+        spectral_radius=loop_spectral_radius(loop) if k_on < K else None,
+    )
+    arrays = kept.arrays() if records is None else {}
     return RunResult(
         fs=float(fs),
-        t=t[::step],
-        y=y[::step],
-        u=u[::step],
-        d=d[::step],
-        t_fine=t_fine,
-        y_fine=y_fine,
+        t=arrays.get("t"),
+        y=arrays.get("y"),
+        u=arrays.get("u"),
+        d=arrays.get("d"),
+        t_fine=arrays.get("t_fine"),
+        y_fine=arrays.get("y_fine"),
         n_steps=int(n),
         metrics=metrics,
         disturbances=disturbances,
         settings=settings,
         feedthrough_compensation=float(feedthrough_compensation),
     )
+
+
+class _Collected:
+    """The records of a run kept in memory (:func:`simulate` without ``records``)."""
+
+    def __init__(self):
+        self.parts: dict[str, list] = {}
+
+    def append(self, name: str, values: np.ndarray) -> None:
+        self.parts.setdefault(name, []).append(values)
+
+    def arrays(self) -> dict:
+        return {name: np.concatenate(parts) for name, parts in self.parts.items()}
 
 
 def _sines(disturbances) -> list:
@@ -477,20 +376,18 @@ def _nan_for_none(values) -> np.ndarray:
 def run_record(result: RunResult, flag_for=None) -> dict:
     """The ``/run`` group's content (see docs/FORMAT.md).
 
-    The records, the metrics as attributes (the ``run`` keys of ``show --json``, which
-    :func:`ppftool.summary.run_summary` reads back; ``None`` where they do not apply), the
-    per-sine table (NaN where not measured), the FRFs, mode peak changes and band reductions of a
-    random run, and the notes (newline-separated), their settings spelled as Python passes them
-    or, given ``flag_for`` (setting name -> option), as the command line does.
+    The records (those the result holds: a run that handed them to ``records`` has had them
+    written already), the store mode, the metrics as attributes (the ``run`` keys of ``show
+    --json``, which :func:`ppftool.summary.run_summary` reads back; ``None`` where they do not
+    apply), the per-sine table (NaN where not measured), the FRFs, mode peak changes and band
+    reductions of a random run, and the notes (newline-separated), their settings spelled as
+    Python passes them or, given ``flag_for`` (setting name -> option), as the command line does.
     """
     m, s = result.metrics, result.settings
     record = {
-        "t": result.t,
-        "y": result.y,
-        "u": result.u,
-        "d": result.d,
         "n_steps": int(result.n_steps),
         "decimate": int(s.decimate),
+        "store": s.store_mode,
         "fs": result.fs,
         "duration": s.duration,
         "t_on": s.switch_on,
@@ -514,8 +411,9 @@ def run_record(result: RunResult, flag_for=None) -> dict:
             "reduction_db": _nan_for_none(sine.reduction_db for sine in m.sines),
         },
     }
-    if result.y_fine is not None:
-        record["t_fine"], record["y_fine"] = result.t_fine, result.y_fine
+    for name in RECORDS + FINE_RECORDS:
+        if getattr(result, name) is not None:
+            record[name] = getattr(result, name)
     if m.frf_freq_hz is not None:
         record["frf"] = {"freq_hz": m.frf_freq_hz, "open": m.frf_open, "closed": m.frf_closed}
     if m.mode_peak_change_db is not None:

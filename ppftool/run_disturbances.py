@@ -10,8 +10,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.fft
-from scipy.signal import chirp
 
 from ppftool.errors import DataError, ParameterError
 
@@ -203,9 +201,20 @@ def random_streams(seed: int, count: int) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(count + 1)]
 
 
+#: Fine points of random noise synthesised in one FFT: a longer random disturbance is made of
+#: such blocks, each drawn in turn from the disturbance's stream, cross-faded over
+#: :data:`RANDOM_FADE` points (so that a long run never holds its whole fine-rate disturbance).
+RANDOM_BLOCK = 1 << 20
+#: Points over which consecutive random blocks cross-fade (power-complementary cos / sin ramps:
+#: two independent blocks of one RMS keep it through the fade).
+RANDOM_FADE = RANDOM_BLOCK // 16
+
+
 def _band_limited_noise(rng, n: int, fine_fs: float, fmax: float, rms: float) -> np.ndarray:
     # Synthesised in the frequency domain: independent Gaussian bins, flat up to fmax and zero
     # above (an exact band limit), on an FFT-friendly length, then cut and scaled to the RMS.
+    import scipy.fft
+
     length = scipy.fft.next_fast_len(n, real=True)
     kmax = int(np.floor(fmax * length / fine_fs))
     if kmax < 1:
@@ -213,7 +222,66 @@ def _band_limited_noise(rng, n: int, fine_fs: float, fmax: float, rms: float) ->
     spectrum = np.zeros(length // 2 + 1, dtype=complex)
     spectrum[1 : kmax + 1] = rng.standard_normal(kmax) + 1j * rng.standard_normal(kmax)
     x = scipy.fft.irfft(spectrum, n=length)[:n]
-    return x * (rms / np.sqrt(np.mean(x**2)))
+    del spectrum
+    x *= rms / np.sqrt(np.mean(x**2))
+    return x
+
+
+class _RandomNoise:
+    """One random disturbance's fine samples, handed out by :meth:`fine` in increasing order.
+
+    Up to :data:`RANDOM_BLOCK` points: one block, the whole signal. Longer: block ``j`` covers
+    fine points ``j H .. j H + B`` (``H = B - F``), each scaled to the RMS over its own points,
+    and the ``F`` points two blocks share are ``cos(pi tau / 2) a + sin(pi tau / 2) b``.
+    """
+
+    def __init__(self, rng, n: int, fine_fs: float, fmax: float, rms: float):
+        self._draw = lambda size: _band_limited_noise(rng, size, fine_fs, fmax, rms)
+        self._single = n <= RANDOM_BLOCK
+        self._blocks: dict[int, np.ndarray] = {}
+        self._drawn = 0  # blocks drawn so far (in order: they share the stream)
+        if self._single:
+            self._blocks[0] = self._draw(n)
+        else:
+            hop = RANDOM_BLOCK - RANDOM_FADE
+            self._last = max(1, -(-(n - RANDOM_FADE) // hop)) - 1
+
+    def _block(self, j: int) -> np.ndarray:
+        """Block ``j``, its first ``RANDOM_BLOCK - len`` points dropped once passed."""
+        while self._drawn <= j:
+            for i, block in self._blocks.items():  # passed but for the fade into the next
+                self._blocks[i] = block[-RANDOM_FADE:].copy()
+            self._blocks[self._drawn] = self._draw(RANDOM_BLOCK)
+            self._drawn += 1
+        return self._blocks[j]
+
+    def add_to(self, out: np.ndarray, start: int) -> None:
+        """Add points ``start .. start + out.size`` to ``out`` (asked in order: each stretch
+        starts at or after the previous one's last point)."""
+        stop = start + out.size
+        if self._single:
+            out += self._blocks[0][start:stop]
+            return
+        B, F = RANDOM_BLOCK, RANDOM_FADE
+        H = B - F
+        first = max(0, (start - F) // H)
+        for j in [j for j in self._blocks if j < first]:
+            del self._blocks[j]  # passed: no later request reaches it
+        for j in range(first, min(self._last, (stop - 1) // H) + 1):
+            lo, hi = max(start, j * H), min(stop, j * H + B)
+            if lo >= hi:
+                continue
+            i = np.arange(lo, hi)
+            block = self._block(j)
+            offset = j * H + B - block.size  # the fine index of the block's first point kept
+            part = block[lo - offset : hi - offset].copy()
+            if j > 0:  # fading in over its first F points
+                head = i < j * H + F
+                part[head] *= np.sin(0.5 * np.pi * (i[head] - j * H + 0.5) / F)
+            if j < self._last:  # fading out over its last F points
+                tail = i >= (j + 1) * H
+                part[tail] *= np.cos(0.5 * np.pi * (i[tail] - (j + 1) * H + 0.5) / F)
+            out[lo - start : hi - start] += part
 
 
 def _check_below_nyquist(spec: str, freq: float, fine_fs: float) -> None:
@@ -223,6 +291,124 @@ def _check_below_nyquist(spec: str, freq: float, fine_fs: float) -> None:
             f"{spec}: {freq:g} Hz is not below the fine rate's Nyquist frequency "
             f"{fine_fs / 2:g} Hz (raise the oversample setting)",
         )
+
+
+class DisturbanceStream:
+    """The summed disturbance at ``fs * oversample``, handed out a stretch at a time.
+
+    The signal of :func:`disturbance_signal` (whose parameters it takes), point for point,
+    without holding it whole: a sine or chirp is computed where asked, a file's samples sliced
+    and a random disturbance drawn block by block (:data:`RANDOM_BLOCK`). Stretches are asked in
+    order: each starts at or after the previous one's last point.
+
+    Attributes
+    ----------
+    size : int
+        ``n_samples * oversample + 1``, the points it covers.
+    silent : bool
+        No item contributes (every one a sine left out): every point is zero.
+
+    Raises
+    ------
+    ParameterError
+        For ``disturbances`` with a frequency at or above the fine rate's Nyquist frequency, or
+        items that are no disturbance.
+    DataError
+        For a :class:`FileSignal` without its samples.
+
+    Examples
+    --------
+    >>> stream = DisturbanceStream([Sine(1.0, 2.0)], fs=4.0, oversample=1, n_samples=4)
+    >>> stream.fine(0, 3).round(12), stream.fine(2, 5).round(12)
+    (array([0., 2., 0.]), array([ 0., -2., -0.]))
+    """
+
+    def __init__(
+        self,
+        disturbances,
+        *,
+        fs: float,
+        oversample: int,
+        n_samples: int,
+        seed: int = 0,
+        include_sines: bool = True,
+    ):
+        fine_fs = fs * oversample
+        n = self.size = n_samples * oversample + 1
+        self._parts = []  # functions adding points start .. start + out.size to out
+        rngs = random_streams(seed, len(disturbances))[1:]
+        for item, rng in zip(disturbances, rngs):
+            if isinstance(item, Sine):
+                _check_below_nyquist(item.spec, item.freq_hz, fine_fs)
+                if include_sines:
+                    cycles = item.freq_hz / fine_fs
+                    self._parts.append(
+                        _closed_form(
+                            lambda j, c=cycles, a=item.amplitude: a * np.sin(2 * np.pi * c * j)
+                        )
+                    )
+            elif isinstance(item, RandomSignal):
+                fmax = fs / 2 if item.fmax_hz is None else item.fmax_hz
+                _check_below_nyquist(item.spec, fmax, fine_fs)
+                self._parts.append(_RandomNoise(rng, n, fine_fs, fmax, item.rms).add_to)
+            elif isinstance(item, Chirp):
+                _check_below_nyquist(item.spec, max(item.f0_hz, item.f1_hz), fine_fs)
+                self._parts.append(_closed_form(_chirp(item, fine_fs, (n - 1) / fine_fs)))
+            elif isinstance(item, FileSignal):
+                if item.samples is None:
+                    raise DataError(f"{item.spec}: the file's samples were not loaded")
+                self._parts.append(_file_part(item.samples[:n]))
+            else:
+                raise ParameterError(
+                    "disturbances",
+                    f"expected Sine, RandomSignal, Chirp or FileSignal objects (got "
+                    f"{item!r:.40}); parse_disturbance turns a spec such as 'sine:33:0.3' "
+                    "into one",
+                )
+
+    @property
+    def silent(self) -> bool:
+        """Every point is zero (no item contributes)."""
+        return not self._parts
+
+    def fine(self, start: int, stop: int) -> np.ndarray:
+        """The points ``start .. stop - 1`` (volts at ``t = j / (fs * oversample)``)."""
+        stop = min(stop, self.size)
+        out = np.zeros(max(0, stop - start))
+        for add in self._parts:
+            add(out, start)
+        return out
+
+
+def _closed_form(signal):
+    """A part adding ``signal(j)`` (a function of the fine index as float) a block at a time:
+    full-length temporaries cost more in fresh memory pages than in arithmetic."""
+
+    def add(out, start, chunk=1 << 16):
+        for lo in range(0, out.size, chunk):
+            hi = min(out.size, lo + chunk)
+            out[lo:hi] += signal(np.arange(start + lo, start + hi, dtype=float))
+
+    return add
+
+
+def _chirp(item: Chirp, fine_fs: float, end: float):
+    from scipy.signal import chirp  # scipy.signal only for a chirp
+
+    def signal(j):
+        return item.amplitude * chirp(
+            j / fine_fs, item.f0_hz, end, item.f1_hz, method="linear", phi=-90
+        )
+
+    return signal
+
+
+def _file_part(samples: np.ndarray):
+    def add(out, start):
+        part = samples[start : start + out.size]
+        out[: part.size] += part
+
+    return add
 
 
 def disturbance_signal(
@@ -256,7 +442,8 @@ def disturbance_signal(
     Returns
     -------
     ndarray
-        Volts at ``t = j / (fs * oversample)``.
+        Volts at ``t = j / (fs * oversample)``; :class:`DisturbanceStream` hands out the same
+        points a stretch at a time.
 
     Raises
     ------
@@ -269,47 +456,12 @@ def disturbance_signal(
     >>> w.round(12)
     array([ 0.,  2.,  0., -2., -0.])
     """
-    fine_fs = fs * oversample
-    n = n_samples * oversample + 1
-    w = np.zeros(n)
-    rngs = random_streams(seed, len(disturbances))[1:]
-    for item, rng in zip(disturbances, rngs):
-        if isinstance(item, Sine):
-            _check_below_nyquist(item.spec, item.freq_hz, fine_fs)
-            if not include_sines:
-                continue
-            cycles = item.freq_hz / fine_fs
-            _add_by_chunks(w, lambda j, c=cycles, a=item.amplitude: a * np.sin(2 * np.pi * c * j))
-        elif isinstance(item, RandomSignal):
-            fmax = fs / 2 if item.fmax_hz is None else item.fmax_hz
-            _check_below_nyquist(item.spec, fmax, fine_fs)
-            w += _band_limited_noise(rng, n, fine_fs, fmax, item.rms)
-        elif isinstance(item, Chirp):
-            _check_below_nyquist(item.spec, max(item.f0_hz, item.f1_hz), fine_fs)
-            end = (n - 1) / fine_fs
-            _add_by_chunks(
-                w,
-                lambda j, c=item, e=end: (
-                    c.amplitude * chirp(j / fine_fs, c.f0_hz, e, c.f1_hz, method="linear", phi=-90)
-                ),
-            )
-        elif isinstance(item, FileSignal):
-            if item.samples is None:
-                raise DataError(f"{item.spec}: the file's samples were not loaded")
-            m = min(n, item.samples.size)
-            w[:m] += item.samples[:m]
-        else:
-            raise ParameterError(
-                "disturbances",
-                f"expected Sine, RandomSignal, Chirp or FileSignal objects (got {item!r:.40}); "
-                "parse_disturbance turns a spec such as 'sine:33:0.3' into one",
-            )
-    return w
-
-
-def _add_by_chunks(w: np.ndarray, signal, chunk: int = 1 << 16) -> None:
-    # a closed-form signal of the fine index, added a block at a time: full-length temporaries
-    # cost more in fresh memory pages than in arithmetic
-    for start in range(0, w.size, chunk):
-        stop = min(w.size, start + chunk)
-        w[start:stop] += signal(np.arange(start, stop, dtype=float))
+    stream = DisturbanceStream(
+        disturbances,
+        fs=fs,
+        oversample=oversample,
+        n_samples=n_samples,
+        seed=seed,
+        include_sines=include_sines,
+    )
+    return stream.fine(0, stream.size)

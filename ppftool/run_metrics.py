@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.signal import csd, welch
 
 from ppftool.errors import Hint
 from ppftool.numerics.spillover import mode_bands
@@ -173,13 +172,6 @@ def _whole_periods(window: slice, fs: float, freq_hz: float) -> slice | None:
     return slice(window.stop - int(round(periods * fs / freq_hz)), window.stop)
 
 
-def _amplitude(t, y, fs, window, freq_hz):
-    if window is None:
-        return None
-    span = _whole_periods(window, fs, freq_hz)
-    return None if span is None else abs(sine_phasor(t[span], y[span], freq_hz))
-
-
 def reduction_db(before: float | None, after: float | None) -> float | None:
     """How much ``after`` is below ``before``, ``20 log10(before / after)`` dB (positive: less).
 
@@ -195,16 +187,241 @@ def reduction_db(before: float | None, after: float | None) -> float | None:
     return float(20 * np.log10(before / after))
 
 
-def _frf(d, y, fs, nperseg):
-    f, pdd = welch(d, fs=fs, nperseg=nperseg)
-    _, pdy = csd(d, y, fs=fs, nperseg=nperseg)
-    return f, pdy / pdd
+#: The longest default Welch segment: ``fs / 2**19`` resolves 0.033 Hz at 17.5 kHz (five lines
+#: in the half-power band of a 1 %-damped mode at 8 Hz), and a long run's spectra then need a
+#: bounded memory.
+MAX_NPERSEG = 1 << 19
 
 
 def _default_nperseg(length: int) -> int:
     # about four 50 %-overlapped Hann segments, a power of two: without measurement noise the
     # estimate of a lightly damped peak is limited by resolution far more than by averaging
-    return max(64, 1 << max(0, int(np.floor(np.log2(max(length, 1) / 2.5)))))
+    return min(MAX_NPERSEG, max(64, 1 << max(0, int(np.floor(np.log2(max(length, 1) / 2.5))))))
+
+
+class _LockIn:
+    """:func:`sine_phasor` over a span, from its samples as they come: the normal equations of
+    the least-squares fit of ``[sin, cos, 1]``, summed stretch by stretch."""
+
+    def __init__(self, span: slice, fs: float, freq_hz: float):
+        self.span, self.fs, self.freq_hz = span, fs, freq_hz
+        self.gram, self.rhs = np.zeros((3, 3)), np.zeros(3)
+
+    def add(self, start: int, y: np.ndarray) -> None:
+        lo, hi = max(start, self.span.start), min(start + y.size, self.span.stop)
+        if lo >= hi:
+            return
+        arg = 2 * np.pi * self.freq_hz * (np.arange(lo, hi) / self.fs)
+        basis = np.column_stack([np.sin(arg), np.cos(arg), np.ones(hi - lo)])
+        self.gram += basis.T @ basis
+        self.rhs += basis.T @ y[lo - start : hi - start]
+
+    def amplitude(self) -> float:
+        a, b, _ = np.linalg.solve(self.gram, self.rhs)
+        return float(abs(complex(a, b)))
+
+
+class _Welch:
+    """Welch's averages over one window, from its samples as they come: the cross spectrum of
+    ``d`` and ``y`` and the PSDs of both, with scipy.signal.welch's and csd's defaults (Hann,
+    half-overlapped segments of ``nperseg``, each segment's mean removed, one-sided density)."""
+
+    def __init__(self, window: slice, fs: float, nperseg: int):
+        self.window, self.fs, self.nperseg = window, fs, nperseg
+        self.hop = nperseg - nperseg // 2
+        n = np.arange(nperseg)
+        self.taper = 0.5 - 0.5 * np.cos(2 * np.pi * n / nperseg)  # periodic Hann
+        self.buffer = np.empty((2, nperseg))  # the next segment's samples so far (d, y) ...
+        self.held = 0  # ... this many of them
+        self.fed = window.start  # the first sample not yet taken
+        self.count = 0
+        self.sums = [0.0, 0.0, 0.0]  # conj(D) Y, |D|^2, |Y|^2
+
+    def add(self, start: int, d: np.ndarray, y: np.ndarray) -> None:
+        lo, hi = max(start, self.fed), min(start + y.size, self.window.stop)
+        while lo < hi:
+            take = min(hi - lo, self.nperseg - self.held)
+            for row, signal in zip(self.buffer, (d, y)):
+                row[self.held : self.held + take] = signal[lo - start : lo - start + take]
+            self.held += take
+            lo += take
+            if self.held == self.nperseg:
+                self._segment(*self.buffer)
+                keep = self.nperseg - self.hop  # the next segment starts a hop later
+                self.buffer[:, :keep] = self.buffer[:, self.hop :]
+                self.held = keep
+        self.fed = max(self.fed, hi)
+
+    def _segment(self, d: np.ndarray, y: np.ndarray) -> None:
+        D = np.fft.rfft((d - d.mean()) * self.taper)
+        Y = np.fft.rfft((y - y.mean()) * self.taper)
+        for i, value in enumerate((np.conj(D) * Y, D.real**2 + D.imag**2, Y.real**2 + Y.imag**2)):
+            if self.count:
+                self.sums[i] += value
+            else:
+                self.sums[i] = value
+        self.count += 1
+
+    def spectra(self):
+        """``f``, the cross spectrum ``S_dy`` and the PSDs ``S_dd``, ``S_yy`` (densities)."""
+        scale = np.full(self.nperseg // 2 + 1, 2.0 / (self.fs * np.sum(self.taper**2)))
+        scale[0] /= 2
+        if self.nperseg % 2 == 0:
+            scale[-1] /= 2
+        f = np.arange(self.nperseg // 2 + 1) * (self.fs / self.nperseg)
+        return (f, *(total * scale / self.count for total in self.sums))
+
+
+class RunMeasures:
+    """Chapter 6's measures of one run (:func:`run_metrics`), from its samples as they come.
+
+    Feed the loop's records stretch by stretch (:meth:`add`), then :meth:`finish`; the windows
+    are laid on the requested span, so nothing but the measures' sums is kept: the lock-ins'
+    normal equations, the RMS sums and Welch's spectra (for each segment length the FRFs may
+    need: the default depends on which windows the run completes). The parameters are
+    :func:`run_metrics`' (less the records and what is known only at the end).
+    """
+
+    def __init__(
+        self,
+        *,
+        fs: float,
+        t_on: float | None,
+        n_requested: int,
+        disturbances=(),
+        mode_freq_hz=(),
+        nperseg: int | None = None,
+        target_hz=(),
+    ):
+        self.fs, self.t_on, self.n_requested = fs, t_on, n_requested
+        self.disturbances, self.mode_freq_hz = tuple(disturbances), mode_freq_hz
+        self.nperseg, self.target_hz = nperseg, target_hz
+        end = n_requested / fs
+        self.end = end
+        pre = (0.0, end if t_on is None else t_on)
+        post = None if t_on is None else (t_on, end)
+
+        def planned(window):
+            return window if window.stop - window.start >= 2 else None
+
+        self.settled = (
+            planned(_latter(fs, *pre, 0.5)),
+            None if post is None else planned(_latter(fs, *post, 0.5)),
+        )
+        sine_before = planned(_latter(fs, *pre, 0.25))
+        self.sines = []  # (freq_hz, lock-in before or None, lock-in after or None)
+        for item in self.disturbances:
+            if isinstance(item, Sine):
+                locks = []
+                for window in (sine_before, self.settled[1]):
+                    span = None if window is None else _whole_periods(window, fs, item.freq_hz)
+                    locks.append(None if span is None else _LockIn(span, fs, item.freq_hz))
+                self.sines.append((item.freq_hz, *locks))
+        self.randoms = [item for item in self.disturbances if isinstance(item, RandomSignal)]
+        self.squares = [0.0, 0.0]
+        self.welch = [{}, {}]  # per window: segment length -> _Welch
+        if self.randoms:
+            # the windows the run may complete: both, or the first alone (diverged, or never
+            # switched on), or the second alone when the first is too short to measure
+            for usable in ((0, 1), (0,)) if self.settled[0] else ((1,),):
+                seg = self._segment_length(usable)
+                for i in usable if seg else ():
+                    self.welch[i].setdefault(seg, _Welch(self.settled[i], fs, seg))
+
+    def _segment_length(self, usable) -> int | None:
+        windows = [self.settled[i] for i in usable]
+        if None in windows:
+            return None
+        shortest = min(w.stop - w.start for w in windows)
+        return min(self.nperseg or _default_nperseg(shortest), shortest)
+
+    def add(self, start: int, y, d) -> None:
+        """The sensor ``y`` and disturbance ``d`` of samples ``start .. start + y.size - 1``."""
+        y, d = np.asarray(y, dtype=float), np.asarray(d, dtype=float)
+        for _, *locks in self.sines:
+            for lock in locks:
+                if lock is not None:
+                    lock.add(start, y)
+        if not self.randoms:
+            return
+        for i, window in enumerate(self.settled):
+            if window is None:
+                continue
+            lo, hi = max(start, window.start), min(start + y.size, window.stop)
+            if lo < hi:
+                part = y[lo - start : hi - start]
+                self.squares[i] += float(np.dot(part, part))
+            for welch in self.welch[i].values():
+                welch.add(start, d, y)
+
+    def finish(
+        self,
+        n: int,
+        *,
+        diverged: bool,
+        saturated_fraction: float,
+        spectral_radius: float | None = None,
+    ) -> RunMetrics:
+        """The measures, ``n`` samples having been fed (fewer than asked when it diverged)."""
+        fs = self.fs
+        done = [
+            w is not None and w.stop <= n and not (i == 1 and diverged)
+            for i, w in enumerate(self.settled)
+        ]
+        sines = []
+        for freq_hz, *locks in self.sines:
+            a0, a1 = (
+                lock.amplitude() if lock is not None and lock.span.stop <= n and ok else None
+                for lock, ok in zip(locks, (True, not diverged))
+            )
+            sines.append(SineMetrics(freq_hz, a0, a1, reduction_db(a0, a1)))
+        first = sines[0] if sines else SineMetrics(0.0, None, None, None)
+        extra = {}
+        windows = tuple(w if ok else None for w, ok in zip(self.settled, done))
+        reduction = first.reduction_db
+        if self.randoms:
+            rms = [
+                float(np.sqrt(self.squares[i] / (w.stop - w.start))) if w else None
+                for i, w in enumerate(windows)
+            ]
+            extra.update(rms_before=rms[0], rms_after=rms[1])
+            usable = tuple(i for i, w in enumerate(windows) if w is not None)
+            if usable:
+                seg = self._segment_length(usable)
+                spectra = [
+                    None if w is None else self.welch[i][seg].spectra()
+                    for i, w in enumerate(windows)
+                ]
+                f = next(s[0] for s in spectra if s is not None)
+                frfs = [None if s is None else (s[0], s[1] / s[2]) for s in spectra]
+                extra.update(
+                    frf_freq_hz=f,
+                    frf_open=None if frfs[0] is None else frfs[0][1],
+                    frf_closed=None if frfs[1] is None else frfs[1][1],
+                )
+                fmax = max(fs / 2 if r.fmax_hz is None else r.fmax_hz for r in self.randoms)
+                extra["mode_peak_change_db"] = _peak_changes(f, frfs, self.mode_freq_hz, fmax, fs)
+                if None not in windows and len(self.target_hz):
+                    psds = (f, spectra[0][3], spectra[1][3])
+                    bands = _band_reductions(psds, fs, self.mode_freq_hz, self.target_hz, fmax)
+                    extra["band_reduction_db"] = bands
+                    if not sines and bands:
+                        reduction = min(b.reduction_db for b in bands)
+            if self.t_on is not None:
+                note = _window_note(fs, self.t_on, self.end, self.mode_freq_hz)
+                extra["notes"] = (note,) if note else ()
+        unstable = diverged or (spectral_radius is not None and not spectral_radius < 1)
+        return RunMetrics(
+            stable=not unstable,
+            saturated_fraction=saturated_fraction,
+            diverged=diverged,
+            spectral_radius=spectral_radius,
+            sines=tuple(sines),
+            amplitude_before=first.amplitude_before,
+            amplitude_after=first.amplitude_after,
+            reduction_db=reduction,
+            **extra,
+        )
 
 
 def run_metrics(
@@ -238,12 +455,13 @@ def run_metrics(
     run has no sine). A random run whose measured windows (the latter halves) hold fewer than
     :data:`MIN_PERIODS` periods of the lowest mode below ``fs / 2`` gets a note saying which
     switch-on time and duration would. Nothing after switch-on is measured for a run that
-    diverged.
+    diverged. :class:`RunMeasures` computes the same from the samples a stretch at a time.
 
     Parameters
     ----------
     t, y, d : ndarray
-        Sample times (s), sensor and disturbance (V) at ``fs``, as simulated (possibly cut short).
+        Sample times (s, ``k / fs`` from 0: only their number is read), sensor and disturbance
+        (V) at ``fs``, as simulated (possibly cut short).
     fs : float
     t_on : float or None
         Switch-on time, s (``None``: never).
@@ -256,68 +474,27 @@ def run_metrics(
         Open-loop mode frequencies whose FRF peak change is reported, and which lay the bands.
     nperseg : int, optional
         Welch segment length (default: a power of two, about four averages in the shorter
-        window).
+        window, at most :data:`MAX_NPERSEG`).
     target_hz : sequence of float
         The targeted modes (``/design``'s ``filters/target_hz``): each one's band reduction is
         reported, in the band of the nearest of ``mode_freq_hz`` (of the targets themselves
         when no modes are given).
     """
-    t, y, d = (np.asarray(a, dtype=float) for a in (t, y, d))
-    n, end = t.size, n_requested / fs
-    pre = (0.0, end if t_on is None else t_on)
-    post = None if t_on is None else (t_on, end)
-
-    def usable(window):
-        return window if window.stop <= n and window.stop - window.start >= 2 else None
-
-    settled_before = usable(_latter(fs, *pre, 0.5))
-    sine_before = usable(_latter(fs, *pre, 0.25))
-    settled_after = None if post is None or diverged else usable(_latter(fs, *post, 0.5))
-    sines = []
-    for item in disturbances:
-        if isinstance(item, Sine):
-            a0 = _amplitude(t, y, fs, sine_before, item.freq_hz)
-            a1 = _amplitude(t, y, fs, settled_after, item.freq_hz)
-            sines.append(SineMetrics(item.freq_hz, a0, a1, reduction_db(a0, a1)))
-    first = sines[0] if sines else SineMetrics(0.0, None, None, None)
-    extra = {}
-    randoms = [item for item in disturbances if isinstance(item, RandomSignal)]
-    windows = (settled_before, settled_after)
-    reduction = first.reduction_db
-    if randoms:
-        rms = [None if w is None else float(np.sqrt(np.mean(y[w] ** 2))) for w in windows]
-        extra.update(rms_before=rms[0], rms_after=rms[1])
-        lengths = [w.stop - w.start for w in windows if w is not None]
-        if lengths:
-            seg = min(nperseg or _default_nperseg(min(lengths)), min(lengths))
-            frfs = [None if w is None else _frf(d[w], y[w], fs, seg) for w in windows]
-            f = next(r[0] for r in frfs if r is not None)
-            extra.update(
-                frf_freq_hz=f,
-                frf_open=None if frfs[0] is None else frfs[0][1],
-                frf_closed=None if frfs[1] is None else frfs[1][1],
-            )
-            fmax = max(fs / 2 if r.fmax_hz is None else r.fmax_hz for r in randoms)
-            extra["mode_peak_change_db"] = _peak_changes(f, frfs, mode_freq_hz, fmax, fs)
-            if None not in windows and len(target_hz):
-                bands = _band_reductions(y, windows, fs, seg, mode_freq_hz, target_hz, fmax)
-                extra["band_reduction_db"] = bands
-                if not sines and bands:
-                    reduction = min(b.reduction_db for b in bands)
-        if t_on is not None:
-            note = _window_note(fs, t_on, end, mode_freq_hz)
-            extra["notes"] = (note,) if note else ()
-    unstable = diverged or (spectral_radius is not None and not spectral_radius < 1)
-    return RunMetrics(
-        stable=not unstable,
-        saturated_fraction=saturated_fraction,
+    measures = RunMeasures(
+        fs=fs,
+        t_on=t_on,
+        n_requested=n_requested,
+        disturbances=disturbances,
+        mode_freq_hz=mode_freq_hz,
+        nperseg=nperseg,
+        target_hz=target_hz,
+    )
+    measures.add(0, y, d)
+    return measures.finish(
+        np.size(t),
         diverged=diverged,
+        saturated_fraction=saturated_fraction,
         spectral_radius=spectral_radius,
-        sines=tuple(sines),
-        amplitude_before=first.amplitude_before,
-        amplitude_after=first.amplitude_after,
-        reduction_db=reduction,
-        **extra,
     )
 
 
@@ -340,10 +517,10 @@ def _peak_changes(f, frfs, mode_freq_hz, fmax, fs):
     return tuple(out)
 
 
-def _band_reductions(y, windows, fs, seg, mode_freq_hz, target_hz, fmax):
-    """Each targeted mode's :class:`BandReduction`, from the sensor's Welch PSDs (Hann)."""
-    f, before = welch(y[windows[0]], fs=fs, nperseg=seg)
-    _, after = welch(y[windows[1]], fs=fs, nperseg=seg)
+def _band_reductions(psds, fs, mode_freq_hz, target_hz, fmax):
+    """Each targeted mode's :class:`BandReduction`, from the sensor's Welch PSDs (Hann)
+    ``(f, before, after)``."""
+    f, before, after = psds
     modes_hz = mode_freq_hz if len(mode_freq_hz) else target_hz
     modes, lo, hi = mode_bands(np.asarray(modes_hz, dtype=float))
     top = min(fmax, fs / 2)

@@ -6,7 +6,9 @@ and drops the groups downstream of it, which would be stale. Groups are read int
 dictionaries (:class:`Record`): numpy arrays are datasets, nested dictionaries are subgroups,
 everything else (numbers, strings, lists of them) is an attribute. Writing goes through memory
 and then an atomic ``os.replace`` of a temporary file in the destination folder, so a failed or
-interrupted command leaves no output file and never damages an existing one.
+interrupted command leaves no output file and never damages an existing one. Stage files too
+long for memory (a long run's records) are written as they come and read lazily by
+:mod:`ppftool.stagefile_stream`, with the same guarantees.
 """
 
 import hashlib
@@ -177,9 +179,14 @@ def read_file_bytes(path: str, expected: str, error: type[PpfError] = StageFileE
     ...
     ppftool.errors.DataError: /...: is a folder, expected a CSV file
     """
+    with _open_input(path, expected, error) as handle:
+        return handle.read()
+
+
+def _open_input(path: str, expected: str, error: type[PpfError]):
+    """``open(path, "rb")``, or the one ``error`` of :func:`read_file_bytes`."""
     try:
-        with open(path, "rb") as handle:
-            return handle.read()
+        return open(path, "rb")
     except FileNotFoundError:
         raise error(f"{path}: no such file") from None
     except IsADirectoryError:
@@ -193,6 +200,9 @@ def read_stage_file(path: str) -> StageFile:
 
     Raises StageFileError for a missing file, empty stdin, a file that is not HDF5, is truncated
     or damaged, is not a ppftool file, or has a newer ``schema_version`` than this ppftool reads.
+
+    :func:`ppftool.stagefile_stream.open_stage_file` reads one leaving its large datasets in
+    the file until used.
 
     Examples
     --------
@@ -224,23 +234,29 @@ def parse_stage_bytes(data: bytes, name: str) -> StageFile:
         raise StageFileError(f"{name} is not an HDF5 file (expected a ppftool stage file)")
     try:
         with h5py.File(io.BytesIO(data), "r") as h5:
-            attrs = _read_attrs(h5.attrs)
-            if attrs.get("format") != FORMAT:
-                raise StageFileError(f"{name} is an HDF5 file but not a ppftool stage file")
-            version = attrs.get("schema_version")
-            if not isinstance(version, int) or version > SCHEMA_VERSION:
-                raise StageFileError(
-                    f"{name} has schema_version {version}; this ppftool ({__version__}) reads "
-                    f"up to {SCHEMA_VERSION}: upgrade ppftool"
-                )
-            groups = {key: _read_group(h5[key]) for key in h5.keys()}
+            attrs, groups = _read_file(h5, name)
     except StageFileError:
         raise
     except Exception as exc:  # h5py reports damage as OSError, KeyError, RuntimeError, ...
-        raise StageFileError(
-            f"{name} is truncated or damaged ({type(exc).__name__}: {exc})"
-        ) from None
+        raise _damaged(name, exc) from None
     return StageFile(name, groups, attrs, hashlib.sha256(data).hexdigest())
+
+
+def _damaged(name: str, exc: Exception) -> StageFileError:
+    return StageFileError(f"{name} is truncated or damaged ({type(exc).__name__}: {exc})")
+
+
+def _read_file(h5: h5py.File, name: str, defer=None) -> tuple[dict, dict]:
+    attrs = _read_attrs(h5.attrs)
+    if attrs.get("format") != FORMAT:
+        raise StageFileError(f"{name} is an HDF5 file but not a ppftool stage file")
+    version = attrs.get("schema_version")
+    if not isinstance(version, int) or version > SCHEMA_VERSION:
+        raise StageFileError(
+            f"{name} has schema_version {version}; this ppftool ({__version__}) reads "
+            f"up to {SCHEMA_VERSION}: upgrade ppftool"
+        )
+    return attrs, {key: _read_group(h5[key], defer) for key in h5.keys()}
 
 
 def new_stage_file() -> StageFile:
@@ -290,16 +306,20 @@ def stage_file_bytes(stage_file: StageFile) -> bytes:
     """Encode a stage file as HDF5 bytes (root attributes refreshed)."""
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as h5:
-        ordered = [s for s in STAGES if s in stage_file.groups]
-        ordered += [s for s in stage_file.groups if s not in STAGES]  # foreign groups are kept
-        for key in ordered:
-            _write_group(h5.create_group(key), stage_file.groups[key])
-        for key, value in stage_file.attrs.items():
-            h5.attrs[key] = value
-        h5.attrs["format"] = FORMAT
-        h5.attrs["schema_version"] = SCHEMA_VERSION
-        h5.attrs["ppftool_version"] = __version__
+        _write_file(h5, stage_file)
     return buffer.getvalue()
+
+
+def _write_file(h5: h5py.File, stage_file: StageFile) -> None:
+    ordered = [s for s in STAGES if s in stage_file.groups]
+    ordered += [s for s in stage_file.groups if s not in STAGES]  # foreign groups are kept
+    for key in ordered:
+        _write_group(h5.create_group(key), stage_file.groups[key])
+    for key, value in stage_file.attrs.items():
+        h5.attrs[key] = value
+    h5.attrs["format"] = FORMAT
+    h5.attrs["schema_version"] = SCHEMA_VERSION
+    h5.attrs["ppftool_version"] = __version__
 
 
 def write_stage_file(stage_file: StageFile, output: str) -> None:
@@ -335,11 +355,8 @@ def write_atomically(path: str, data: bytes) -> None:
     StageFileError
         Before anything is written, when ``path`` is a folder or its folder does not exist.
     """
-    if os.path.isdir(path):
-        raise StageFileError(f"{path}: is a folder, expected a file")
+    _check_destination(path)
     folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise StageFileError(f"{path}: folder {folder} does not exist")
     handle, temporary = tempfile.mkstemp(
         dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp"
     )
@@ -354,6 +371,14 @@ def write_atomically(path: str, data: bytes) -> None:
         if os.path.exists(temporary):
             os.unlink(temporary)
         raise
+
+
+def _check_destination(path: str) -> None:
+    if os.path.isdir(path):
+        raise StageFileError(f"{path}: is a folder, expected a file")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise StageFileError(f"{path}: folder {folder} does not exist")
 
 
 def _umask() -> int:
@@ -391,11 +416,17 @@ def _write_group(group: h5py.Group, record: Record) -> None:
             group.attrs[key] = value
 
 
-def _read_group(group: h5py.Group) -> Record:
+def _read_group(group: h5py.Group, defer=None) -> Record:
+    """The group as a :data:`Record`; ``defer(dataset)``, if given, returns what stands for a
+    numeric dataset left in the file, or ``None`` to read it."""
     record: Record = _read_attrs(group.attrs)
     for key, item in group.items():
         if isinstance(item, h5py.Group):
-            record[key] = _read_group(item)
+            record[key] = _read_group(item, defer)
+            continue
+        stand_in = None if defer is None or item.dtype.kind == "O" else defer(item)
+        if stand_in is not None:
+            record[key] = stand_in
         elif item.dtype.kind == "O":
             record[key] = np.array(item.asstr()[()], dtype=str)
         else:

@@ -245,8 +245,9 @@ RUN_KEYS = (
 def run_summary(group: dict) -> dict:
     """``show --json`` keys of ``/run``: :data:`RUN_KEYS`, ``mode_peak_change_db``,
     ``band_reduction_db`` (``{freq_hz, band_hz, reduction_db}`` per targeted mode),
-    ``feedthrough_compensation``, ``sine_start``, ``notes`` and ``sines`` (``None`` where a key
-    does not apply; a file from before compensation and steady sines reads 0 and ``rest``).
+    ``feedthrough_compensation``, ``sine_start``, ``store``, ``notes`` and ``sines`` (``None``
+    where a key does not apply; a file from before compensation and steady sines reads 0 and
+    ``rest``, one from before store modes ``full``, or ``decimated`` with ``decimate`` > 1).
 
     ``group`` is the group read from a stage file or the record ``ppftool.run.run_record``
     makes, numpy scalars and all: the summary is the same.
@@ -276,6 +277,8 @@ def run_summary(group: dict) -> dict:
     )
     out["feedthrough_compensation"] = float(group.get("feedthrough_compensation", 0.0))
     out["sine_start"] = str(group.get("sine_start", "rest"))
+    decimated = int(group.get("decimate", 1)) > 1  # a file from before store modes
+    out["store"] = str(group.get("store") or ("decimated" if decimated else "full"))
     out["notes"] = [n for n in str(group.get("notes", "")).split("\n") if n]
     sines = group["sines"]
     out["sines"] = [

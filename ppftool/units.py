@@ -1,16 +1,105 @@
-"""Units: lengths with suffixes (``37in``, ``940mm``, ``0.94m``; a bare number is metres), plain
-numbers given as text, and decibels."""
+"""Units: physical quantities with unit suffixes (``37in``, ``200GPa``, ``2.5kHz``, ``500ms``; a
+bare number is in SI units), plain numbers given as text, and decibels."""
 
 import math
 import re
-
-import numpy as np
 
 from ppftool.errors import ParameterError
 
 LENGTH_UNITS_M = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "in": 0.0254, "ft": 0.3048}
 
-_LENGTH = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Z]*)\s*$")
+# Each quantity's units, as spelt in messages, and their factor to SI. Units are matched without
+# regard to case ("khz", "KHZ"), so none of these may differ from another only by case: MPa stands
+# for megapascals, mV for millivolts (nobody gives a Young's modulus in millipascals).
+UNITS = {
+    "length": LENGTH_UNITS_M,
+    "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9},
+    "density": {"kg/m^3": 1.0, "g/cm^3": 1e3},
+    "frequency": {"Hz": 1.0, "kHz": 1e3},
+    "voltage": {"V": 1.0, "mV": 1e-3},
+    "time": {"s": 1.0, "ms": 1e-3},
+}
+"""Quantity -> unit -> factor to the SI unit (the first of each table)."""
+
+SPELLINGS = {"kg/m3": "kg/m^3", "g/cm3": "g/cm^3"}
+"""Units also spelt without the caret."""
+
+EXAMPLES = {
+    "length": "0.94, 940mm or 37in",
+    "pressure": "70e9, 70GPa or 70000MPa",
+    "density": "2700, 2700kg/m^3 or 2.7g/cm^3",
+    "frequency": "2500, 2500Hz or 2.5kHz",
+    "voltage": "0.3, 0.3V or 300mV",
+    "time": "0.5, 0.5s or 500ms",
+}
+"""Quantity -> the examples its error messages give."""
+
+_QUANTITY = re.compile(
+    r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf)\s*([a-zA-Z][a-zA-Z/^0-9]*)?\s*$"
+)
+
+
+def parse_quantity(value, parameter: str, quantity: str, *, finite: bool = True) -> float:
+    """A physical quantity in SI units from a number or a string with a unit suffix.
+
+    Parameters
+    ----------
+    value : float or str
+        ``70e9``, ``"70e9"``, ``"70GPa"``, ``"2.5 kHz"``; a bare number is in SI units.
+    parameter : str
+        The parameter's name for the error message, e.g. ``"youngs"``.
+    quantity : str
+        A key of :data:`UNITS`: ``"length"``, ``"pressure"``, ``"density"``, ``"frequency"``,
+        ``"voltage"`` or ``"time"``.
+    finite : bool
+        ``False`` also accepts ``inf`` and ``-inf``.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``parameter``: not a number with a unit, or a unit of another quantity (naming
+        the units this one takes).
+
+    Examples
+    --------
+    >>> parse_quantity("200GPa", "youngs", "pressure")
+    200000000000.0
+    >>> parse_quantity("2.5kHz", "fs", "frequency"), parse_quantity("500ms", "duration", "time")
+    (2500.0, 0.5)
+    >>> parse_quantity(2700, "density", "density")
+    2700.0
+    """
+    units = UNITS[quantity]
+    expected = f"expected a {quantity} such as {EXAMPLES[quantity]} (got {value!r})"
+    if isinstance(value, bool) or value is None:
+        raise ParameterError(parameter, expected)
+    if isinstance(value, int | float):
+        number, unit = float(value), ""
+    else:
+        match = _QUANTITY.match(str(value))
+        if not match:
+            raise ParameterError(parameter, expected)
+        number, unit = float(match.group(1)), match.group(2) or ""
+    if math.isnan(number) or (finite and math.isinf(number)):
+        raise ParameterError(parameter, f"expected a finite {quantity} (got {value!r})")
+    if not unit:
+        return number
+    unit = SPELLINGS.get(unit.lower(), unit)
+    factor = {u.lower(): f for u, f in units.items()}.get(unit.lower())
+    if factor is None:
+        known = ", ".join(units)
+        other = next(
+            (q for q, table in UNITS.items() if unit.lower() in map(str.lower, table)), None
+        )
+        if other is None:
+            raise ParameterError(
+                parameter, f"unknown unit {unit!r} in {value!r} (a {quantity} takes {known})"
+            )
+        raise ParameterError(
+            parameter, f"{unit!r} is a unit of {other}, not of {quantity} (takes {known})"
+        )
+    # 15 significant digits: "37in" is 0.9398 m, not 0.9398000000000001
+    return number if factor == 1.0 else float(f"{number * factor:.15g}")
 
 
 def parse_length(value, parameter: str) -> float:
@@ -30,23 +119,7 @@ def parse_length(value, parameter: str) -> float:
     >>> parse_length(0.5, "length")
     0.5
     """
-    if isinstance(value, bool):
-        raise ParameterError(
-            parameter, f"expected a length such as 0.94, 940mm or 37in (got {value!r})"
-        )
-    if isinstance(value, int | float):
-        return float(value)
-    match = _LENGTH.match(str(value))
-    if not match:
-        raise ParameterError(
-            parameter, f"expected a length such as 0.94, 940mm or 37in (got {value!r})"
-        )
-    number, unit = match.groups()
-    unit = unit.lower() or "m"
-    if unit not in LENGTH_UNITS_M:
-        known = ", ".join(LENGTH_UNITS_M)
-        raise ParameterError(parameter, f"unknown unit {unit!r} in {value!r} (known: {known})")
-    return round(float(number) * LENGTH_UNITS_M[unit], 15)
+    return parse_quantity(value, parameter, "length")
 
 
 def parse_number(value, parameter: str, *, finite: bool = True) -> float:
@@ -79,6 +152,8 @@ def db(value):
     >>> float(db(-10.0))
     20.0
     """
+    import numpy as np
+
     return 20 * np.log10(np.abs(value))
 
 
@@ -87,10 +162,13 @@ def is_finite_number(value) -> bool:
 
     Examples
     --------
+    >>> import numpy as np
     >>> is_finite_number(2.5), is_finite_number(np.int64(3)), is_finite_number(True)
     (True, True, False)
     >>> is_finite_number("37in"), is_finite_number(float("nan"))
     (False, False)
     """
+    import numpy as np
+
     numeric = isinstance(value, int | float | np.integer | np.floating)
     return numeric and not isinstance(value, bool) and bool(np.isfinite(value))

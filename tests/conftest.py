@@ -84,3 +84,18 @@ def small_design(small_model):
     return design_filters(
         plant_from_state_space(small_model.system), [33.0], feedthrough_compensation="plant"
     )
+
+
+# The README's pipelines at smoke size, run once: the reference comparison holds every file they
+# write, and the API example is held to their first chain (model .. run1.h5). Both tests are in
+# the xdist group "reference_pipelines", so that one worker runs the pipelines once.
+
+
+@pytest.fixture(scope="session")
+def reference_folder(tmp_path_factory):
+    """A folder holding every stage file of ``reference_pipelines.PIPELINES``, run in-process."""
+    from reference_pipelines import run_pipelines
+
+    folder = tmp_path_factory.mktemp("reference_pipelines")
+    run_pipelines(folder)
+    return folder

@@ -1,7 +1,6 @@
 """The public API: `help(ppftool)` lists it, and examples/api_pipeline.py run in-process gives the
 command line's numbers."""
 
-import contextlib
 import importlib.util
 import io
 import pydoc
@@ -24,23 +23,23 @@ def _example():
     return module
 
 
-def _cli(folder: Path) -> dict:
-    from ppftool.cli import main
+#: The command line's side: the README pipelines' first chain (tests/reference_pipelines.py),
+#: which runs SMALL's stages: model --modes 12, measure --duration 120 --nperseg 32768, identify,
+#: design --target 33, discretize --fs 2500, run --disturbance sine:33.2:0.3 --duration 4.
+FIRST_CHAIN = [
+    ["model", "--modes", "12", "-o", "beam.h5"],
+    ["measure", "beam.h5", "--duration", "120", "--nperseg", "32768", "--quiet", "-o", "frf.h5"],
+    ["identify", "frf.h5", "-o", "id.h5"],
+    ["design", "id.h5", "--target", "33", "-o", "d1.h5"],
+    ["discretize", "d1.h5", "--fs", "2500", "--emit-c", "f1.h", "-o", "z1.h5"],
+    ["run", "z1.h5", "--disturbance", "sine:33.2:0.3", "--duration", "4", "-o", "run1.h5"],
+]
 
-    commands = [
-        ["model", "--modes", "12", "-o", "beam.h5"],
-        ["measure", "beam.h5", "--duration", "120", "--nperseg", "32768", "--quiet", "-o", "f.h5"],
-        ["identify", "f.h5", "-o", "id.h5"],
-        ["design", "id.h5", "--target", "33", "-o", "d.h5"],
-        ["discretize", "d.h5", "--fs", "2500", "-o", "z.h5"],
-        ["run", "z.h5", "--disturbance", "sine:33.2:0.3", "--duration", "4", "-o", "r.h5"],
-    ]
-    with contextlib.chdir(folder), contextlib.redirect_stderr(io.StringIO()):
-        for argv in commands:
-            with pytest.raises(SystemExit) as stop:
-                main(argv)
-            assert stop.value.code == 0, argv
-    return read_stage_file(str(folder / "r.h5")).groups
+
+def test_the_first_chain_is_the_reference_pipelines_own():
+    from reference_pipelines import PIPELINES
+
+    assert all(argv in PIPELINES for argv in FIRST_CHAIN)
 
 
 def _same(api, cli, what):
@@ -50,9 +49,10 @@ def _same(api, cli, what):
     assert np.max(np.abs(api - cli)) <= 1e-12 * scale, what
 
 
-def test_the_api_pipeline_gives_the_command_lines_numbers(tmp_path):
+@pytest.mark.xdist_group("reference_pipelines")  # its files come from that group's fixture
+def test_the_api_pipeline_gives_the_command_lines_numbers(reference_folder):
     stages = _example().pipeline(**SMALL)
-    files = _cli(tmp_path)
+    files = read_stage_file(str(reference_folder / "run1.h5")).groups
     _same(stages["model"].A, files["model"]["A"], "model A")
     _same(stages["measure"].H, files["measure"]["H"], "measured FRF")
     _same(stages["identify"].A, files["identify"]["A"], "identified A")

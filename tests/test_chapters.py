@@ -1,6 +1,7 @@
 """The chapter pages: built from small stage files, their numbers are the files' numbers."""
 
 import json
+import os
 import re
 
 import figure_data as fd
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 from helpers import run_cli
 
-from ppftool.chapters import build, chapter3_analysis, figures, options
+from ppftool.chapters import build, chapter3_analysis, figures, options, summary_lines
 from ppftool.chapters.common import fixed, load, num, thesis
 
 
@@ -158,6 +159,7 @@ def one_filter_design(folder, name):
     return beam
 
 
+@pytest.mark.slow  # a whole page built from its stage files
 def test_chapter3_page_bound_and_margins_are_the_design_files_numbers(tmp_path):
     one_filter_design(tmp_path, "one.h5")
     page = build(3, tmp_path).read_text()
@@ -177,6 +179,7 @@ def test_chapter3_page_bound_and_margins_are_the_design_files_numbers(tmp_path):
     assert "*(sweep.h5 was not built.)*" in page
 
 
+@pytest.mark.slow  # a whole page built from its stage files
 def test_chapter6_page_reductions_and_margins_are_the_run_files_numbers(tmp_path):
     beam = one_filter_design(tmp_path, "one_rule.h5")
     ppf("discretize", tmp_path / "one_rule.h5", "-o", tmp_path / "one_rule_z.h5")
@@ -270,3 +273,20 @@ def test_chapter_figures_draw_the_data_they_are_given():
     at_one = labelled_line(ax, "g = 1")
     g = loci[0]["gains"]
     np.testing.assert_allclose(at_one.get_xdata(), loci[0]["poles"][np.argmin(np.abs(g - 1))].real)
+
+
+def test_summary_has_one_line_per_chapter_with_its_files_and_span(tmp_path):
+    folder = tmp_path / "chapter3"
+    folder.mkdir()
+    for name, made in [("beam.h5", 1000.0), ("one.h5", 1010.0), ("one.png", 1030.0)]:
+        (folder / name).write_bytes(b"")
+        os.utime(folder / name, (made, made))
+    (folder / "README.md").write_text("# Chapter 3")
+    os.utime(folder / "README.md", (1042.0, 1042.0))
+    lines = summary_lines(tmp_path)
+    assert len(lines) == 4
+    assert lines[0] == (
+        f"chapter3: {folder / 'README.md'} from 2 stage files and 1 figure, "
+        "42 s from the oldest to the page"
+    )
+    assert lines[1] == f"chapter4: not built (no {tmp_path / 'chapter4' / 'README.md'})"

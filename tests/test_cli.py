@@ -115,8 +115,8 @@ def test_truncated_input_gives_one_line(ppftool, tmp_path):
     assert_one_line_error(ppftool("show", cut), 1, "truncated or damaged")
 
 
-def test_debug_shows_the_traceback(ppftool_subprocess):
-    result = ppftool_subprocess("--debug", "show", "-", stdin=b"junk")
+def test_debug_shows_the_traceback(ppftool):
+    result = ppftool("--debug", "show", "-", stdin=b"junk")
     assert result.returncode != 0 and b"Traceback" in result.stderr
     assert b"StageFileError" in result.stderr
 

@@ -17,6 +17,10 @@ from ppftool.numerics.sampling import filter_bank, frequency_response, zoh
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.units import db
 
+#: The module's designs are module fixtures, several used by more than one test: one pytest
+#: worker runs them all (`--dist loadgroup`), so that each is computed once.
+pytestmark = pytest.mark.xdist_group("design_optimize")
+
 
 def targeted_grid(plant, targets):
     """Each targeted mode's band: between the geometric midpoints to its neighbouring modes."""

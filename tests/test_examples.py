@@ -1,7 +1,10 @@
 """Every example runs (so none rots), on short records, and reports the files' own numbers.
 
 The scripts run in bash with real pipes; each ``$PPF`` command is a process forked from a server
-that has imported ppftool once (tests/cli_server.py), not a new interpreter.
+that has imported ppftool once (tests/cli_server.py), not a new interpreter. Before it listens, the
+server runs a tiny pipeline through every stage so that numba's kernels are loaded (from numba's
+cache, or compiled) in the server, once, and each forked command inherits them: a cold ``run``
+would spend seconds loading its kernels, ten times its compute on these short records.
 """
 
 import json
@@ -23,14 +26,42 @@ FAST = {
 }
 REDUCTION = re.compile(r"run: ([\d.]+) Hz sine: .* reduction (-?[\d.]+) dB")
 
+#: Every test here runs a whole example script (`make test-fast` skips them), all on one pytest
+#: worker (`--dist loadgroup`), which starts and warms the command server once.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("examples")]
+
+#: The server's warm-up: every stage on a three-mode beam, in a scratch folder, then serve.
+WARM_SERVER = """
+import sys, tempfile
+sys.path.insert(0, sys.argv[2])
+import cli_server
+from helpers import run_cli
+
+with tempfile.TemporaryDirectory() as folder:
+    for argv in (
+        ["model", "--modes", "3", "-o", "beam.h5"],
+        ["measure", "beam.h5", "--duration", "4", "--nperseg", "1024", "--quiet", "-o", "frf.h5"],
+        ["design", "frf.h5", "--plant", "model", "--target", "33", "-o", "d.h5"],
+        ["discretize", "d.h5", "--fs", "2500", "-o", "z.h5"],
+        ["run", "z.h5", "--disturbance", "sine:33.2:0.3", "--t-on", "0.1", "--duration", "0.2",
+         "-o", "r.h5"],
+        ["show", "r.h5", "--json"],
+        ["plot", "r.h5", "-o", "r.png"],
+    ):
+        done = run_cli(*argv, cwd=folder)
+        assert done.returncode == 0, done.stderr.decode()
+cli_server.serve(sys.argv[1])
+"""
+
 
 @pytest.fixture(scope="module")
 def ppf(tmp_path_factory):
     """The ``$PPF`` of the scripts: a client of one ``cli_server`` that forks a process with
-    ppftool already imported for each command, instead of a new interpreter each time."""
+    ppftool already imported (and its kernels loaded) for each command, instead of a new
+    interpreter each time."""
     path = tmp_path_factory.mktemp("server") / "ppftool.sock"
     server = subprocess.Popen(
-        [sys.executable, str(HERE / "cli_server.py"), str(path)],
+        [sys.executable, "-c", WARM_SERVER, str(path), str(HERE)],
         stdout=subprocess.PIPE,
         text=True,
     )

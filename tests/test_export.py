@@ -327,7 +327,7 @@ def test_csv_goes_to_stdout(ppftool, pipeline):
         ("model", ("-o", "m.uff"), 2, "--format: --what model is written as csv or mat, not uff"),
         ("controller", ("--format", "uff", "-o", "c"), 2, "--what controller is written as csv"),
         ("frf", ("-o", "f.txt"), 2, "--format: cannot tell the format from the output 'f.txt'"),
-        ("frf", ("--format", "xls", "-o", "f"), 2, "--format: must be csv, mat or uff"),
+        ("frf", ("--format", "xls", "-o", "f"), 2, "--format: must be one of csv, mat, uff"),
         ("bode", ("-o", "f.csv"), 2, "--what: must be one of frf, records, model"),
         ("frf", ("--ascii", "-o", "f.csv"), 2, "--ascii: applies to UFF output only"),
         ("run", ("-o", "r.csv"), 1, "export --what run needs /run (made by 'ppftool run')"),

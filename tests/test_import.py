@@ -47,7 +47,8 @@ def _frf_csv(tmp_path, name="frf.csv"):
 @pytest.mark.parametrize("command", ["frf", "records", "plant"])
 def test_every_import_command_has_help_with_an_example(ppftool, command):
     result = ppftool("import", command, "--help")
-    assert result.returncode == 0 and "Example: ppftool import " + command in result.stdout.decode()
+    out = result.stdout.decode()
+    assert result.returncode == 0 and "Examples:\n    ppftool import " + command in out
 
 
 # --- import frf -----------------------------------------------------------------------------

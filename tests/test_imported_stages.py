@@ -287,7 +287,7 @@ def test_a_file_lacking_a_dataset_gets_one_line_naming_it(make, command, fragmen
 def test_run_without_model_names_it_and_suggests_the_identified_plant(chain, tmp_path):
     out = tmp_path / "r.h5"
     result = ppf("run", chain / "z.h5", *RUN, "-o", out)
-    assert_one_line_error(result, 1, "run --plant truth needs /model")
+    assert_one_line_error(result, 1, "run --plant model needs /model")
     assert "--plant identified" in result.stderr.decode() and not out.exists()
     result = ppf("run", chain_without(chain, tmp_path, "identify"), "--plant", "identified", *RUN)
     assert_one_line_error(result, 1, "run --plant identified needs /identify")

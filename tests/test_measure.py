@@ -20,6 +20,10 @@ from ppftool.model import THESIS_ZETA, BeamParameters, build_model
 from ppftool.numerics.statespace import frequency_response, transmission_zeros, upper_half
 from ppftool.numerics.system import System
 
+#: `measured` is a default measurement (800 s, records kept) of each plant, used by several
+#: tests: one pytest worker runs them all (`--dist loadgroup`), so that each is made once.
+pytestmark = pytest.mark.xdist_group("measure")
+
 BEAM_LENGTH_IN = 37.0
 
 

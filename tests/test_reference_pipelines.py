@@ -1,12 +1,13 @@
 """Behaviour held: the README's pipelines write the stage files they wrote before issue 12."""
 
 import numpy as np
-from reference_pipelines import differences, digest_folder, load_reference, run_pipelines
+import pytest
+from reference_pipelines import differences, digest_folder, load_reference
 
 
-def test_every_stage_file_matches_the_reference_dataset_for_dataset(tmp_path):
-    run_pipelines(tmp_path)
-    problems = differences(digest_folder(tmp_path), load_reference())
+@pytest.mark.xdist_group("reference_pipelines")  # shares the pipelines' run with test_api_pipeline
+def test_every_stage_file_matches_the_reference_dataset_for_dataset(reference_folder):
+    problems = differences(digest_folder(reference_folder), load_reference())
     assert not problems, "\n".join(problems[:40])
 
 

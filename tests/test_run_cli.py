@@ -72,3 +72,68 @@ def test_a_random_run_reports_band_reductions_the_compensation_and_a_short_windo
     bad = run_cli("run", "z.h5", "--disturbance", "sine:33.2:0.3", "--sine-start", "warm",
                   cwd=tmp_path)  # fmt: skip
     assert bad.returncode == 2 and "--sine-start" in bad.stderr.decode()
+
+
+@pytest.fixture(scope="module")
+def loop_file(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("store")
+    for args in (
+        ("model", "--modes", "4", "-o", "m.h5"),
+        ("design", "m.h5", "--plant", "model", "--target", "33", "-o", "d.h5"),
+        ("discretize", "d.h5", "--fs", "2500", "-o", "z.h5"),
+    ):
+        result = run_cli(*args, cwd=folder)
+        assert result.returncode == 0, result.stderr.decode()
+    return folder
+
+
+def _run(folder, *options):
+    return run_cli("run", "z.h5", "--disturbance", "sine:33.2:0.3", "--duration", "3",
+                   "--t-on", "1", *options, cwd=folder)  # fmt: skip
+
+
+def test_store_modes_keep_the_measures_and_the_samples_they_name(loop_file):
+    for name, options in (
+        ("full.h5", ()),
+        ("dec.h5", ("--decimate", "10")),
+        ("none.h5", ("--store", "none")),
+    ):
+        result = _run(loop_file, *options, "-o", name)
+        assert result.returncode == 0, result.stderr.decode()
+    full, dec, none = (
+        read_stage_file(str(loop_file / n)).groups["run"] for n in ("full.h5", "dec.h5", "none.h5")
+    )
+    assert (full["store"], dec["store"], none["store"]) == ("full", "decimated", "none")
+    assert full["y"].size == 7500 and "t" not in none
+    np.testing.assert_array_equal(dec["y"], full["y"][::10])
+    np.testing.assert_array_equal(dec["t"], full["t"][::10])
+    # the measures come from every sample whatever is stored
+    for r in (dec, none):
+        assert r["sines"]["reduction_db"][0] == full["sines"]["reduction_db"][0]
+    # a short run's records are one chunk of their own size, not a padded streaming chunk
+    assert (loop_file / "full.h5").stat().st_size < 4 * 8 * 7500 + 600_000
+
+
+def test_a_run_with_no_records_is_refused_by_plot_and_export_in_one_line(loop_file):
+    assert _run(loop_file, "--store", "none", "-o", "bare.h5").returncode == 0
+    for args in (("plot", "bare.h5", "-o", "bare.png"), ("export", "bare.h5", "--what", "run",
+                                                         "-o", "bare.csv")):  # fmt: skip
+        result = run_cli(*args, cwd=loop_file)
+        assert result.returncode == 1
+        assert result.stderr.decode() == (
+            f"Error: bare.h5: /run holds no time records (run --store none): nothing to {args[0]}\n"
+        )
+        assert not (loop_file / args[-1]).exists()
+
+
+def test_store_options_that_contradict_are_refused_before_anything_is_written(loop_file):
+    for options, message in (
+        (("--store", "bogus"), "Error: --store: must be one of full, decimated, none"),
+        (("--store", "none", "--store-fine"), "Error: --store-fine: "),
+        (("--store", "full", "--decimate", "5"), "Error: --decimate: "),
+    ):
+        result = _run(loop_file, *options, "-o", "never.h5")
+        assert result.returncode == 2 and result.stderr.decode().startswith(message), (
+            result.stderr.decode()
+        )
+        assert not (loop_file / "never.h5").exists()

@@ -116,7 +116,7 @@ def test_loop_input_fixes_every_fields_type_for_one_compiled_signature(plant):
     assert isinstance(p.switch_on_step, np.int64) and isinstance(p.delay_whole, np.int64)
     assert all(isinstance(v, np.float64) for v in p.converters)
     assert p.Ad.shape == (2, 2) and p.Bd.shape == p.Cd.shape == (2,)
-    assert len(_loop_kernel.signatures) == 1
+    assert len(_loop_kernel.dispatcher.signatures) == 1
 
 
 def test_loop_input_refuses_a_controller_that_is_not_siso(plant):

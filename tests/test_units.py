@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ppftool.errors import ParameterError
-from ppftool.units import LENGTH_UNITS_M, db, parse_length, parse_number
+from ppftool.units import LENGTH_UNITS_M, UNITS, db, parse_length, parse_number, parse_quantity
 
 
 @pytest.mark.parametrize(
@@ -78,3 +78,62 @@ def test_db_of_a_ratio_is_the_difference_of_the_dbs():
     a = rng.normal(size=50) + 1j * rng.normal(size=50)
     b = rng.normal(size=50) + 1j * rng.normal(size=50)
     np.testing.assert_allclose(db(a / b), db(a) - db(b), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "text, quantity, si",
+    [
+        ("200GPa", "pressure", 200e9),
+        ("70000 MPa", "pressure", 70e9),
+        ("101.325kPa", "pressure", 101325.0),
+        ("70e9", "pressure", 70e9),  # a bare number is in SI units
+        ("7.85g/cm^3", "density", 7850.0),
+        ("7.85 g/cm3", "density", 7850.0),  # the caret may be left out
+        ("2700KG/M^3", "density", 2700.0),
+        ("2.5kHz", "frequency", 2500.0),
+        ("33.2 Hz", "frequency", 33.2),
+        ("1mV", "voltage", 1e-3),
+        ("10V", "voltage", 10.0),
+        ("500ms", "time", 0.5),
+        ("-2s", "time", -2.0),  # the sign is kept, as for lengths
+        ("37in", "length", 37 * 0.0254),
+    ],
+)
+def test_quantities_with_suffixes_are_si(text, quantity, si):
+    assert parse_quantity(text, "x", quantity) == pytest.approx(si, rel=1e-15)
+
+
+def test_a_suffixed_value_is_the_bare_value_it_stands_for():
+    # the factors are exact decimal powers: 2.5kHz is 2500 to the last bit, as typed
+    assert parse_quantity("2.5kHz", "fs", "frequency") == 2500.0
+    assert parse_quantity("0.19mm", "t", "length") == 0.00019
+    assert parse_quantity("66GPa", "e", "pressure") == parse_quantity("66e9", "e", "pressure")
+
+
+@pytest.mark.parametrize(
+    "value, quantity, message",
+    [
+        ("200Hz", "pressure", "'Hz' is a unit of frequency, not of pressure (takes Pa, kPa,"),
+        ("1mm", "voltage", "'mm' is a unit of length, not of voltage (takes V, mV)"),
+        ("3parsec", "time", "unknown unit 'parsec' in '3parsec' (a time takes s, ms)"),
+        ("fast", "frequency", "expected a frequency such as 2500, 2500Hz or 2.5kHz"),
+        (True, "voltage", "expected a voltage"),
+        ("inf", "time", "expected a finite time"),
+        ("nan Hz", "frequency", "expected a frequency"),
+    ],
+)
+def test_bad_quantities_name_the_parameter_and_the_units_it_takes(value, quantity, message):
+    with pytest.raises(ParameterError) as info:
+        parse_quantity(value, "fs", quantity)
+    assert info.value.parameter == "fs" and message in info.value.message
+
+
+def test_infinite_quantities_only_when_asked():
+    assert parse_quantity("inf", "t_on", "time", finite=False) == float("inf")
+    assert parse_quantity("-inf s", "t_on", "time", finite=False) == float("-inf")
+
+
+def test_no_two_units_differ_only_by_case():
+    # units are matched in any case: MPa and mPa, or MV and mV, would be ambiguous
+    spelled = [u.lower() for table in UNITS.values() for u in table]
+    assert len(spelled) == len(set(spelled))

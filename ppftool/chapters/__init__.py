@@ -10,6 +10,7 @@ from the thesis's numbers (ratios, damping, amplitudes) so that the Makefile typ
 """
 
 import importlib
+from pathlib import Path
 
 CHAPTERS = (3, 4, 5, 6)
 
@@ -24,3 +25,31 @@ def build(number: int, directory, fast: bool = False):
         raise ValueError(f"no chapter {number}: the chapters are {CHAPTERS}")
     module = importlib.import_module(f"ppftool.chapters.chapter{int(number)}")
     return module.build(directory, fast=fast)
+
+
+def summary_lines(out_dir) -> list[str]:
+    """One line per chapter under ``out_dir`` (``make chapters`` prints them at the end).
+
+    Each names the page and counts its stage files and figures; the time is from the oldest of
+    them to the page (with ``make -j2`` the chapters' spans overlap), so a page rebuilt alone
+    from old stage files shows the age of those files.
+    """
+    lines = []
+    for number in CHAPTERS:
+        folder = Path(out_dir) / f"chapter{number}"
+        page = folder / "README.md"
+        if not page.is_file():
+            lines.append(f"chapter{number}: not built (no {page})")
+            continue
+        stage_files, figures = sorted(folder.glob("*.h5")), sorted(folder.glob("*.png"))
+        oldest = min(p.stat().st_mtime for p in [page, *stage_files, *figures])
+        span = page.stat().st_mtime - oldest
+        lines.append(
+            f"chapter{number}: {page} from {_count(stage_files, 'stage file')} and "
+            f"{_count(figures, 'figure')}, {span:.0f} s from the oldest to the page"
+        )
+    return lines
+
+
+def _count(items, noun: str) -> str:
+    return f"{len(items)} {noun}{'' if len(items) == 1 else 's'}"

@@ -2,6 +2,7 @@
 
 ```
 python -m ppftool.chapters build 6 build/chapter6 [--fast]
+python -m ppftool.chapters summary build
 python -m ppftool.chapters options design two build/chapter6/id.h5
 python -m ppftool.chapters options targets three build/chapter6/id.h5
 python -m ppftool.chapters options sine two 3 build/chapter6/beam.h5 [--thesis-frequency]
@@ -14,7 +15,7 @@ import argparse
 import shlex
 import sys
 
-from ppftool.chapters import build, options
+from ppftool.chapters import build, options, summary_lines
 from ppftool.chapters.common import load
 
 
@@ -28,7 +29,8 @@ def _stage(path):
 
 
 def main(argv=None) -> None:
-    """Build a chapter page (``build N DIR``) or print a stage's options from the thesis."""
+    """Build a chapter page (``build N DIR``), print a stage's options from the thesis, or one
+    line per chapter page built under a folder (``summary DIR``)."""
     parser = argparse.ArgumentParser(prog="python -m ppftool.chapters")
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="write a chapter's README.md and figures")
@@ -39,9 +41,14 @@ def main(argv=None) -> None:
     o.add_argument("what", choices=("design", "targets", "sine", "six-mode-model", "clamp-model"))
     o.add_argument("args", nargs="+")
     o.add_argument("--thesis-frequency", action="store_true")
+    s = sub.add_parser("summary", help="one line per chapter page built under a folder")
+    s.add_argument("directory")
     a = parser.parse_args(argv)
     if a.command == "build":
         print(build(a.chapter, a.directory, fast=a.fast))
+        return
+    if a.command == "summary":
+        print("\n".join(summary_lines(a.directory)))
         return
     if a.what in ("design", "targets"):
         case, path = a.args

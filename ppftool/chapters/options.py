@@ -9,8 +9,6 @@ light (no plotting imports): Make calls it once per stage.
 
 from dataclasses import replace
 
-from scipy.optimize import brentq
-
 from ppftool.chapters.common import Stage, thesis
 
 #: Sine amplitude where the thesis states none (ch. 6.2's 128 Hz test and every ch. 6.3 test): the
@@ -105,6 +103,8 @@ def mode1_hz(params, stiffness: float) -> float:
 
 def clamp_stiffness(params, target_hz: float) -> float:
     """The support stiffness (N m / rad, both ends) that puts mode 1 at ``target_hz``."""
+    from scipy.optimize import brentq  # here: chapters.mk calls `options` many times
+
     lo, hi = STIFFNESS_BRACKET
     return float(brentq(lambda k: mode1_hz(params, k) - target_hz, lo, hi, xtol=1e-6))
 

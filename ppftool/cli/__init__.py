@@ -6,20 +6,25 @@ become one line ``Error: ...`` on stderr: exit status 2 for a bad option value (
 
 The commands live by what they work on: :mod:`ppftool.cli.plant` (model, measure, identify),
 :mod:`ppftool.cli.control` (design, discretize, run), :mod:`ppftool.cli.view` (show, plot); what
-they share (options, stage-file I/O, config files) is in :mod:`ppftool.cli.common`. This module
-builds the application, maps parameter names to flags and errors to exit statuses.
+they share (options, stage-file I/O, config files, messages) is in :mod:`ppftool.cli.common`, the
+option values beyond typer's (units, lists, words) in :mod:`ppftool.cli.options`, and how a
+command converts its values and draws its help in :mod:`ppftool.cli.command`. This module builds
+the application, maps parameter names to flags and errors to exit statuses.
 """
 
 import os
 import signal
 import sys
+import warnings
 from typing import Annotated
 
 import typer
+from typer._click.exceptions import MissingParameter, NoArgsIsHelpError
 
 from ppftool import __version__
 from ppftool.cli import control, export, imports, plant, view
-from ppftool.cli.common import set_invocation
+from ppftool.cli.command import Command, Group
+from ppftool.cli.common import reset_messages, set_invocation
 from ppftool.errors import ParameterError, PpfError
 
 __all__ = ["app", "flag_for", "main"]
@@ -28,10 +33,10 @@ app = typer.Typer(
     name="ppftool",
     help="Positive Position Feedback vibration control: model, measure, identify, design, "
     "discretize and run, passing HDF5 stage files through pipes or files.",
+    cls=Group,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
-    rich_markup_mode=None,  # "[default]" in help texts is text, not markup
-    add_completion=False,
+    rich_markup_mode=None,  # plain help (cli.command draws the panels): "[default]" is text
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 """The typer application; :func:`main` runs it with ppftool's error handling."""
@@ -46,9 +51,9 @@ for _command in (
     view.show,
     view.plot,
 ):
-    app.command()(_command)
+    app.command(cls=Command)(_command)
 app.add_typer(imports.app, name="import")
-app.command()(export.export)
+app.command(cls=Command)(export.export)
 
 # Python names of parameters whose flag is not "--" + name with "-" for "_": a settings field
 # or function argument named for what it holds, beside the option named for what a user types.
@@ -142,6 +147,15 @@ def _named(exc: ParameterError, command) -> str:
     return f"{spell(exc.parameter)}: {exc.worded_message(spell)}"
 
 
+def _bad_value(exc) -> str:
+    """``--flag: message`` for a value an option's type refused (click words it ``Invalid value
+    for '--flag': message``)."""
+    flags = [o for o in getattr(exc.param, "opts", ()) if o.startswith("--")]
+    if not flags or isinstance(exc, MissingParameter):
+        return exc.format_message().replace("\n", " ")
+    return f"{flags[0]}: {exc.message}".replace("\n", " ")
+
+
 def _fail(message: str, status: int) -> None:
     sys.stderr.write(f"Error: {message}\n")
     sys.exit(status)
@@ -170,14 +184,21 @@ def main(argv: list[str] | None = None) -> None:
     if argv is None and hasattr(signal, "SIGPIPE"):
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `ppftool show ... | head` ends quietly
     set_invocation(argv)
+    reset_messages()
     command = typer.main.get_command(app)
     try:
-        status = command.main(args=argv, prog_name="ppftool", standalone_mode=False)
+        with warnings.catch_warnings():  # --quiet silences them for this command line only
+            status = command.main(args=argv, prog_name="ppftool", standalone_mode=False)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:
         _fail("interrupted", 130)
-    except typer.TyperException as exc:  # usage errors: unknown option, bad type, missing value
+    except NoArgsIsHelpError as exc:  # bare `ppftool` (or `ppftool import`): its help
+        sys.stdout.write(exc.format_message() + "\n")
+        sys.exit(0)
+    except typer.BadParameter as exc:  # a value the option's type refuses
+        _fail(_bad_value(exc), exc.exit_code)
+    except typer.TyperException as exc:  # usage errors: unknown option, missing value
         _fail(exc.format_message().replace("\n", " "), exc.exit_code)
     except KeyboardInterrupt:
         _fail("interrupted", 130)

@@ -1,5 +1,5 @@
-"""What every command shares: the input and output options, stage-file I/O, config files, the
-progress bar and the small parsers of option text.
+"""What every command shares: the input and output options, ``--config``, ``--quiet`` and
+``--verbose``, stage-file I/O, the messages on stderr and the progress bar.
 
 Commands import stage modules inside their bodies, so that ``ppftool --version`` and ``--help``
 start without numpy's and numba's import time; this module imports none of them either.
@@ -14,14 +14,19 @@ import typer
 from ppftool.errors import ParameterError
 
 InputArg = Annotated[
-    str, typer.Argument(help="Input stage file; '-' reads stdin.", show_default=True)
+    str,
+    typer.Argument(metavar="FILE", help="Input stage file; '-' reads stdin.", show_default=True),
 ]
 """The positional input stage file of a command (``-``: stdin)."""
 
 OutputOpt = Annotated[
-    str, typer.Option("--output", "-o", help="Output stage file; '-' writes stdout.")
+    str,
+    typer.Option("--output", "-o", metavar="FILE", help="Output stage file; '-' writes stdout."),
 ]
 """The ``--output/-o`` option of a command that writes a stage file (``-``: stdout)."""
+
+SHARED = ("ctx", "file", "config", "quiet", "verbose", "output")
+"""The parameters of a command function that are no stage setting (not recorded as one)."""
 
 _invocation: list[str] | None = None
 
@@ -71,7 +76,10 @@ def read_input(path: str):
     """The stage file a command reads (``-``: stdin), as a :class:`ppftool.stagefile.StageFile`."""
     from ppftool.stagefile import read_stage_file
 
-    return read_stage_file(path)
+    source = read_stage_file(path)
+    stages = ", ".join(f"/{stage}" for stage in source.stages) or "no stage"
+    detail(f"read {'stdin' if path == '-' else path}: {stages}")
+    return source
 
 
 def write_stage(source, stage: str, content: dict, parameters: dict, output: str) -> None:
@@ -93,37 +101,180 @@ def write_stage(source, stage: str, content: dict, parameters: dict, output: str
     from ppftool.stagefile import with_stage, write_stage_file
 
     write_stage_file(with_stage(source, stage, content, parameters, command_line()), output)
+    detail(f"wrote /{stage} to {'stdout' if output == '-' else output}")
 
 
-def load_config(path: str | None, table: str) -> dict:
-    """Options from a TOML file: the keys of its ``[table]`` (or its top level), spelt as the
-    command's options (``support-stiffness = 50``).
+def config_options(path: str, ctx) -> dict:
+    """The options a TOML file gives the command ``ctx`` runs: its ``[COMMAND]`` table
+    (``[design]``; ``[import.frf]`` for ``import frf``), or, in a file with no table at all, its
+    keys; each key an option's name without its dashes (``support-stiffness = 50``).
 
     Parameters
     ----------
-    path : str or None
-        The TOML file; ``None`` gives no options.
-    table : str
-        The table to read, the command's name.
+    path : str
+        The TOML file.
+    ctx : Context
+        The command's context: its path names the table, its parameters the keys it takes.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value, as click's ``default_map`` takes them (the command line wins).
 
     Raises
     ------
     ParameterError
-        On ``config`` when the file is missing, not TOML, or ``[table]`` is not a table.
+        On ``config``, naming the file (and the key): missing, not TOML, ``[COMMAND]`` not a
+        table, a key that is no option of the command, or a value the option refuses.
     """
-    if path is None:
-        return {}
     try:
         with open(path, "rb") as handle:
             data = tomllib.load(handle)
     except FileNotFoundError:
         raise ParameterError("config", f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ParameterError("config", f"{path} is a folder, not a TOML file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ParameterError("config", f"{path} is not valid TOML ({exc})") from None
-    section = data.get(table, data)
+    names = ctx.command_path.split()[1:]  # "ppftool import frf" -> import, frf
+    table = ".".join(names)
+    section = data
+    for name in names:
+        section = section.get(name, {}) if isinstance(section, dict) else None
     if not isinstance(section, dict):
         raise ParameterError("config", f"{path}: [{table}] must be a table")
-    return {k: v for k, v in section.items() if not isinstance(v, dict)}
+    if section is data and any(isinstance(v, dict) for v in data.values()):
+        return {}  # tables for other commands only
+    params = {}
+    for param in ctx.command.params:
+        if param.name in ("config", "help") or param.param_type_name != "option":
+            continue
+        for flag in (*param.opts, param.name):
+            params[flag.lstrip("-")] = param
+    options = {}
+    for key, value in section.items():
+        param = params.get(key, params.get(key.replace("_", "-")))
+        if param is None:
+            raise ParameterError(
+                "config", f"{path}: [{table}] {key}: no such option of ppftool {' '.join(names)}"
+            )
+        if param.multiple and not isinstance(value, list):
+            value = [value]
+        try:  # checked here, to name the file and key; click converts it again as a default
+            param.process_value(ctx, value)
+        except ParameterError as exc:
+            raise ParameterError("config", f"{path}: [{table}] {key}: {exc.message}") from None
+        except (ValueError, TypeError, typer.BadParameter) as exc:
+            message = getattr(exc, "message", str(exc))
+            raise ParameterError("config", f"{path}: [{table}] {key}: {message}") from None
+        options[param.name] = value
+    return options
+
+
+def _config(ctx: typer.Context, value: str | None) -> None:
+    """``--config``'s callback (eager, so before the other options): the file's options become
+    the defaults of the command's options."""
+    if value is not None:
+        ctx.default_map = {**(ctx.default_map or {}), **config_options(value, ctx)}
+
+
+ConfigOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--config",
+        metavar="FILE",
+        help="TOML file of this command's options: a [COMMAND] table (e.g. [design]) whose keys "
+        "are the option names; the command line wins.",
+        callback=_config,
+        is_eager=True,
+        expose_value=False,
+    ),
+]
+"""``--config FILE``: every command's options from a TOML file (handled by its callback)."""
+
+_quiet = False
+_verbose = False
+_command = "ppftool"
+
+
+def reset_messages() -> None:
+    """Back to the default verbosity, before each command line (in-process runs share it)."""
+    global _quiet, _verbose, _command
+    _quiet = _verbose = False
+    _command = "ppftool"
+
+
+def _set_quiet(value: bool) -> None:
+    global _quiet
+    if value:
+        if _verbose:
+            raise ParameterError("quiet", "cannot be combined with --verbose")
+        import warnings
+
+        warnings.simplefilter("ignore")  # main restores the filters after the command
+    _quiet = _quiet or value
+
+
+def _set_verbose(ctx: typer.Context, value: bool) -> None:
+    global _verbose, _command
+    if value and _quiet:
+        raise ParameterError("verbose", "cannot be combined with --quiet")
+    _verbose = _verbose or value
+    _command = ctx.command_path.removeprefix("ppftool ")  # "design", "import frf"
+
+
+QuietOpt = Annotated[
+    bool,
+    typer.Option(
+        "--quiet",
+        "-q",
+        help="No progress bar and no messages on stderr but errors.",
+        callback=_set_quiet,
+        expose_value=False,
+    ),
+]
+"""``--quiet/-q`` of every command (handled by its callback)."""
+
+VerboseOpt = Annotated[
+    bool,
+    typer.Option(
+        "--verbose",
+        "-v",
+        help="Say on stderr what is read and written and the choices made.",
+        callback=_set_verbose,
+        expose_value=False,
+    ),
+]
+"""``--verbose/-v`` of every command (handled by its callback)."""
+
+
+def inform(line: str) -> None:
+    """A message on stderr (a result, a note, a warning), unless ``--quiet``."""
+    if not _quiet:
+        sys.stderr.write(line + "\n")
+
+
+def detail(line: str) -> None:
+    """A message on stderr with ``--verbose`` only, after the command's name: what is read or
+    written, a choice made (``design: read id.h5: /model, /measure, /identify``)."""
+    if _verbose:
+        sys.stderr.write(f"{_command}: {line}\n")
+
+
+def refuse_given(ctx, names, reason: str) -> None:
+    """Refuse the options among ``names`` (parameter names) that were given, on the command line
+    or in ``--config``'s file, where they do not apply: ``reason`` says why (``applies to
+    --method optimize only``).
+
+    Raises
+    ------
+    ParameterError
+        On the first such option.
+    """
+    for name in names:
+        source = ctx.get_parameter_source(name)
+        if source is not None and source.name != "DEFAULT":
+            raise ParameterError(name, reason)
 
 
 def stage_plant(source, stage: str, needed_by: str):
@@ -183,19 +334,17 @@ class Progress:
     ----------
     label : str
         The bar's label, the command's name.
-    quiet : bool
-        No bar at all.
 
     Examples
     --------
-    >>> with Progress("measure", quiet=True) as report:
+    >>> with Progress("measure") as report:
     ...     report(0.5)
     """
 
-    def __init__(self, label: str, quiet: bool):
+    def __init__(self, label: str):
         self.label, self.enabled, self.bar, self.task = (
             label,
-            not quiet and sys.stderr.isatty(),
+            not _quiet and sys.stderr.isatty(),
             None,
             None,
         )

@@ -3,20 +3,29 @@
 
 import os
 import sys
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
 from ppftool.cli.common import (
+    SHARED,
+    ConfigOpt,
     InputArg,
     OutputOpt,
+    Progress,
+    QuietOpt,
+    VerboseOpt,
     check_output,
     command_line,
     design_plant,
+    detail,
+    inform,
     read_input,
+    refuse_given,
     stage_plant,
     write_stage,
 )
+from ppftool.cli.options import number_or_word, numbers, plant_option, quantity, quantity_or_word
 from ppftool.errors import DataError, ParameterError, StageFileError
 
 _METHOD = "Method"
@@ -24,33 +33,37 @@ _CERT = "Certificates"
 
 
 def design(
+    ctx: typer.Context,
     file: InputArg = "-",
     target: Annotated[
         list[float] | None,
-        typer.Option(
-            help="Mode to control, Hz (repeatable): the identified pole nearest it.",
+        numbers(
+            "frequency",
+            "Modes to control (repeatable, or a comma list): the identified pole nearest each.",
             rich_help_panel=_METHOD,
         ),
     ] = None,
     method: Annotated[
-        str, typer.Option(help="rule, placement or optimize.", rich_help_panel=_METHOD)
+        Literal["rule", "placement", "optimize"],
+        typer.Option(help="rule, placement or optimize.", rich_help_panel=_METHOD),
     ] = "rule",
     ratio: Annotated[
         list[float] | None,
-        typer.Option(
-            help="Filter/mode frequency ratio, one or one per target [1.45, stepped down to "
+        numbers(
+            None,
+            "Filter/mode frequency ratio, one or one per target [1.45, stepped down to "
             "1.10 until --min-gain-margin is reached].",
             rich_help_panel=_METHOD,
         ),
     ] = None,
     zeta_f: Annotated[
         list[float] | None,
-        typer.Option(help="Filter damping, one or one per target [0.15].", rich_help_panel=_METHOD),
+        numbers(None, "Filter damping, one or one per target [0.15].", rich_help_panel=_METHOD),
     ] = None,
     gain: Annotated[
         list[float] | None,
-        typer.Option(
-            help="Filter gains, one per target (skips the locus search).", rich_help_panel=_METHOD
+        numbers(
+            None, "Filter gains, one per target (skips the locus search).", rich_help_panel=_METHOD
         ),
     ] = None,
     past: Annotated[
@@ -59,15 +72,18 @@ def design(
     ] = 0.0,
     zeta_target: Annotated[
         list[float] | None,
-        typer.Option(
-            help="Closed-loop damping to place, one or one per target [0.08].",
+        numbers(
+            None,
+            "placement: closed-loop damping to place, one or one per target [0.08].",
             rich_help_panel=_METHOD,
         ),
     ] = None,
     fs: Annotated[
         float,
-        typer.Option(
-            help="Sampling rate of the loop (optimize; Nyquist check), Hz.", rich_help_panel=_METHOD
+        quantity(
+            "frequency",
+            "Sampling rate of the loop (optimize; Nyquist check).",
+            rich_help_panel=_METHOD,
         ),
     ] = 2500.0,
     frequency_tolerance: Annotated[
@@ -78,28 +94,22 @@ def design(
         ),
     ] = 0.03,
     objective: Annotated[
-        str,
+        Literal["band", "targeted"],
         typer.Option(
             help="optimize: band (the targeted peaks, the amplification over the whole band held "
             "at the rule's) or targeted (the peaks alone).",
             rich_help_panel=_METHOD,
         ),
     ] = "band",
-    plant: Annotated[
-        str,
-        typer.Option(
-            help="identified (from /identify) or model (/model: the analytic beam or an "
-            "imported plant).",
-            rich_help_panel=_METHOD,
-        ),
-    ] = "identified",
+    plant: Annotated[str, plant_option(rich_help_panel=_METHOD)] = "identified",
     min_gain_margin: Annotated[
         float, typer.Option(help="Refuse designs with less gain margin.", rich_help_panel=_CERT)
     ] = 1.5,
     feedthrough_compensation: Annotated[
         str,
-        typer.Option(
-            help="Subtract Dc times the held control from each sensor sample: none (the "
+        number_or_word(
+            ("none", "plant"),
+            "Subtract Dc times the held control from each sensor sample: none (the "
             "thesis's loop), plant (the design plant's feedthrough D), or a value in V/V.",
             rich_help_panel=_METHOD,
         ),
@@ -128,13 +138,20 @@ def design(
             rich_help_panel=_CERT,
         ),
     ] = False,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Tune PPF filters (top-down on the root locus, by placement, or optimized) and write /design.
 
-    Example: ppftool identify frf.h5 | ppftool design --target 33 --target 75 -o d.h5
+    \b
+    Examples:
+      ppftool identify frf.h5 | ppftool design --target 33,75 -o d.h5
+      ppftool design id.h5 --target 33 --method optimize --fs 2.5kHz -o d.h5
+      ppftool design beam.h5 --plant model --target 33 --gain 4.0 -o d.h5
     """
-    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    parameters = {k: v for k, v in locals().items() if k not in SHARED}
     from ppftool import design as stage
 
     # record the defaults actually used, not None (the ratio once the design has chosen it)
@@ -144,34 +161,58 @@ def design(
     check_output(output)
     if not target:
         raise ParameterError("target", "give at least one mode to control, e.g. --target 33")
+    if method != "optimize":
+        refuse_given(
+            ctx,
+            ("objective", "frequency_tolerance"),
+            f"applies to --method optimize only (the method is {method})",
+        )
+    if method != "placement":
+        refuse_given(
+            ctx, ("zeta_target",), f"applies to --method placement only (the method is {method})"
+        )
+    else:
+        refuse_given(
+            ctx,
+            ("ratio", "zeta_f", "past"),
+            "does not apply to --method placement, which "
+            "places each filter's frequency, damping and gain itself",
+        )
     source = read_input(file)
     working_plant = design_plant(source, plant)
+    detail(f"method {method} on the {plant} plant, targets {_hz(target)}")
     # an identified plant is known up to the top of the band it was fitted in, no further
     known_hz = source.groups["identify"].get("fmax") if plant == "identified" else None
-    result = stage.design_filters(
-        working_plant,
-        target,
-        method=method,
-        ratio=ratio,
-        zeta_f=zeta_f,
-        gains=gain,
-        past=past,
-        zeta_target=zeta_target,
-        fs=fs,
-        frequency_tolerance=frequency_tolerance,
-        min_gain_margin=min_gain_margin,
-        allow_unstable=allow_unstable,
-        feedthrough_compensation=feedthrough_compensation,
-        allow_non_ni=allow_non_ni,
-        max_amplification_db=max_amplification_db,
-        objective=objective,
-        band_hz=None if known_hz is None else (None, min(fs / 2, float(known_hz))),
-    )
+    with Progress("design") as report:  # optimize takes seconds to minutes
+        result = stage.design_filters(
+            working_plant,
+            target,
+            method=method,
+            ratio=ratio,
+            zeta_f=zeta_f,
+            gains=gain,
+            past=past,
+            zeta_target=zeta_target,
+            fs=fs,
+            frequency_tolerance=frequency_tolerance,
+            min_gain_margin=min_gain_margin,
+            allow_unstable=allow_unstable,
+            feedthrough_compensation=feedthrough_compensation,
+            allow_non_ni=allow_non_ni,
+            max_amplification_db=max_amplification_db,
+            objective=objective,
+            band_hz=None if known_hz is None else (None, min(fs / 2, float(known_hz))),
+            progress=report,
+        )
     # the searched ratio is one value for every filter; placement uses none
     parameters["ratio"] = ratio or list(result.ratios[:1]) or None
     for note in result.notes:
-        sys.stderr.write(f"design: {note}\n")
+        inform(f"design: {note}")
     write_stage(source, "design", stage.design_record(result, plant), parameters, output)
+
+
+def _hz(values) -> str:
+    return ", ".join(f"{v:g}" for v in values) + " Hz"
 
 
 _OUTPUTS = "Outputs"
@@ -179,8 +220,11 @@ _OUTPUTS = "Outputs"
 
 def discretize(
     file: InputArg = "-",
-    fs: Annotated[float, typer.Option(help="Loop rate, Hz.")] = 2500.0,
-    method: Annotated[str, typer.Option(help="tustin (as the thesis), zoh or matched.")] = "tustin",
+    fs: Annotated[float, quantity("frequency", "Loop rate.")] = 2500.0,
+    method: Annotated[
+        Literal["tustin", "zoh", "matched"],
+        typer.Option(help="tustin (as the thesis), zoh or matched."),
+    ] = "tustin",
     prewarp: Annotated[
         bool, typer.Option("--prewarp", help="Prewarp each Tustin filter at its own frequency.")
     ] = False,
@@ -211,13 +255,20 @@ def discretize(
         bool,
         typer.Option("--allow-unstable", help="Write an unstable or harmful sampled loop anyway."),
     ] = False,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Map the PPF filters to the z-plane (parallel 2x2 blocks) and predict the sampled loop.
 
-    Example: ppftool design ... | ppftool discretize --fs 2500 --emit-c ppf_filters.h -o z.h5
+    \b
+    Examples:
+      ppftool design ... | ppftool discretize --fs 2500 --emit-c ppf_filters.h -o z.h5
+      ppftool discretize d.h5 --fs 2.5kHz --method zoh --delay 1 -o z.h5
+      ppftool discretize d.h5 --sweep-fs 500:5000:20 -o sweep.h5
     """
-    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    parameters = {k: v for k, v in locals().items() if k not in SHARED}
     from ppftool import discretize as dz
     from ppftool import emit
     from ppftool.design import filters_from_record
@@ -244,6 +295,11 @@ def discretize(
     filters = filters_from_record(d)
     if not filters:
         raise DataError(f"{source.name}: the /design group holds no filter to discretize")
+    plants = [f"/{n}" for n, p in (("identify", identified), ("model", truth)) if p is not None]
+    detail(
+        f"{len(filters)} filters, {method} at {fs:g} Hz, delay {delay:g} samples, "
+        f"predicted on {' and '.join(plants)}"
+    )
     result = dz.discretize_filters(
         filters,
         d["sign"],
@@ -257,17 +313,23 @@ def discretize(
     sweep = None
     if sweep_spec is not None:
         lo, hi, n = sweep_spec
-        sweep = dz.sweep_fs(filters, d["sign"], identified or truth, lo, hi, n, settings=settings)
+        with Progress("discretize") as report:
+            sweep = dz.sweep_fs(
+                filters, d["sign"], identified or truth, lo, hi, n, settings=settings,
+                progress=report,
+            )  # fmt: skip
     record = dz.discretize_record(result, sweep)
     from ppftool.stagefile import write_atomically
 
     if emit_c is not None:
         provenance = f"{' '.join(command_line())}; input {source.name} sha256 {source.sha256}"
         write_atomically(emit_c, emit.emit_c_header(result, provenance).encode())
+        detail(f"wrote the C header {emit_c}")
     if emit_mat is not None:
         from ppftool.exchange.matfile import mat_bytes
 
         write_atomically(emit_mat, mat_bytes(emit.mat_dict(result)))
+        detail(f"wrote the matrices {emit_mat}")
     write_stage(source, "discretize", record, parameters, output)
 
 
@@ -285,21 +347,20 @@ def run(
             rich_help_panel=_LOOP,
         ),
     ] = None,
-    duration: Annotated[
-        float, typer.Option(help="Simulated time, s.", rich_help_panel=_LOOP)
-    ] = 8.0,
+    duration: Annotated[float, quantity("time", "Simulated time.", rich_help_panel=_LOOP)] = 8.0,
     t_on: Annotated[
-        str, typer.Option(help="Controller switch-on time, s, or 'never'.", rich_help_panel=_LOOP)
-    ] = "2.0",
+        float | None,
+        quantity_or_word(
+            "time", {"never": None}, "Controller switch-on time, or never.", rich_help_panel=_LOOP
+        ),
+    ] = 2.0,
     fs: Annotated[
         float | None,
-        typer.Option(
-            help="Loop rate, Hz; must equal /discretize's [its fs].", rich_help_panel=_LOOP
+        quantity(
+            "frequency", "Loop rate; must equal /discretize's [its fs].", rich_help_panel=_LOOP
         ),
     ] = None,
-    plant: Annotated[
-        str, typer.Option(help="truth (/model) or identified (/identify).", rich_help_panel=_LOOP)
-    ] = "truth",
+    plant: Annotated[str, plant_option(rich_help_panel=_LOOP)] = "model",
     adc_gain: Annotated[
         float | None,
         typer.Option(
@@ -307,7 +368,9 @@ def run(
             rich_help_panel=_CONVERTERS,
         ),
     ] = None,
-    seed: Annotated[int, typer.Option(help="Random seed.", rich_help_panel=_LOOP)] = 0,
+    seed: Annotated[
+        int, typer.Option(help="Random seed: same seed, same numbers.", rich_help_panel=_LOOP)
+    ] = 1993,
     oversample: Annotated[
         int, typer.Option(help="Disturbance points per loop step.", rich_help_panel=_LOOP)
     ] = 8,
@@ -319,8 +382,11 @@ def run(
         ),
     ] = None,
     saturation: Annotated[
-        str, typer.Option(help="|u| limit, V, or 'none'.", rich_help_panel=_CONVERTERS)
-    ] = "1.2",
+        float | None,
+        quantity_or_word(
+            "voltage", {"none": None}, "|u| limit, or none.", rich_help_panel=_CONVERTERS
+        ),
+    ] = 1.2,
     adc_bits: Annotated[
         int, typer.Option(help="ADC bits; 0 = ideal.", rich_help_panel=_CONVERTERS)
     ] = 12,
@@ -328,49 +394,61 @@ def run(
         int, typer.Option(help="DAC bits; 0 = ideal.", rich_help_panel=_CONVERTERS)
     ] = 12,
     noise: Annotated[
-        float, typer.Option(help="Sensor noise, V RMS.", rich_help_panel=_CONVERTERS)
+        float, quantity("voltage", "Sensor noise RMS.", rich_help_panel=_CONVERTERS)
     ] = 0.0,
     decimate: Annotated[
-        int, typer.Option(help="Store every n-th sample.", rich_help_panel=_LOOP)
+        int,
+        typer.Option(
+            help="With --store decimated (implied when given alone): store every n-th sample.",
+            rich_help_panel=_LOOP,
+        ),
     ] = 1,
     store_fine: Annotated[
         bool, typer.Option("--store-fine", help="Also store the response at the fine rate.")
     ] = False,
+    store: Annotated[
+        Literal["full", "decimated", "none"] | None,
+        typer.Option(
+            help="Which samples of t, y, u, d /run keeps: full, decimated (every --decimate-th) "
+            "or none (the measures alone) [full; decimated when --decimate > 1].",
+            rich_help_panel=_LOOP,
+        ),
+    ] = None,
     sine_start: Annotated[
-        str,
+        Literal["steady", "rest"],
         typer.Option(
             help="steady: sines have run long before t = 0 (their steady state from the first "
             "sample); rest: they start at t = 0 on the plant at rest.",
             rich_help_panel=_LOOP,
         ),
     ] = "steady",
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Run the sampled closed loop as the real-time C loop ran it and write /run.
 
     Exit status 4 when the loop is unstable (the run stops at divergence and writes what it has).
-    Example: ppftool discretize d.h5 | ppftool run --disturbance sine:33:0.3 -o r.h5
+
+    \b
+    Examples:
+      ppftool discretize d.h5 | ppftool run --disturbance sine:33:0.3 -o r.h5
+      ppftool run z.h5 --disturbance random:0.3 --duration 60 --noise 1mV -o rr.h5
+      ppftool run z.h5 --disturbance sine:74:0.4 --t-on never -o open.h5
     """
-    parameters = {k: v for k, v in locals().items() if k not in ("file", "output")}
+    parameters = {k: v for k, v in locals().items() if k not in SHARED}
     import numpy as np
 
     from ppftool import run as loop_run
     from ppftool.model import model_adc_gain
     from ppftool.numerics.converters import ADC_GAIN
     from ppftool.stagefile import WRITTEN_BY
-    from ppftool.units import parse_number
+    from ppftool.stagefile_stream import StageWriter
 
     check_output(output)
     if not disturbance:
         raise ParameterError("disturbance", f"give at least one; {loop_run.DISTURBANCE_GRAMMAR}")
-    switch_on = (
-        None if t_on.strip().lower() == "never" else parse_number(t_on, "t_on", finite=False)
-    )
-    limit = (
-        None
-        if saturation.strip().lower() == "none"
-        else parse_number(saturation, "saturation", finite=False)
-    )
     disturbances = [_load_signal(loop_run.parse_disturbance(spec)) for spec in disturbance]
     source = read_input(file)
     z = source.require("discretize", "run")
@@ -380,18 +458,15 @@ def run(
             "fs", f"{fs:g} Hz differs from the controller's {loop_fs:g} Hz in {source.name}"
         )
     model = source.groups.get("model")
-    if plant == "truth":
+    if plant == "model":
         if model is None:
             raise StageFileError(
-                f"run --plant truth needs /model (written by {WRITTEN_BY['model']}), which "
+                f"run --plant model needs /model (written by {WRITTEN_BY['model']}), which "
                 f"{source.name} lacks; pass --plant identified to run the loop on /identify's plant"
             )
         run_plant = stage_plant(source, "model", "run")
-    elif plant == "identified":
-        # no disturbance path identified: as in design, the control path's modal part (no D)
+    else:  # identified: no disturbance path, so as in design the control path's modal part
         run_plant = stage_plant(source, "identify", "run --plant identified")
-    else:
-        raise ParameterError("plant", f"must be truth or identified (got {plant!r})")
     # the truth's modes where the file has them, else the identified ones
     mode_freq_hz = (
         source.item("model", "freq_hz", "run")
@@ -403,8 +478,8 @@ def run(
     parameters["adc_gain"] = adc_gain
     settings = loop_run.RunSettings(
         duration=duration,
-        t_on=switch_on,
-        saturation=limit,
+        t_on=t_on,
+        saturation=saturation,
         adc_bits=adc_bits,
         dac_bits=dac_bits,
         noise=noise,
@@ -414,6 +489,7 @@ def run(
         seed=seed,
         store_fine=store_fine,
         decimate=decimate,
+        store=store,
         sine_start=sine_start,
     )
     settings.validate()
@@ -424,20 +500,29 @@ def run(
     design = source.groups.get("design")
     targets = [] if design is None else [float(f) for f in design["filters"]["target_hz"]]
     c = z["controller"]
-    result = loop_run.simulate(
-        run_plant,
-        (c["A"], c["B"], c["C"], c["D"]),
-        fs=loop_fs,
-        sign=float(z["sign"]),
-        disturbances=disturbances,
-        settings=settings,
-        mode_freq_hz=mode_freq_hz,
-        feedthrough_compensation=compensation,
-        target_hz=targets,
+    detail(
+        f"{duration:g} s at {loop_fs:g} Hz on the {plant} plant, switch-on "
+        f"{'never' if t_on is None else f'{t_on:g} s'}, seed {seed}"
     )
     flags = {"t_on": "--t-on", "duration": "--duration"}.get  # the options a note suggests
-    record = loop_run.run_record(result, flags)
-    write_stage(source, "run", record, parameters, output)
+    # the records stream into the output as the loop runs: memory stays bounded however long
+    with StageWriter(source, "run", output, parameters, command_line()) as out:
+        with Progress("run") as report:
+            result = loop_run.simulate(
+                run_plant,
+                (c["A"], c["B"], c["C"], c["D"]),
+                fs=loop_fs,
+                sign=float(z["sign"]),
+                disturbances=disturbances,
+                settings=settings,
+                mode_freq_hz=mode_freq_hz,
+                feedthrough_compensation=compensation,
+                target_hz=targets,
+                records=out,
+                progress=lambda done, total: report(done / total),
+            )
+        out.finish(loop_run.run_record(result, flags))
+    detail(f"wrote /run to {'stdout' if output == '-' else output}")
     _report_run(result, flags)
     if not result.stable:
         sys.exit(4)
@@ -469,19 +554,19 @@ def _report_run(result, flags) -> None:
     """The run's headline on stderr: reductions, RMS, band reductions, stability, warnings."""
     m = result.metrics
     for note in m.notes:
-        sys.stderr.write(f"run: warning: {note.text(flags)}\n")
+        inform(f"run: warning: {note.text(flags)}")
     for sine in m.sines:
         if sine.reduction_db is not None:
-            sys.stderr.write(
+            inform(
                 f"run: {sine.freq_hz:g} Hz sine: {sine.amplitude_before:.4g} V before, "
-                f"{sine.amplitude_after:.4g} V after, reduction {sine.reduction_db:.2f} dB\n"
+                f"{sine.amplitude_after:.4g} V after, reduction {sine.reduction_db:.2f} dB"
             )
     if m.rms_before is not None and m.rms_after is not None:
-        sys.stderr.write(f"run: RMS {m.rms_before:.4g} V before, {m.rms_after:.4g} V after\n")
+        inform(f"run: RMS {m.rms_before:.4g} V before, {m.rms_after:.4g} V after")
     for band in m.band_reduction_db or ():
-        sys.stderr.write(
+        inform(
             f"run: {band.freq_hz:.4g} Hz mode: power in {band.lo_hz:.4g}-{band.hi_hz:.4g} Hz "
-            f"reduced {band.reduction_db:.2f} dB\n"
+            f"reduced {band.reduction_db:.2f} dB"
         )
     if not m.stable:
-        sys.stderr.write("run: the loop is UNSTABLE" + (" (diverged)" if m.diverged else "") + "\n")
+        inform("run: the loop is UNSTABLE" + (" (diverged)" if m.diverged else ""))

@@ -2,28 +2,29 @@
 or UFF 58 for other tools."""
 
 import sys
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from ppftool.cli.common import InputArg, read_input
+from ppftool.cli.common import ConfigOpt, InputArg, QuietOpt, VerboseOpt, detail, read_input
 from ppftool.errors import ParameterError
 
 
 def export(
     file: InputArg = "-",
     what: Annotated[
-        str,
+        Literal["frf", "records", "model", "identified", "controller", "run"],
         typer.Option(
             help="What to export: frf, records (/measure), model, identified, controller "
             "(/discretize) or run."
         ),
     ] = ...,
     format: Annotated[
-        str | None,
+        Literal["csv", "mat", "uff"] | None,
         typer.Option(
             help="csv, mat or uff (UFF 58); default: from the output's suffix (.csv, .mat, "
-            ".uff, .unv)."
+            ".uff, .unv).",
+            case_sensitive=False,
         ),
     ] = None,
     ascii: Annotated[
@@ -34,13 +35,19 @@ def export(
             "binary ones (exact).",
         ),
     ] = False,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: Annotated[
-        str, typer.Option("--output", "-o", help="Output file; '-' writes stdout.")
+        str, typer.Option("--output", "-o", metavar="FILE", help="Output file; '-' writes stdout.")
     ] = "-",
 ):
     """Write a stage file's results in a format other tools read (CSV, .mat, UFF 58).
 
-    Example: ppftool export z.h5 --what frf -o frf.csv
+    \b
+    Examples:
+      ppftool export z.h5 --what frf -o frf.csv
+      ppftool export z.h5 --what controller --format mat -o ppf.mat
     """
     from ppftool.exchange.export import export_bytes, export_format
     from ppftool.stagefile import write_atomically
@@ -58,3 +65,4 @@ def export(
         sys.stdout.buffer.flush()
     else:
         write_atomically(output, data)
+    detail(f"wrote {what} as {fmt} to {'stdout' if output == '-' else output}")

@@ -9,14 +9,26 @@ The file ``-`` is read from stdin, in the format ``--format`` names.
 """
 
 import sys
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from ppftool.cli.common import OutputOpt, check_output, read_input, write_stage
+from ppftool.cli.command import Command, Group
+from ppftool.cli.common import (
+    ConfigOpt,
+    OutputOpt,
+    QuietOpt,
+    VerboseOpt,
+    check_output,
+    inform,
+    read_input,
+    write_stage,
+)
+from ppftool.cli.options import Estimator, estimator, quantity, window
 from ppftool.errors import DataError, ParameterError
 
 app = typer.Typer(
+    cls=Group,
     help="Bring a measured FRF, recorded time series or a plant from another tool into a stage "
     "file.",
     no_args_is_help=True,
@@ -28,7 +40,8 @@ FileArg = Annotated[
     str, typer.Argument(help="The file to import ('-': stdin, with --format).", show_default=False)
 ]
 FormatOpt = Annotated[
-    str | None, typer.Option("--format", help="The file's format [from its suffix].")
+    Literal["csv", "mat", "npy", "npz", "uff"] | None,
+    typer.Option("--format", help="The file's format [from its suffix].", case_sensitive=False),
 ]
 IntoOpt = Annotated[
     str | None,
@@ -46,7 +59,7 @@ _UFF = "UFF 58"
 _WELCH = "Estimate (as measure)"
 
 
-@app.command()
+@app.command(cls=Command)
 def frf(
     file: FileArg,
     format_: FormatOpt = None,
@@ -78,14 +91,17 @@ def frf(
         ),
     ] = False,
     estimator: Annotated[
-        str | None,
-        typer.Option(help="H1 or H2, how the FRF was estimated [the file's, else H1]."),
+        Estimator | None,
+        estimator("H1 or H2, how the FRF was estimated [the file's, else H1]."),
     ] = None,
     averages: Annotated[
         int | None,
         typer.Option(help="The number of averages, stored as n_averages [the file's, else none]."),
     ] = None,
     into: IntoOpt = None,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Import a measured FRF (CSV, .mat or UFF 58) as /measure, for identify and the rest.
@@ -94,7 +110,10 @@ def frf(
     H_mag with H_deg), optionally coherence (or coh), in any case. H is response / excitation,
     e^{+j w t} (MATLAB's tfestimate); frequencies in Hz; any grid, increasing; at least 16 lines.
 
-    Example: ppftool import frf analyzer.csv --columns freq_hz=Hz,H_db=Mag,H_deg=Phase -o frf.h5
+    \b
+    Examples:
+      ppftool import frf analyzer.csv --columns freq_hz=Hz,H_db=Mag,H_deg=Phase -o frf.h5
+      ppftool import frf test.uff --response 12:3 --reference 1:3 -o frf.h5
     """
     options = locals()
     from ppftool.exchange.frf import read_frf
@@ -102,12 +121,12 @@ def frf(
     _import(read_frf, options)
 
 
-@app.command()
+@app.command(cls=Command)
 def records(
     file: FileArg,
     fs: Annotated[
         float | None,
-        typer.Option(help="Sampling rate, Hz [the file's: a t column, fs variable, UFF abscissa]."),
+        quantity("frequency", "Sampling rate [the file's: a t column, fs variable, UFF abscissa]."),
     ] = None,
     format_: FormatOpt = None,
     columns: Annotated[
@@ -136,15 +155,16 @@ def records(
     overlap: Annotated[
         float, typer.Option(help="Segment overlap fraction.", rich_help_panel=_WELCH)
     ] = 0.5,
-    window: Annotated[
-        str, typer.Option(help="Welch window, a scipy name.", rich_help_panel=_WELCH)
-    ] = "hann",
-    estimator: Annotated[str, typer.Option(help="H1 or H2.", rich_help_panel=_WELCH)] = "H1",
+    window: Annotated[str, window("Welch window, a scipy name.", rich_help_panel=_WELCH)] = "hann",
+    estimator: Annotated[Estimator, estimator("H1 or H2.", rich_help_panel=_WELCH)] = "H1",
     fmax: Annotated[
         float | None,
-        typer.Option(help="Top of the reported band, Hz [0.4 fs].", rich_help_panel=_WELCH),
+        quantity("frequency", "Top of the reported band [0.4 fs].", rich_help_panel=_WELCH),
     ] = None,
     into: IntoOpt = None,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Import recorded excitation x and response y and estimate /measure as measure does.
@@ -152,7 +172,10 @@ def records(
     Sources: CSV columns x,y[,t]; .mat/.npz variables x,y[,fs]; .npy an (n, 2) array [x, y];
     UFF 58 time records. The time records are kept (/measure/time/x, y).
 
-    Example: ppftool import records shaker.csv --fs 2500 --nperseg 8192 -o frf.h5
+    \b
+    Examples:
+      ppftool import records shaker.csv --fs 2.5kHz --nperseg 8192 -o frf.h5
+      ppftool import records shaker.mat --variables force,strain,rate -o frf.h5
     """
     options = locals()
     from ppftool.exchange.records import read_records
@@ -160,7 +183,7 @@ def records(
     _import(read_records, options)
 
 
-@app.command()
+@app.command(cls=Command)
 def plant(
     file: FileArg,
     format_: FormatOpt = None,
@@ -184,6 +207,9 @@ def plant(
         float, typer.Option(help="A/D board gain before the converter, for measure and run.")
     ] = 1.0,
     into: IntoOpt = None,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Import a continuous plant as /model: A, B, C, D (.mat, .npz) or a modal table (CSV).
@@ -192,7 +218,10 @@ def plant(
     freq_hz,zeta,residue[,residue_disturbance], H(s) = D + sum residue / (s^2 + 2 zeta w s +
     w^2), w = 2 pi freq_hz.
 
-    Example: ppftool import plant plant.mat -o plant.h5
+    \b
+    Examples:
+      ppftool import plant plant.mat -o plant.h5
+      ppftool import plant modes.csv --feedthrough 0.05 -o plant.h5
     """
     options = locals()
     from ppftool.exchange.plant import read_plant
@@ -208,6 +237,8 @@ def _import(read, options: dict) -> None:
     from ppftool.stagefile import new_stage_file
 
     options = dict(options)
+    for shared in ("config", "quiet", "verbose"):
+        options.pop(shared)
     file, format_, into, output = (options.pop(k) for k in ("file", "format_", "into", "output"))
     check_output(output)
     parsed = {k: _PARSERS[k](v, k) if k in _PARSERS else v for k, v in options.items()}
@@ -218,7 +249,7 @@ def _import(read, options: dict) -> None:
     imported = read(file, format_, **parsed, data=data)
     source = read_input(into) if into is not None else new_stage_file()
     for note in imported.notes:
-        sys.stderr.write(f"import: note: {note}\n")
+        inform(f"import: note: {note}")
     write_stage(source, imported.stage, imported.record, imported.parameters, output)
 
 

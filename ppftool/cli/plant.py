@@ -1,20 +1,25 @@
 """The plant's commands: ``model`` builds it, ``measure`` tests it, ``identify`` fits it."""
 
-import sys
 from dataclasses import asdict
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
 from ppftool.cli.common import (
+    SHARED,
+    ConfigOpt,
     InputArg,
     OutputOpt,
     Progress,
+    QuietOpt,
+    VerboseOpt,
     check_output,
-    load_config,
+    detail,
+    inform,
     read_input,
     write_stage,
 )
+from ppftool.cli.options import Estimator, estimator, quantity, window
 from ppftool.errors import DataError, ParameterError
 
 _MODEL = "Beam"
@@ -24,19 +29,24 @@ _CHAIN = "Signal chain"
 
 def model(
     length: Annotated[
-        str | None, typer.Option(help="Span between supports [37in].", rich_help_panel=_MODEL)
+        str | None,
+        typer.Option(
+            metavar="LENGTH", help="Span between supports [37in].", rich_help_panel=_MODEL
+        ),
     ] = None,
     width: Annotated[
-        str | None, typer.Option(help="Beam width [3in].", rich_help_panel=_MODEL)
+        str | None, typer.Option(metavar="LENGTH", help="Beam width [3in].", rich_help_panel=_MODEL)
     ] = None,
     thickness: Annotated[
-        str | None, typer.Option(help="Beam thickness [1/8 in].", rich_help_panel=_MODEL)
+        str | None,
+        typer.Option(metavar="LENGTH", help="Beam thickness [1/8 in].", rich_help_panel=_MODEL),
     ] = None,
     youngs: Annotated[
-        float | None, typer.Option(help="Young's modulus, Pa [70e9].", rich_help_panel=_MODEL)
+        float | None,
+        quantity("pressure", "Young's modulus [70GPa].", rich_help_panel=_MODEL),
     ] = None,
     density: Annotated[
-        float | None, typer.Option(help="Density, kg/m^3 [2700].", rich_help_panel=_MODEL)
+        float | None, quantity("density", "Density [2700kg/m^3].", rich_help_panel=_MODEL)
     ] = None,
     modes: Annotated[
         int | None, typer.Option(help="Number of modes kept [20].", rich_help_panel=_MODEL)
@@ -58,27 +68,45 @@ def model(
     ] = None,
     actuator_at: Annotated[
         str | None,
-        typer.Option(help="Control patch centre from the left end [6in].", rich_help_panel=_PATCH),
+        typer.Option(
+            metavar="LENGTH",
+            help="Control patch centre from the left end [6in].",
+            rich_help_panel=_PATCH,
+        ),
     ] = None,
     disturbance_at: Annotated[
         str | None,
-        typer.Option(help="Disturbance patch centre [length - 14in].", rich_help_panel=_PATCH),
+        typer.Option(
+            metavar="LENGTH",
+            help="Disturbance patch centre [length - 14in].",
+            rich_help_panel=_PATCH,
+        ),
     ] = None,
     sensor_at: Annotated[
         str | None,
-        typer.Option(help="Strain bridge centre [actuator centre].", rich_help_panel=_PATCH),
+        typer.Option(
+            metavar="LENGTH", help="Strain bridge centre [actuator centre].", rich_help_panel=_PATCH
+        ),
     ] = None,
     patch_length: Annotated[
-        str | None, typer.Option(help="PZT patch length [1in].", rich_help_panel=_PATCH)
+        str | None,
+        typer.Option(metavar="LENGTH", help="PZT patch length [1in].", rich_help_panel=_PATCH),
     ] = None,
     patch_width: Annotated[
-        str | None, typer.Option(help="PZT patch width [beam width].", rich_help_panel=_PATCH)
+        str | None,
+        typer.Option(
+            metavar="LENGTH", help="PZT patch width [beam width].", rich_help_panel=_PATCH
+        ),
     ] = None,
     patch_thickness: Annotated[
-        str | None, typer.Option(help="PZT patch thickness [0.19mm].", rich_help_panel=_PATCH)
+        str | None,
+        typer.Option(
+            metavar="LENGTH", help="PZT patch thickness [0.19mm].", rich_help_panel=_PATCH
+        ),
     ] = None,
     patch_youngs: Annotated[
-        float | None, typer.Option(help="PZT Young's modulus, Pa [66e9].", rich_help_panel=_PATCH)
+        float | None,
+        quantity("pressure", "PZT Young's modulus [66GPa].", rich_help_panel=_PATCH),
     ] = None,
     d31: Annotated[
         float | None,
@@ -87,6 +115,7 @@ def model(
     gauge_length: Annotated[
         str | None,
         typer.Option(
+            metavar="LENGTH",
             help="Length the bridge averages strain over; 0 = point [patch length].",
             rich_help_panel=_PATCH,
         ),
@@ -95,7 +124,7 @@ def model(
         float | None, typer.Option(help="Strain-gauge factor [2.165].", rich_help_panel=_PATCH)
     ] = None,
     bridge_volts: Annotated[
-        float | None, typer.Option(help="Bridge excitation, V [5].", rich_help_panel=_CHAIN)
+        float | None, quantity("voltage", "Bridge excitation [5V].", rich_help_panel=_CHAIN)
     ] = None,
     strain_gain: Annotated[
         float | None, typer.Option(help="Strain amplifier gain [1000].", rich_help_panel=_CHAIN)
@@ -109,30 +138,37 @@ def model(
     ] = None,
     smoothing_hz: Annotated[
         float | None,
-        typer.Option(
-            help="2nd-order smoothing low-pass after the DAC, Hz [off].", rich_help_panel=_CHAIN
+        quantity(
+            "frequency", "2nd-order smoothing low-pass after the DAC [off].", rich_help_panel=_CHAIN
         ),
     ] = None,
     smoothing_zeta: Annotated[
         float | None,
         typer.Option(help="Smoothing filter damping [0.7071].", rich_help_panel=_CHAIN),
     ] = None,
-    config: Annotated[
-        str | None, typer.Option(help="TOML file of these options ([model] table); options win.")
-    ] = None,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Build the analytic simply-supported beam model and write /model.
 
-    Example: ppftool model --modes 30 --support-stiffness 50 -o beam.h5
+    Lengths take m, cm, mm, in or ft (a bare number is metres).
+
+    \b
+    Examples:
+      ppftool model --modes 30 --support-stiffness 50 -o beam.h5
+      ppftool model --length 600mm --youngs 200GPa --density 7850kg/m^3 -o steel.h5
+      ppftool model --config examples/steel_strip.toml -o steel.h5
     """
-    given = {k: v for k, v in locals().items() if k not in ("config", "output") and v is not None}
+    given = {k: v for k, v in locals().items() if k not in SHARED and v is not None}
     from ppftool.model import BeamParameters, build_model, model_record
     from ppftool.stagefile import new_stage_file
 
     check_output(output)
-    params = BeamParameters.from_options({**load_config(config, "model"), **given})
+    params = BeamParameters.from_options(given)
     beam = build_model(params)
+    detail(f"{params.modes} modes, {params.length:g} m span")
     write_stage(new_stage_file(), "model", model_record(beam), asdict(beam.parameters), output)
 
 
@@ -143,28 +179,28 @@ _ANALYZER = "Analyzer"
 def measure(
     file: InputArg = "-",
     excitation: Annotated[
-        str | None,
+        Literal["random", "multisine", "chirp"] | None,
         typer.Option(
             help="random (as the thesis), multisine or chirp [random].", rich_help_panel=_EXCITE
         ),
     ] = None,
     excitation_rms: Annotated[
         float | None,
-        typer.Option(help="Excitation RMS at the control input, V [1].", rich_help_panel=_EXCITE),
+        quantity("voltage", "Excitation RMS at the control input [1V].", rich_help_panel=_EXCITE),
     ] = None,
     fmax: Annotated[
         float | None,
-        typer.Option(help="Top of the excited band, Hz [0.4 fs].", rich_help_panel=_EXCITE),
+        quantity("frequency", "Top of the excited band [0.4 fs].", rich_help_panel=_EXCITE),
     ] = None,
     duration: Annotated[
-        float | None, typer.Option(help="Record length, s [800].", rich_help_panel=_EXCITE)
+        float | None, quantity("time", "Record length [800s].", rich_help_panel=_EXCITE)
     ] = None,
     seed: Annotated[
         int | None,
         typer.Option(help="Random seed: same seed, same numbers [1993].", rich_help_panel=_EXCITE),
     ] = None,
     fs: Annotated[
-        float | None, typer.Option(help="Sampling rate, Hz [2500].", rich_help_panel=_ANALYZER)
+        float | None, quantity("frequency", "Sampling rate [2500Hz].", rich_help_panel=_ANALYZER)
     ] = None,
     nperseg: Annotated[
         int | None,
@@ -179,14 +215,14 @@ def measure(
         typer.Option(help="Segment overlap fraction [0.5].", rich_help_panel=_ANALYZER),
     ] = None,
     window: Annotated[
-        str | None,
-        typer.Option(help="Welch window, a scipy name [hann].", rich_help_panel=_ANALYZER),
+        str | None, window("Welch window, a scipy name [hann].", rich_help_panel=_ANALYZER)
     ] = None,
     estimator: Annotated[
-        str | None, typer.Option(help="H1 or H2 [H1].", rich_help_panel=_ANALYZER)
+        Estimator | None,
+        estimator("H1 or H2 [H1].", rich_help_panel=_ANALYZER),
     ] = None,
     noise: Annotated[
-        float | None, typer.Option(help="Sensor noise, V RMS [0.001].", rich_help_panel=_ANALYZER)
+        float | None, quantity("voltage", "Sensor noise RMS [1mV].", rich_help_panel=_ANALYZER)
     ] = None,
     adc_bits: Annotated[
         int | None,
@@ -194,7 +230,7 @@ def measure(
     ] = None,
     adc_range: Annotated[
         float | None,
-        typer.Option(help="ADC range +-V at the converter [10].", rich_help_panel=_ANALYZER),
+        quantity("voltage", "ADC range +- at the converter [10V].", rich_help_panel=_ANALYZER),
     ] = None,
     adc_gain: Annotated[
         float | None,
@@ -211,16 +247,19 @@ def measure(
     save_time: Annotated[
         bool, typer.Option("--save-time", help="Also store the time records.")
     ] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Simulate the random-excitation FRF test (loop open) and write /measure: H1 and coherence.
 
-    Example: ppftool model | ppftool measure --duration 200 -o frf.h5
+    \b
+    Examples:
+      ppftool model | ppftool measure --duration 200 -o frf.h5
+      ppftool measure beam.h5 --fs 5kHz --noise 2mV --excitation multisine -o frf.h5
     """
-    given = {
-        k: v for k, v in locals().items() if k not in ("file", "quiet", "output") and v is not None
-    }
+    given = {k: v for k, v in locals().items() if k not in SHARED and v is not None}
     from dataclasses import replace
 
     from ppftool.measure import MeasureSettings, measure_frf, measure_record
@@ -231,30 +270,40 @@ def measure(
         given["adc_range_v"] = given.pop("adc_range")
     settings = replace(MeasureSettings(), **given)
     settings.validate()
+    for name in ("window", "overlap"):  # a periodic record is whole periods, unwindowed
+        if settings.periodic and name in given:
+            raise ParameterError(
+                name,
+                f"applies to random excitation only; {settings.excitation} is estimated over "
+                "whole periods with no window and no overlap",
+            )
     source = read_input(file)
     # input 0 is the control input of a native and an imported /model alike
     plant = source.system("model", "measure")
     if adc_gain is None:
         settings = replace(settings, adc_gain=model_adc_gain(source.groups["model"]))
-    with Progress("measure", quiet) as report:
+    detail(
+        f"{settings.excitation} excitation, {settings.duration:g} s at "
+        f"{settings.fs:g} Hz, {settings.estimator} with nperseg {settings.nperseg}, "
+        f"seed {settings.seed}"
+    )
+    with Progress("measure") as report:
         try:
             result = measure_frf(plant, settings, progress=report)
         except DataError as exc:  # an unstable or defective plant: say whose
             raise DataError(f"{source.name}: /model: {exc}") from None
     if result.clipped_fraction > 0:
-        sys.stderr.write(
-            f"measure: warning: the ADC clipped {result.clipped_fraction:.3%} of samples\n"
-        )
+        inform(f"measure: warning: the ADC clipped {result.clipped_fraction:.3%} of samples")
     write_stage(source, "measure", measure_record(result), asdict(settings), output)
 
 
 def identify(
     file: InputArg = "-",
     fmin: Annotated[
-        float | None, typer.Option(help="Bottom of the fitted band, Hz [first coherent line].")
+        float | None, quantity("frequency", "Bottom of the fitted band [first coherent line].")
     ] = None,
     fmax: Annotated[
-        float | None, typer.Option(help="Top of the fitted band, Hz [last coherent line].")
+        float | None, quantity("frequency", "Top of the fitted band [last coherent line].")
     ] = None,
     prominence_db: Annotated[
         float | None,
@@ -272,12 +321,16 @@ def identify(
     ] = True,
     window: Annotated[
         str | None,
-        typer.Option(
-            help="The estimate's window, whose leakage the refinement models around poorly "
+        window(
+            "The estimate's window, whose leakage the refinement models around poorly "
             "resolved modes; none to fit the FRF as it is [/measure's window for a random or "
-            "recorded excitation; none for a periodic one or an imported FRF]."
+            "recorded excitation; none for a periodic one or an imported FRF].",
+            none=True,
         ),
     ] = None,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
     """Peel pole/zero pairs from the measured FRF, automatically, and write /identify.
@@ -285,11 +338,12 @@ def identify(
     Each mode gets standard deviations of its frequency and damping, its coherence and lines per
     half-power band (ppftool show); a doubtful result is warned of on stderr.
 
-    Example: ppftool model | ppftool measure | ppftool identify -o id.h5
+    \b
+    Examples:
+      ppftool model | ppftool measure | ppftool identify -o id.h5
+      ppftool identify frf.h5 --fmin 20Hz --fmax 400Hz -o id.h5
     """
-    given = {
-        k: v for k, v in locals().items() if k not in ("file", "output", "window") and v is not None
-    }
+    given = {k: v for k, v in locals().items() if k not in (*SHARED, "window") and v is not None}
     from dataclasses import replace
 
     from ppftool.identify import IdentifySettings, identify_modes, identify_record
@@ -310,7 +364,8 @@ def identify(
     elif window.strip().lower() == "none":
         window = None
     result = identify_modes(freq_hz, H, coherence, settings, n_averages=n_averages, window=window)
+    detail(f"{len(result.poles)} pole pairs, window {window}")
     for note in result.notes:
-        sys.stderr.write(f"identify: warning: {note}\n")
+        inform(f"identify: warning: {note}")
     parameters = {**asdict(settings), "window": window}
     write_stage(source, "identify", identify_record(result), parameters, output)

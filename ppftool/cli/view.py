@@ -6,7 +6,15 @@ from typing import Annotated
 
 import typer
 
-from ppftool.cli.common import InputArg, design_plant, read_input
+from ppftool.cli.common import (
+    ConfigOpt,
+    InputArg,
+    QuietOpt,
+    VerboseOpt,
+    design_plant,
+    detail,
+    read_input,
+)
 from ppftool.errors import ParameterError, PpfError
 
 
@@ -15,14 +23,21 @@ def show(
     json: Annotated[
         bool, typer.Option("--json", help="Print a machine-readable JSON object.")
     ] = False,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
 ):
     """Summarise a stage file: the stages it holds and their key tables.
 
-    Example: ppftool model | ppftool show - --json
+    \b
+    Examples:
+      ppftool show run.h5
+      ppftool model | ppftool show - --json
     """
+    from ppftool.stagefile_stream import open_stage_file
     from ppftool.summary import render_text, summarize, to_json
 
-    stage_file = read_input(file)
+    stage_file = open_stage_file(file)  # long records stay on disk: show reads what it prints
     sys.stdout.write(to_json(summarize(stage_file)) + "\n" if json else render_text(stage_file))
 
 
@@ -33,12 +48,21 @@ def plot(
     ] = ...,
     with_model: Annotated[
         bool,
-        typer.Option("--with-model", help="Overlay the analytic model's FRF on a measured one."),
+        typer.Option(
+            "--with-model",
+            help="Overlay /model's FRF on the measured one (a file whose last stage is /measure).",
+        ),
     ] = False,
+    config: ConfigOpt = None,
+    quiet: QuietOpt = False,
+    verbose: VerboseOpt = False,
 ):
     """Draw the standard figure of the last stage in a stage file.
 
-    Example: ppftool plot beam.h5 -o beam.png
+    \b
+    Examples:
+      ppftool plot beam.h5 -o beam.png
+      ppftool plot frf.h5 --with-model -o frf.pdf
     """
     from ppftool import plots
     from ppftool.stagefile import write_atomically
@@ -49,8 +73,16 @@ def plot(
     stage_file = read_input(file)
     if not stage_file.stages:
         raise PpfError(f"{stage_file.name} holds no ppftool stage to plot")
-    figure = _figure_of(stage_file, stage_file.stages[-1], with_model=with_model)
+    last = stage_file.stages[-1]
+    if with_model and last != "measure":
+        raise ParameterError(
+            "with_model",
+            f"overlays the model on a measured FRF; the last stage of {stage_file.name} is "
+            f"/{last}, whose figure has no FRF to overlay",
+        )
+    figure = _figure_of(stage_file, last, with_model=with_model)
     write_atomically(output, plots.figure_bytes(figure, fmt))
+    detail(f"wrote the figure of /{last} to {output}")
 
 
 def _figure_of(stage_file, stage: str, with_model: bool = False):
@@ -90,6 +122,10 @@ def _figure_of(stage_file, stage: str, with_model: bool = False):
         return plots.draw_discretize(z[z["plant"]], z["fs"], z.get("sweep"))
     if stage == "run":
         r = groups["run"]
+        if "t" not in r:
+            raise PpfError(
+                f"{stage_file.name}: /run holds no time records (run --store none): nothing to plot"
+            )
         frf = (r["frf"]["freq_hz"], r["frf"]["open"], r["frf"]["closed"]) if "frf" in r else None
         return plots.draw_run(r["t"], r["y"], r["u"], r.get("t_on"), frf)
     raise PpfError(f"no figure for /{stage} yet")

@@ -23,8 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.discretize import discretization_from_record
-from ppftool.emit import mat_dict
 from ppftool.errors import DataError, Hint, ParameterError, StageFileError
 from ppftool.exchange.csv_table import csv_table_bytes
 from ppftool.exchange.matfile import mat_bytes
@@ -155,7 +153,12 @@ def export_content(stage_file: StageFile, what: str, format: str):
     """
     format = export_format(what, "-", format)
     stage, forms = _EXPORTERS[what]
-    return forms[format](stage_file, stage_file.require(stage, f"export --what {what}"))
+    group = stage_file.require(stage, f"export --what {what}")
+    if what == "run" and "t" not in group:
+        raise DataError(
+            f"{stage_file.name}: /run holds no time records (run --store none): nothing to export"
+        )
+    return forms[format](stage_file, group)
 
 
 def export_bytes(stage_file: StageFile, what: str, format: str, *, binary: bool = True) -> bytes:
@@ -431,6 +434,11 @@ def _modal_table(stage_file: StageFile, stage: str, system: System) -> Table:
 
 
 def _controller_variables(stage_file: StageFile, z: dict) -> dict:
+    # here, not at the top: the design and discretize stack (scipy.signal, scipy.optimize) is for
+    # the controller alone, and `export --what frf` should start as fast as `show`
+    from ppftool.discretize import discretization_from_record
+    from ppftool.emit import mat_dict
+
     return mat_dict(discretization_from_record(z))
 
 

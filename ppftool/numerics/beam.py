@@ -20,7 +20,6 @@ that they correlate positively with sin(n pi x / L).
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 # Offset below each bracket's left end: keeps K = 0, whose roots sit exactly on the bracket
 # edge, safely inside a sign change (see the sign analysis in the module docstring's equations).
@@ -76,6 +75,8 @@ def wavenumbers(beam: Beam, modes: int) -> np.ndarray:
     >>> np.allclose(b, [1, 2, 3], rtol=1e-13, atol=0)
     True
     """
+    from scipy.optimize import brentq  # here, not at the top: `show` imports this module
+
     kappa = beam.kappa
     roots = np.empty(modes)
     for n in range(1, modes + 1):

@@ -18,6 +18,7 @@ import scipy.linalg
 from ppftool.errors import DataError
 from ppftool.numerics.plant import PLANT_INPUTS, PLANT_OUTPUTS, Plant, plant_from_state_space
 from ppftool.numerics.rootlocus import root_locus, stability_limit
+from ppftool.numerics.secular import RankOneLoop, block_coefficients
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.numerics.system import System
 
@@ -145,6 +146,9 @@ class ContinuousLoop:
         Plant feedthrough (control -> sensor).
     sign : float
         Applied to the filters' sum: ``u = sign * sum_i g_i z_i``.
+    structured : RankOneLoop or None
+        The same loop as the plant's partial fractions and the filters' blocks, whose
+        eigenvalues cost O(n^2) per gain (None when the plant has no partial fractions).
 
     Examples
     --------
@@ -160,6 +164,29 @@ class ContinuousLoop:
     C0: np.ndarray
     D: float
     sign: float
+    structured: RankOneLoop | None = None
+
+    def eigenvalues(self, gains) -> np.ndarray:
+        """The loop's eigenvalues with the filters' gains ``gains`` (as a set, in no order).
+
+        Found from the open-loop eigenvalues by the structured solver, or by the dense
+        ``eigvals`` of :meth:`matrix` for a small loop or where that fails.
+        """
+        solver = self.solver(np.zeros(self.S.shape[0]), gains)
+        found = None if solver is None else solver(1.0, self.structured.open_loop())
+        return np.linalg.eigvals(self.matrix(gains)) if found is None else found
+
+    def solver(self, base, direction):
+        """``(a, guess) -> eigenvalues`` at gains ``base + a * direction``, for
+        :func:`~ppftool.numerics.rootlocus.root_locus` and
+        :func:`~ppftool.numerics.rootlocus.stability_limit` (None without a structured loop,
+        or too small for it to be worthwhile)."""
+        if self.structured is None or not self.structured.worthwhile:
+            return None
+        base = np.asarray(base, dtype=float)
+        direction = np.asarray(direction, dtype=float)
+        weights = self.sign * base, self.sign * direction
+        return lambda a, guess: self.structured.eigenvalues(weights[0] + a * weights[1], guess)
 
     def matrix(self, gains) -> np.ndarray:
         """The loop matrix with the filters' gains ``gains`` (one per filter)."""
@@ -200,7 +227,18 @@ def continuous_loop(plant, filters, sign: float) -> ContinuousLoop:
     S = np.zeros((len(shapes), n + nc))
     S[np.arange(len(shapes)), n + 2 * np.arange(len(shapes))] = 1.0
     C0 = np.hstack([plant.C, np.zeros((1, nc))])
-    return ContinuousLoop(A0, bu, S, C0, float(plant.D[0, 0]), float(sign))
+    return ContinuousLoop(
+        A0, bu, S, C0, float(plant.D[0, 0]), float(sign), _structured(plant, shapes)
+    )
+
+
+def _structured(plant: Plant, shapes) -> RankOneLoop | None:
+    """The loop's :class:`RankOneLoop`: ``1 - G(s) sum_i sign g_i w_i^2 / d_i(s)``."""
+    channel = plant.control_fractions
+    if channel is None:
+        return None
+    blocks = [(b.A, b.B, b.C, b.D) for b in (f.block() for f in shapes)]
+    return RankOneLoop(channel, *block_coefficients(blocks), others=np.zeros(0, dtype=complex))
 
 
 def filter_gains(filters) -> np.ndarray:
@@ -287,7 +325,11 @@ def label_closed_loop(plant, filters, sign: float) -> LabelledPoles:
     loop = continuous_loop(plant, filters, sign)
     g = filter_gains(filters)
     locus = root_locus(
-        loop.A0, loop.derivative(g), np.linspace(0.0, 1.0, _HOMOTOPY_POINTS), start=start
+        loop.A0,
+        loop.derivative(g),
+        np.linspace(0.0, 1.0, _HOMOTOPY_POINTS),
+        start=start,
+        eigenvalues=loop.solver(np.zeros_like(g), g),
     )
     return LabelledPoles(locus.poles[-1], locus.poles[0], kinds, sources)
 
@@ -435,7 +477,8 @@ def gain_margin(plant, filters, sign: float) -> float:
     """
     loop = continuous_loop(plant, filters, sign)
     g = filter_gains(filters)
-    return float(stability_limit(lambda a: loop.matrix(a * g)))
+    solver = loop.solver(np.zeros_like(g), g)
+    return float(stability_limit(lambda a: loop.matrix(a * g), eigenvalues=solver))
 
 
 def certify(plant, filters, sign: float, band_hz) -> Certificate:
@@ -473,7 +516,10 @@ def certify(plant, filters, sign: float, band_hz) -> Certificate:
     for f in filters:
         # a filter fed back with the other sign (allow_non_ni) has a negative gain
         alone = continuous_loop(plant, [f], sign * np.sign(f.gain or 1.0))
-        limit = g_ref * stability_limit(lambda a, alone=alone: alone.matrix([a * g_ref]))
+        limit = g_ref * stability_limit(
+            lambda a, alone=alone: alone.matrix([a * g_ref]),
+            eigenvalues=alone.solver([0.0], [g_ref]),
+        )
         fractions.append(abs(f.gain) / limit if limit > 0 else np.inf)
     return Certificate(
         dc_loop_gain=float(sign * plant.control_dc_gain() * g.sum()),

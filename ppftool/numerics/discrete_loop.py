@@ -24,13 +24,21 @@ states only for the inputs whose feedthrough is non-zero (otherwise they are uno
 z = 0 and are left out).
 """
 
-from dataclasses import dataclass
+import weakref
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ppftool.errors import ParameterError
+from ppftool.errors import DataError, ParameterError
+from ppftool.numerics.modal import modal_fractions
 from ppftool.numerics.rootlocus import discrete_stable, stability_limit
 from ppftool.numerics.sampling import filter_bank, frequency_response, zoh
+from ppftool.numerics.secular import (
+    STRUCTURED_FROM_STATES,
+    PoleChannel,
+    RankOneLoop,
+    block_coefficients,
+)
 from ppftool.numerics.system import System, as_system
 
 # --------------------------------------------------------------------------------------------
@@ -56,6 +64,9 @@ class CausalLoop:
         Sample time, s.
     n_plant, n_controller : int
         State counts of the plant and the controller (the rest are held inputs).
+    structured : RankOneLoop or None
+        The same loop from the plant channel's partial fractions and the controller's 2-state
+        blocks (:func:`with_structure`), whose eigenvalues cost O(n^2) per scale; None: dense.
     """
 
     A0: np.ndarray
@@ -65,14 +76,28 @@ class CausalLoop:
     dt: float
     n_plant: int
     n_controller: int
+    structured: RankOneLoop | None = None
 
     def matrix(self, scale: float = 1.0) -> np.ndarray:
         """Loop matrix with every filter gain multiplied by ``scale``."""
         return self.A0 + scale * self.E
 
+    def solver(self):
+        """``(scale, guess) -> eigenvalues`` by the structured solver, for
+        :func:`~ppftool.numerics.rootlocus.root_locus` and
+        :func:`~ppftool.numerics.rootlocus.stability_limit` (None when there is none or the loop
+        is too small for it to be worthwhile)."""
+        if self.structured is None or not self.structured.worthwhile:
+            return None
+        count = self.structured.tau.size
+        return lambda scale, guess: self.structured.eigenvalues(np.full(count, scale), guess)
+
     def eigenvalues(self, scale: float = 1.0) -> np.ndarray:
-        """Eigenvalues (z-plane) of the loop at ``scale``."""
-        return np.linalg.eigvals(self.matrix(scale))
+        """Eigenvalues (z-plane) of the loop at ``scale``: from the open loop's by the structured
+        solver (as a set, in no order), else the dense ``eigvals`` (LAPACK's order)."""
+        solver = self.solver()
+        found = None if solver is None else solver(scale, self.structured.open_loop())
+        return np.linalg.eigvals(self.matrix(scale)) if found is None else found
 
     def max_abs_eigenvalue(self, scale: float = 1.0) -> float:
         """Spectral radius: below 1 means stable."""
@@ -80,7 +105,7 @@ class CausalLoop:
 
     def gain_margin(self) -> float:
         """The factor all gains can be scaled by before a pole leaves the unit circle."""
-        return stability_limit(self.matrix, discrete_stable)
+        return stability_limit(self.matrix, discrete_stable, eigenvalues=self.solver())
 
     def system(self, scale: float = 1.0) -> System:
         """The loop as a sampled disturbance -> sensor system."""
@@ -185,6 +210,50 @@ def causal_loop(
     return CausalLoop(A0, E, B, Cy, plant.dt, n, nc)
 
 
+#: Each sampled plant's control channel (:func:`_control_channel`), computed once.
+_CHANNELS: "weakref.WeakKeyDictionary[System, PoleChannel | None]" = weakref.WeakKeyDictionary()
+
+
+def _control_channel(plant_d: System) -> PoleChannel | None:
+    """The sampled plant's control -> sensor channel ``C (zI - Ad)^-1 Bu + Du z^-1`` (the
+    feedthrough sees the held input, a pole at z = 0), or None when ``Ad`` is defective (a
+    delay line)."""
+    if plant_d not in _CHANNELS:
+        try:
+            fractions = modal_fractions(
+                (plant_d.A, plant_d.B[:, [0]], plant_d.C, np.zeros((1, 1))), "plant"
+            )
+        except DataError:
+            _CHANNELS[plant_d] = None
+        else:
+            poles, residues = fractions.poles, fractions.residues[:, 0, 0]
+            pair = poles.imag > 0
+            poles = np.concatenate([poles, poles[pair].conj()])
+            residues = np.concatenate([residues, residues[pair].conj()])
+            du = float(plant_d.D[0, 0])
+            if du != 0:
+                poles, residues = np.append(poles, 0.0), np.append(residues, du)
+            _CHANNELS[plant_d] = PoleChannel(poles, residues, 0.0)
+    return _CHANNELS[plant_d]
+
+
+def with_structure(loop: CausalLoop, plant_d: System, blocks, sign: float) -> CausalLoop:
+    """``loop`` (:func:`causal_loop` of ``plant_d``, control input 0, and the parallel bank of
+    the 2-state ``blocks``) with its :class:`~ppftool.numerics.secular.RankOneLoop` attached:
+    the roots of ``1 - scale sign H(z) sum_i K_i(z)`` and the held disturbance's z = 0."""
+    channel = _control_channel(plant_d)
+    if channel is None:
+        return loop
+    alpha, beta, tau, delta, k = block_coefficients([(b.A, b.B, b.C, b.D) for b in blocks])
+    held_w = loop.A0.shape[0] - loop.n_plant - loop.n_controller - int(plant_d.D[0, 0] != 0)
+    structured = RankOneLoop(
+        channel, sign * alpha, sign * beta, tau, delta, sign * k, np.zeros(held_w, complex)
+    )
+    if structured.degree != loop.A0.shape[0]:
+        return loop
+    return replace(loop, structured=structured)
+
+
 def sampled_loop(
     plant, filters, sign: float, fs: float, prewarp: bool = False, plant_d=None
 ) -> CausalLoop:
@@ -215,8 +284,9 @@ def sampled_loop(
     True
     """
     plant_d = zoh(plant, fs) if plant_d is None else plant_d
-    _, bank = filter_bank(filters, fs, "tustin", prewarp)
-    return causal_loop(plant_d, bank, sign, control_input=0, disturbance_input=1)
+    blocks, bank = filter_bank(filters, fs, "tustin", prewarp)
+    loop = causal_loop(plant_d, bank, sign, control_input=0, disturbance_input=1)
+    return with_structure(loop, plant_d, blocks, sign)
 
 
 def plant_response(
@@ -247,11 +317,39 @@ def plant_response(
     f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
     w_col = control_input if disturbance_input is None else disturbance_input
     columns = [control_input, w_col]
-    states = System(plant.A, plant.B[:, columns], plant.C, np.zeros((1, 2)), plant.dt)
-    G = frequency_response(states, f)[:, 0, :]
+    modal = _modal_columns(plant, tuple(columns))
+    if modal is None:
+        states = System(plant.A, plant.B[:, columns], plant.C, np.zeros((1, 2)), plant.dt)
+        G = frequency_response(states, f)[:, 0, :]
+    else:  # O(n) per frequency: the optimiser asks for one frequency at a time
+        lam, b_modal, c_modal = modal
+        z = np.exp(2j * np.pi * f * plant.dt)
+        G = (c_modal[None, :] / (z[:, None] - lam[None, :])) @ b_modal
     delay = np.exp(-2j * np.pi * f * plant.dt)
     G = G + plant.D[0, columns][None, :] * delay[:, None]
     return G[:, 0], G[:, 1]
+
+
+#: Each large sampled plant's eigen-decomposition (:func:`_modal_columns`), computed once.
+_MODAL: "weakref.WeakKeyDictionary[System, dict]" = weakref.WeakKeyDictionary()
+
+
+def _modal_columns(plant: System, columns: tuple):
+    """``(poles, V^-1 B[:, columns], C V)`` of a plant of at least
+    :data:`~ppftool.numerics.secular.STRUCTURED_FROM_STATES` states with well-conditioned
+    eigenvectors (as :func:`~ppftool.numerics.statespace.sampled_frequency_response` asks),
+    else None (the LU solves are then exact and cheap enough)."""
+    if plant.A.shape[0] < STRUCTURED_FROM_STATES:
+        return None
+    cache = _MODAL.setdefault(plant, {})
+    if columns not in cache:
+        lam, V = np.linalg.eig(plant.A)
+        cache[columns] = (
+            (lam, np.linalg.solve(V, plant.B[:, list(columns)]), (plant.C @ V)[0])
+            if np.linalg.cond(V) < 1e6
+            else None
+        )
+    return cache[columns]
 
 
 def closed_loop_response(plant_control, plant_disturbance, controller, sign: float = 1.0):

@@ -14,7 +14,6 @@ them and the placement design reads a mode's static gain from its term.
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from ppftool.errors import DataError
 from ppftool.numerics.system import System, as_system
@@ -190,6 +189,8 @@ def modal_fractions(system, parameter: str = "system") -> ModalFractions:
     """
     A, B, C, D = as_system(system, parameter)
     n = A.shape[0]
+    import scipy.linalg  # here: show and model start without it
+
     balanced, scale = scipy.linalg.matrix_balance(A, permute=False, separate=True)
     scale = scale[0]
     lam, V = np.linalg.eig(balanced)

@@ -21,7 +21,10 @@ its sensor output splits into the response to the disturbance and the response t
 The exact integrals over one interval (held and linear inputs on a first-order mode) use the
 phi-functions ``phi1(mu) = (e^mu - 1) / mu`` and ``phi2(mu) = (e^mu - 1 - mu) / mu^2``
 (:func:`phi_functions`), evaluated so that slow modes (``|mu|`` tiny) lose nothing to
-cancellation. The passes over time are compiled with numba (``cache=True``): each is a recursion
+cancellation. The passes over time are compiled with numba on their first call
+(:func:`ppftool.numerics.jit.lazy_njit`) and run a stretch of loop steps at a time, their state
+carried from one stretch to the next (:class:`DisturbanceResponse`, :class:`FineResponse`), so a
+long run need not hold its whole fine-rate disturbance at once: each pass is a recursion
 along time that numpy cannot vectorise, and per-mode ``scipy.signal.lfilter`` calls spend most of
 their time allocating full-length complex temporaries.
 """
@@ -30,9 +33,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ppftool.errors import DataError
+from ppftool.numerics.jit import lazy_njit
 from ppftool.numerics.modal import modal_fractions
 from ppftool.numerics.system import as_system
 
@@ -261,15 +264,63 @@ def foh_weights(lam, h: float, intervals: int) -> np.ndarray:
     return q
 
 
+class DisturbanceResponse:
+    """The sensor's response to the disturbance alone, computed a stretch of loop steps at a time.
+
+    The ``M + 1`` fine points of each loop step are folded into one input per mode (weights
+    :func:`foh_weights`) and the modal recursion ``s[k+1] = e^{lam T} s[k] + r[k]`` run over
+    them in one compiled pass per stretch, the modal state carried from one stretch to the next
+    (the same numbers as one pass over the whole run); the same sums through
+    ``scipy.signal.lfilter``, one mode at a time, cost several times more here, most of it in
+    the full-length complex temporaries.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    fs : float
+        Loop rate, Hz.
+    oversample : int
+        Fine points per loop step, ``M``.
+    """
+
+    def __init__(self, plant: ModalPlant, fs: float, oversample: int):
+        M = self.oversample = int(oversample)
+        used = plant.r_disturbance != 0
+        kappa = foh_weights(plant.lam[used], 1.0 / (fs * M), M) * plant.r_disturbance[used]
+        phi = np.exp(plant.lam[used] / fs)
+        c = np.ascontiguousarray
+        self._weights = (c(phi.real), c(phi.imag), c(kappa.real), c(kappa.imag))
+        self._dw = float(plant.d_disturbance)
+        self._state = (np.zeros(phi.size), np.zeros(phi.size))
+
+    def advance(self, w: np.ndarray, n_steps: int) -> np.ndarray:
+        """``y_d`` over the next ``n_steps`` loop steps.
+
+        Parameters
+        ----------
+        w : ndarray
+            The disturbance at the fine rate from the first of these steps on, at least
+            ``n_steps * M + 1`` points (the last one is the next stretch's first).
+        n_steps : int
+
+        Returns
+        -------
+        ndarray, shape (n_steps,)
+        """
+        w = np.ascontiguousarray(w, dtype=float)
+        if w.size < n_steps * self.oversample + 1:
+            raise ValueError(f"w has {w.size} points, {n_steps * self.oversample + 1} needed")
+        y = np.empty(n_steps)
+        _disturbance_kernel(w, self.oversample, *self._weights, self._dw, y, *self._state)
+        return y
+
+
 def disturbance_response(
     plant: ModalPlant, w: np.ndarray, fs: float, oversample: int, n_samples: int
 ) -> np.ndarray:
     """The sensor's response to the disturbance alone at the loop's sample instants.
 
-    The ``M + 1`` fine points of each loop step are folded into one input per mode (weights
-    :func:`foh_weights`) and the modal recursion ``s[k+1] = e^{lam T} s[k] + r[k]`` run over
-    them in one compiled pass; the same sums through ``scipy.signal.lfilter``, one mode at a
-    time, cost several times more here, most of it in the full-length complex temporaries.
+    One :class:`DisturbanceResponse` pass over the whole run.
 
     Parameters
     ----------
@@ -297,25 +348,7 @@ def disturbance_response(
     >>> disturbance_response(plant, np.ones(9), 1.0, 2, 4).round(6)
     array([0.      , 0.632121, 0.864665, 0.950213])
     """
-    M, K = oversample, n_samples
-    w = np.ascontiguousarray(w, dtype=float)
-    if w.size < K * M + 1:
-        raise ValueError(f"w has {w.size} points, {K * M + 1} needed")
-    used = plant.r_disturbance != 0
-    kappa = foh_weights(plant.lam[used], 1.0 / (fs * M), M) * plant.r_disturbance[used]
-    phi = np.exp(plant.lam[used] / fs)
-    y = np.empty(K)
-    _disturbance_kernel(
-        w,
-        M,
-        np.ascontiguousarray(phi.real),
-        np.ascontiguousarray(phi.imag),
-        np.ascontiguousarray(kappa.real),
-        np.ascontiguousarray(kappa.imag),
-        float(plant.d_disturbance),
-        y,
-    )
-    return y
+    return DisturbanceResponse(plant, fs, oversample).advance(w, n_samples)
 
 
 def disturbance_phasor(plant: ModalPlant, freq_hz: float) -> complex:
@@ -373,12 +406,11 @@ def sine_steady_state(plant: ModalPlant, freq_hz: float, amplitude: float, t) ->
     return gain.real * np.sin(arg) + gain.imag * np.cos(arg)
 
 
-@njit(cache=True)
-def _disturbance_kernel(w, M, phr, phi_im, kr, ki, dw, y_out):  # pragma: no cover - compiled
-    """``y[k] = Dw w[kM] + Re sum s[k]``, ``s[k+1] = phi s[k] + sum_l kappa_l w[kM+l]``."""
+@lazy_njit
+def _disturbance_kernel(w, M, phr, phi_im, kr, ki, dw, y_out, zr, zi):  # pragma: no cover
+    """``y[k] = Dw w[kM] + Re sum s[k]``, ``s[k+1] = phi s[k] + sum_l kappa_l w[kM+l]``; the
+    modal state ``s = zr + j zi`` is read and left for the next call (compiled)."""
     nm = phr.size
-    zr = np.zeros(nm)
-    zi = np.zeros(nm)
     rr = np.empty(nm)
     ri = np.empty(nm)
     for k in range(y_out.size):
@@ -402,15 +434,106 @@ def _disturbance_kernel(w, M, phr, phi_im, kr, ki, dw, y_out):  # pragma: no cov
             zi[i] = phi_im[i] * a + phr[i] * b + ri[i]
 
 
+class FineResponse:
+    """The sensor at the disturbance's fine rate, rebuilt from the applied control a stretch of
+    loop steps at a time (the modal state and the last held controls carried between stretches).
+
+    Within loop step ``k`` the state at fine instant ``tau_j = j h`` is ``e^{lam tau_j} s[k]``
+    plus the held control's share (switching at the delay's fraction) and the first-order-hold
+    disturbance's share since ``kT``; at a fine instant on the switch the sensor sees the input
+    held before it, as at a sample. One compiled pass per stretch.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    modes : SampledModes
+        ``plant`` sampled at ``fs`` with the loop's delay.
+    fs : float
+        Loop rate, Hz.
+    oversample : int
+        Fine points per loop step.
+    """
+
+    def __init__(self, plant: ModalPlant, modes: SampledModes, fs: float, oversample: int):
+        M = self.oversample = int(oversample)
+        h = 1.0 / (fs * M)
+        lam = plant.lam
+        switch = modes.delay_fraction / fs
+        tau = h * np.arange(M)
+        before = tau <= switch + 1e-12 * h  # the fine instants that still see the earlier input
+        E = np.exp(lam[None, :] * tau[:, None])  # (M, modes)
+        Pa = np.empty((M, lam.size), dtype=complex)
+        Pb = np.zeros((M, lam.size), dtype=complex)
+        for j in range(M):
+            if before[j]:
+                Pa[j] = hold_integral(lam, tau[j])
+            else:
+                Pa[j] = np.exp(lam * (tau[j] - switch)) * hold_integral(lam, switch)
+                Pb[j] = hold_integral(lam, tau[j] - switch)
+        pa = (Pa * plant.r_control).real.sum(axis=1) + plant.d_control * before
+        pb = (Pb * plant.r_control).real.sum(axis=1) + plant.d_control * ~before
+        # disturbance over the first j fine intervals of a step: Q[j, l] weighs w[kM + l]
+        Q = np.zeros((M, M + 1))
+        for j in range(1, M):
+            Q[j, : j + 1] = (foh_weights(lam, h, j) * plant.r_disturbance).real.sum(axis=1)
+        Q[np.arange(M), np.arange(M)] += plant.d_disturbance
+        kappa = foh_weights(lam, h, M) * plant.r_disturbance[None, :]
+        c = np.ascontiguousarray
+        self._weights = tuple(
+            c(a)
+            for a in (
+                modes.phi.real,
+                modes.phi.imag,
+                kappa.real,
+                kappa.imag,
+                modes.gamma_a.real,
+                modes.gamma_a.imag,
+                modes.gamma_b.real,
+                modes.gamma_b.imag,
+                E.real,
+                E.imag,
+                pa,
+                pb,
+                Q,
+            )
+        )
+        self._state = (np.zeros(lam.size), np.zeros(lam.size))
+        # the controls held before this stretch, u[k0 - m - 1] .. u[k0 - 1] (none yet: zeros)
+        self._held = np.zeros(modes.delay_whole + 1)
+
+    def advance(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The fine-rate sensor over the next ``u.size`` loop steps.
+
+        Parameters
+        ----------
+        u : ndarray
+            The applied (DAC) control of each of these loop steps.
+        w : ndarray
+            The fine-rate disturbance from the first of them on, at least
+            ``u.size * oversample + 1`` points.
+
+        Returns
+        -------
+        ndarray, shape (u.size * oversample,)
+        """
+        M = self.oversample
+        u = np.concatenate([self._held, np.asarray(u, dtype=float)])
+        w = np.ascontiguousarray(w, dtype=float)
+        K = u.size - self._held.size
+        if w.size < K * M + 1:
+            raise ValueError(f"w has {w.size} points, {K * M + 1} needed")
+        out = np.empty(K * M)
+        _fine_kernel(w, u, K, M, *self._weights, *self._state, out)
+        self._held = u[u.size - self._held.size :].copy()
+        return out
+
+
 def fine_response(
     plant: ModalPlant, modes: SampledModes, u: np.ndarray, w: np.ndarray, fs: float, oversample: int
 ) -> np.ndarray:
     """The sensor at the disturbance's fine rate, rebuilt after the loop from the applied ``u``.
 
-    Within loop step ``k`` the state at fine instant ``tau_j = j h`` is ``e^{lam tau_j} s[k]``
-    plus the held control's share (switching at the delay's fraction) and the first-order-hold
-    disturbance's share since ``kT``; at a fine instant on the switch the sensor sees the input
-    held before it, as at a sample. One compiled pass.
+    One :class:`FineResponse` pass over the whole run.
 
     Parameters
     ----------
@@ -431,76 +554,20 @@ def fine_response(
     ndarray, shape (K * oversample,)
         The sensor at ``t = j / (fs * oversample)``; ``[::oversample]`` is the sampled sensor.
     """
-    M = oversample
-    u = np.ascontiguousarray(u, dtype=float)
-    w = np.ascontiguousarray(w, dtype=float)
-    K = u.size
-    if w.size < K * M + 1:
-        raise ValueError(f"w has {w.size} points, {K * M + 1} needed")
-    h = 1.0 / (fs * M)
-    lam = plant.lam
-    switch = modes.delay_fraction / fs
-    tau = h * np.arange(M)
-    before = tau <= switch + 1e-12 * h  # the fine instants that still see the earlier input
-    E = np.exp(lam[None, :] * tau[:, None])  # (M, modes)
-    Pa = np.empty((M, lam.size), dtype=complex)
-    Pb = np.zeros((M, lam.size), dtype=complex)
-    for j in range(M):
-        if before[j]:
-            Pa[j] = hold_integral(lam, tau[j])
-        else:
-            Pa[j] = np.exp(lam * (tau[j] - switch)) * hold_integral(lam, switch)
-            Pb[j] = hold_integral(lam, tau[j] - switch)
-    pa = (Pa * plant.r_control).real.sum(axis=1) + plant.d_control * before
-    pb = (Pb * plant.r_control).real.sum(axis=1) + plant.d_control * ~before
-    # disturbance over the first j fine intervals of a step: Q[j, l] weighs w[kM + l]
-    Q = np.zeros((M, M + 1))
-    for j in range(1, M):
-        Q[j, : j + 1] = (foh_weights(lam, h, j) * plant.r_disturbance).real.sum(axis=1)
-    Q[np.arange(M), np.arange(M)] += plant.d_disturbance
-    kappa = foh_weights(lam, h, M) * plant.r_disturbance[None, :]
-    out = np.empty(K * M)
-
-    def c(a):
-        return np.ascontiguousarray(a)
-
-    _fine_kernel(
-        w,
-        u,
-        M,
-        modes.delay_whole,
-        c(modes.phi.real),
-        c(modes.phi.imag),
-        c(kappa.real),
-        c(kappa.imag),
-        c(modes.gamma_a.real),
-        c(modes.gamma_a.imag),
-        c(modes.gamma_b.real),
-        c(modes.gamma_b.imag),
-        c(E.real),
-        c(E.imag),
-        c(pa),
-        c(pb),
-        c(Q),
-        out,
-    )
-    return out
+    return FineResponse(plant, modes, fs, oversample).advance(u, w)
 
 
-@njit(cache=True)
+@lazy_njit
 def _fine_kernel(
-    w, u, M, m_delay, phr, phi_im, kr, ki, gar, gai, gbr, gbi, er, ei, pa, pb, Q, out
+    w, u, K, M, phr, phi_im, kr, ki, gar, gai, gbr, gbi, er, ei, pa, pb, Q, zr, zi, out
 ):  # pragma: no cover - compiled
-    """The equations of :func:`fine_response`, one loop step at a time."""
+    """The equations of :class:`FineResponse` over ``K`` loop steps; ``u`` starts with the
+    ``m + 1`` controls held before them, ``zr + j zi`` is the modal state, read and left."""
     nm = phr.size
-    zr = np.zeros(nm)
-    zi = np.zeros(nm)
-    for k in range(u.size):
+    for k in range(K):
         base = k * M
-        ia = k - m_delay - 1
-        ib = k - m_delay
-        ua = u[ia] if ia >= 0 else 0.0
-        ub = u[ib] if ib >= 0 else 0.0
+        ua = u[k]  # u[k - m - 1] of the run
+        ub = u[k + 1]  # u[k - m]
         for j in range(M):
             acc = pa[j] * ua + pb[j] * ub
             for i in range(nm):

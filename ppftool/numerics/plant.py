@@ -8,11 +8,14 @@ design, the sampled loop and ``ppftool run`` all work on it.
 """
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.numerics.modal import modal_fractions
+from ppftool.numerics.secular import PoleChannel
 from ppftool.numerics.statespace import frequency_response
 from ppftool.numerics.system import System, as_system
 
@@ -62,6 +65,26 @@ class Plant(System):
                 "a design plant has inputs [control, disturbance] and one output (got "
                 f"{self.D.shape[1]} input(s) and {self.D.shape[0]} output(s))"
             )
+
+    @cached_property
+    def control_fractions(self):
+        """The control -> sensor channel's partial fractions (a :class:`PoleChannel`).
+
+        Computed once per plant (one eigen-decomposition): the loops' structured eigenvalue
+        solver (:mod:`ppftool.numerics.secular`) evaluates the channel from it in O(n). None
+        when ``A`` has no partial fractions (defective); the loops then use dense eigenvalues.
+        """
+        try:
+            fractions = modal_fractions((self.A, self.B_control, self.C, self.D_control))
+        except DataError:
+            return None
+        poles, residues = fractions.poles, fractions.residues[:, 0, 0]
+        pair = poles.imag > 0
+        return PoleChannel(
+            np.concatenate([poles, poles[pair].conj()]),
+            np.concatenate([residues, residues[pair].conj()]),
+            float(self.D[0, 0]),
+        )
 
     @property
     def B_control(self) -> np.ndarray:

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import scipy.optimize
 
 from ppftool.errors import ParameterError
 
@@ -217,6 +216,8 @@ def _gauss_newton(x, H, sqrt_w, num, den):
             * sqrt_w[:, None]
         )
         return np.vstack([J.real, J.imag])
+
+    import scipy.optimize  # here, not at the top: the stages' start-up does not pay for it
 
     start = np.concatenate([num, den[1:]])
     sol = scipy.optimize.least_squares(

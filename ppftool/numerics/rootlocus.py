@@ -13,7 +13,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from ppftool.errors import ParameterError
 
@@ -67,6 +66,8 @@ def match_eigenvalues(previous, current, predicted=None):
         True when every eigenvalue lies within a safe fraction of its distance to the nearest
         other prediction, so the assignment cannot have swapped two branches.
     """
+    from scipy.optimize import linear_sum_assignment
+
     previous = np.asarray(previous)
     predicted = previous if predicted is None else np.asarray(predicted)
     current = np.asarray(current)
@@ -80,24 +81,63 @@ def match_eigenvalues(previous, current, predicted=None):
     return ordered, unambiguous
 
 
-def _eigenvalues(A0, E, gain):
-    return np.linalg.eigvals(A0 + gain * E)
+def _nearest_other(points):
+    """Each point's distance to the nearest other one, in O(n log n) for many points."""
+    if points.size < 64:
+        separation = np.abs(points[:, None] - points[None, :])
+        np.fill_diagonal(separation, np.inf)
+        return separation.min(axis=1)
+    from scipy.spatial import cKDTree
+
+    xy = np.column_stack([points.real, points.imag])
+    distance, _ = cKDTree(xy).query(xy, k=2)
+    return distance[:, 1]
 
 
-def _follow(A0, E, g0, p0, v0, g1, halvings, out_gains, out_poles):
+def _continued(previous, current, predicted):
+    """As :func:`match_eigenvalues` for ``current`` already found from ``predicted`` entry by entry.
+
+    When every entry lies within the safe fraction of its distance to the nearest other
+    prediction, that order is the assignment's own (any swap would cost more), so the O(n^3)
+    assignment is only needed where the check fails.
+    """
+    scale = max(float(np.max(np.abs(previous), initial=0.0)), 1.0)
+    miss = np.abs(current - predicted)
+    if np.all(miss <= _SAFE_FRACTION * _nearest_other(predicted) + 1e-12 * scale):
+        return current, True
+    return match_eigenvalues(previous, current, predicted)
+
+
+def _spectrum(A0, E, gain, guess, eigenvalues):
+    """Eigenvalues of ``A0 + gain E`` and whether they are in ``guess``'s order.
+
+    ``eigenvalues(gain, guess)``, when given, is a structured solver that returns them entry by
+    entry from the guesses (or None, and the dense ``eigvals`` is used).
+    """
+    if eigenvalues is not None and guess is not None:
+        found = eigenvalues(gain, guess)
+        if found is not None:
+            return found, True
+    return np.linalg.eigvals(A0 + gain * E), False
+
+
+def _follow(A0, E, g0, p0, v0, g1, halvings, out_gains, out_poles, eigenvalues=None):
     """Branches from (g0, p0) with slopes v0 to g1; returns (p1, v1)."""
     predicted = p0 + v0 * (g1 - g0)
-    p1, unambiguous = match_eigenvalues(p0, _eigenvalues(A0, E, g1), predicted)
+    current, ordered = _spectrum(A0, E, g1, predicted, eigenvalues)
+    match = _continued if ordered else match_eigenvalues
+    p1, unambiguous = match(p0, current, predicted)
     gm = 0.5 * (g0 + g1)
     if not unambiguous and halvings > 0 and g0 < gm < g1:
-        pm, vm = _follow(A0, E, g0, p0, v0, gm, halvings - 1, out_gains, out_poles)
-        return _follow(A0, E, gm, pm, vm, g1, halvings - 1, out_gains, out_poles)
+        args = (halvings - 1, out_gains, out_poles, eigenvalues)
+        pm, vm = _follow(A0, E, g0, p0, v0, gm, *args)
+        return _follow(A0, E, gm, pm, vm, g1, *args)
     out_gains.append(g1)
     out_poles.append(p1)
     return p1, (p1 - p0) / (g1 - g0)
 
 
-def root_locus(A0, E, gains, start=None) -> RootLocus:
+def root_locus(A0, E, gains, start=None, eigenvalues=None) -> RootLocus:
     """Eigenvalue branches of ``A0 + g E`` over a gain grid, followed by continuity.
 
     Each step predicts the branches linearly from the last one and assigns the new eigenvalues
@@ -113,6 +153,11 @@ def root_locus(A0, E, gains, start=None) -> RootLocus:
     start : array_like of complex, optional
         Eigenvalues at ``gains[0]`` in the order the branches should have (e.g. labelled
         open-loop poles); they are matched to the computed ones first.
+    eigenvalues : callable, optional
+        ``(gain, guess) -> eigenvalues`` of ``A0 + gain E``, entry j found from ``guess[j]``
+        (None where it fails): a structured solver such as
+        :meth:`ppftool.numerics.secular.RankOneLoop.eigenvalues`, O(n^2) per gain where the
+        dense ``eigvals`` (the default, and the fallback) is O(n^3).
 
     Returns
     -------
@@ -129,14 +174,17 @@ def root_locus(A0, E, gains, start=None) -> RootLocus:
     A0 = np.asarray(A0, dtype=float)
     E = np.asarray(E, dtype=float)
     gains = np.asarray(gains, dtype=float)
-    p0 = _eigenvalues(A0, E, gains[0])
+    start = None if start is None else np.asarray(start, dtype=complex)
+    p0, ordered = _spectrum(A0, E, gains[0], start, eigenvalues)
     if start is not None:
-        p0, _ = match_eigenvalues(np.asarray(start, dtype=complex), p0)
+        p0, _ = (_continued if ordered else match_eigenvalues)(start, p0, start)
     v0 = np.zeros_like(p0)
     out_gains, out_poles = [gains[0]], [p0]
     for g0, g1 in zip(gains[:-1], gains[1:]):
         if g1 > g0:
-            p0, v0 = _follow(A0, E, g0, p0, v0, g1, _MAX_HALVINGS, out_gains, out_poles)
+            p0, v0 = _follow(
+                A0, E, g0, p0, v0, g1, _MAX_HALVINGS, out_gains, out_poles, eigenvalues
+            )
     return RootLocus(np.array(out_gains), np.array(out_poles))
 
 
@@ -149,12 +197,14 @@ def closest_approach(
     max_gain=np.inf,
     levels: int = 4,
     points: int = 17,
+    eigenvalues=None,
 ):
     """The gain where two branches of a locus come closest (coalesce), refined near the minimum.
 
     The minimum over the locus's grid (gains in ``(0, max_gain)``) is bracketed by its neighbours
     and the bracket is re-sampled ``levels`` times with ``points`` points, each sub-locus followed
-    by continuity from the bracket's lower end so the branch labels carry over.
+    by continuity from the bracket's lower end so the branch labels carry over (``eigenvalues``
+    as in :func:`root_locus`).
 
     Returns
     -------
@@ -182,9 +232,8 @@ def closest_approach(
         if _ == levels:
             break
         lo, hi = max(k - 1, 0), min(k + 1, locus.gains.size - 1)
-        sub = root_locus(
-            A0, E, np.linspace(locus.gains[lo], locus.gains[hi], points), start=locus.poles[lo]
-        )
+        grid = np.linspace(locus.gains[lo], locus.gains[hi], points)
+        sub = root_locus(A0, E, grid, start=locus.poles[lo], eigenvalues=eigenvalues)
         locus = locus.merged(sub)
     return float(locus.gains[k]), float(distance[k]), locus
 
@@ -218,6 +267,7 @@ def stability_limit(
     lower: float = 1e-3,
     upper: float = 1e4,
     rtol: float = 1e-10,
+    eigenvalues=None,
 ) -> float:
     """The scale ``a*`` at which ``matrix_at(a)`` first loses stability as ``a`` grows from 0.
 
@@ -235,6 +285,10 @@ def stability_limit(
     lower, upper : float
         March range; ``0.0`` is returned when ``matrix_at(0)`` or ``matrix_at(lower)`` is
         already unstable, ``inf`` when ``matrix_at(upper)`` is still stable.
+    eigenvalues : callable, optional
+        ``(a, guess) -> eigenvalues`` of ``matrix_at(a)`` from guesses (None: the open loop's),
+        or None where it fails, as in :func:`root_locus`: each scale is then solved from the
+        eigenvalues at the last stable one.
 
     Returns
     -------
@@ -247,8 +301,16 @@ def stability_limit(
     1.0
     """
 
+    known = [None]  # the eigenvalues at the last stable scale: the next solve's guesses
+
     def stable(a):
-        return is_stable(np.linalg.eigvals(matrix_at(a)))
+        found = None if eigenvalues is None else eigenvalues(a, known[0])
+        if found is None:
+            found = np.linalg.eigvals(matrix_at(a))
+        if is_stable(found):
+            known[0] = found
+            return True
+        return False
 
     if not stable(0.0) or not stable(lower):
         return 0.0

@@ -13,19 +13,22 @@ modal control path, the controller, the precomputed disturbance response and sen
 converters as a :class:`Converters` record, the switch-on step, the delay and the divergence
 bound) and returns one :class:`LoopOutput`. :func:`reference_loop` runs the same equations on the
 same argument as a plain numpy per-step loop (the test oracle and the benchmark's baseline), and
-:func:`loop_spectral_radius` linearises the loop that argument describes.
+:func:`loop_spectral_radius` linearises the loop that argument describes. :class:`LoopStepper`
+runs the kernel a stretch of steps at a time, its state carried over, so that a long run need not
+hold its whole disturbance response at once (``loop_kernel`` is one stretch).
 
 ``LoopInput`` and ``Converters`` are named tuples: numba compiles functions of them (and caches
 them, ``cache=True``) as it does of plain arrays and scalars, one signature for every call since
-:func:`loop_input` fixes every field's type.
+:func:`loop_input` fixes every field's type. numba is imported on the kernel's first call
+(:func:`ppftool.numerics.jit.lazy_njit`), not with this module.
 """
 
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from ppftool.errors import DataError
+from ppftool.numerics.jit import lazy_njit
 from ppftool.numerics.modal_sampling import ModalPlant, SampledModes
 from ppftool.numerics.system import as_system
 
@@ -241,7 +244,7 @@ def loop_kernel(p: LoopInput) -> LoopOutput:
     """The compiled per-sample loop: the equations of :func:`reference_loop`.
 
     Modal states are kept as real and imaginary parts, i.e. 2x2 rotation-scaling blocks
-    ``[[phi_re, -phi_im], [phi_im, phi_re]]``.
+    ``[[phi_re, -phi_im], [phi_im, phi_re]]``. One :class:`LoopStepper` pass over the whole run.
 
     Parameters
     ----------
@@ -251,18 +254,78 @@ def loop_kernel(p: LoopInput) -> LoopOutput:
     -------
     LoopOutput
     """
-    K = p.disturbance_response.size
-    # the records come from numpy's allocator: it asks for huge pages for large arrays, which
-    # the loop fills measurably faster than memory numba allocates
-    return _loop_kernel(p, np.empty(K), np.empty(K), np.empty(K))
+    return LoopStepper(p).advance(p.disturbance_response, p.noise)
 
 
-@njit(cache=True)
-def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
-    """:func:`loop_kernel` compiled, writing the records into ``y_out, u_out, sensor_out``.
+class LoopStepper:
+    """The compiled loop run a stretch of steps at a time, its state carried between stretches.
 
-    Every entry up to the last step is written before it is read (``u[k - m - 1]``, ``m >= 0``),
-    so the records need no initial value.
+    The modal and controller states, the last ``m + 1`` controls (the held and delayed inputs),
+    the step count and the clipped count carry over, so stretches give the numbers of one pass.
+
+    Parameters
+    ----------
+    p : LoopInput
+        The loop; its ``disturbance_response`` and ``noise`` are not read (each stretch brings
+        its own).
+
+    Attributes
+    ----------
+    n_steps, n_clipped : int
+        Steps done and steps clipped so far.
+    diverged : bool
+        The loop passed the divergence bound (nothing more is simulated).
+    """
+
+    def __init__(self, p: LoopInput):
+        self._p = p
+        nm, nc, m = p.phi_re.size, p.Bd.size, int(p.delay_whole)
+        self._state = (np.zeros(nm), np.zeros(nm), np.zeros(nc), np.zeros(nc))
+        self._held = np.zeros(m + 1)  # u[k0 - m - 1] .. u[k0 - 1]: none yet
+        self.n_steps = 0
+        self.n_clipped = 0
+        self.diverged = False
+
+    def advance(self, disturbance_response: np.ndarray, noise: np.ndarray) -> LoopOutput:
+        """The next stretch of steps: the disturbance response (and noise, or empty) of each.
+
+        Returns
+        -------
+        LoopOutput
+            This stretch's records (cut at divergence), ``n_steps`` and ``n_clipped`` counted
+            from the start of the run.
+        """
+        if self.diverged:
+            raise ValueError("the loop diverged: there is no next step")
+        yd = np.ascontiguousarray(disturbance_response, dtype=np.float64)
+        noise = np.ascontiguousarray(noise, dtype=np.float64)
+        n, held = yd.size, self._held.size
+        if noise.size not in (0, n):
+            raise ValueError(f"noise has {noise.size} values for {n} steps")
+        # the records come from numpy's allocator: it asks for huge pages for large arrays,
+        # which the loop fills measurably faster than memory numba allocates
+        y, sensor = np.empty(n), np.empty(n)
+        u = np.empty(held + n)  # the held controls, then this stretch's
+        u[:held] = self._held
+        counts = np.array([self.n_steps, self.n_clipped], dtype=np.int64)
+        done = _loop_kernel(self._p, yd, noise, *self._state, counts, y, u, sensor)
+        self.n_steps, self.n_clipped = int(counts[0]), int(counts[1])
+        self.diverged = done < n
+        if self.diverged:
+            done += 1  # the step that diverged is recorded
+        self._held = u[done : done + held].copy()  # the last m + 1 controls
+        u = u[held : held + done]
+        return LoopOutput(y[:done], u, sensor[:done], self.n_steps, self.n_clipped, self.diverged)
+
+
+@lazy_njit
+def _loop_kernel(p, yd, noise, zr, zi, x, xn, counts, y_out, u_out, sensor_out):  # pragma: no cover
+    """:class:`LoopStepper`'s stretch, compiled: the steps of ``yd``, writing the records.
+
+    ``u_out`` starts with the ``m + 1`` controls held before the stretch; every later entry is
+    written before it is read (``u[k - m - 1]``, ``m >= 0``). ``zr + j zi`` (modes), ``x``
+    (controller) and ``counts`` (steps, clipped steps) are read and left for the next stretch.
+    Returns the steps done, the diverging one not counted (``yd.size`` when none diverged).
     """
     phr = p.phi_re
     phi_im = p.phi_im
@@ -277,8 +340,6 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
     Cd = p.Cd
     Dd = p.Dd
     sign = p.sign
-    yd = p.disturbance_response
-    noise = p.noise
     adc_step = p.converters.adc_step
     adc_lo = p.converters.adc_lo
     adc_hi = p.converters.adc_hi
@@ -287,25 +348,20 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
     dac_offset = p.converters.dac_offset
     dac_max = p.converters.dac_max
     k_on = p.switch_on_step
-    m_delay = p.delay_whole
+    m1 = p.delay_whole + 1
     bound = p.divergence_bound
     nm = phr.size
     nc = Bd.size
-    K = yd.size
-    zr = np.zeros(nm)
-    zi = np.zeros(nm)
-    x = np.zeros(nc)
-    xn = np.zeros(nc)
+    k0 = counts[0]
     has_noise = noise.size > 0
     has_a = False
     for i in range(nm):
         if gar[i] != 0.0 or gai[i] != 0.0:
             has_a = True
-    n_sat = 0
-    for k in range(K):
+    n_sat = counts[1]
+    for j in range(yd.size):
         # 1. sample: the sensor sees the input held since the previous step
-        ia = k - m_delay - 1
-        ua = u_out[ia] if ia >= 0 else 0.0
+        ua = u_out[j]  # u[k - m - 1]
         s0 = 0.0
         s1 = 0.0
         s2 = 0.0
@@ -320,10 +376,10 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
         while i < nm:
             s0 += zr[i]
             i += 1
-        ytrue = yd[k] + ((s0 + s1) + (s2 + s3)) + du * ua
+        ytrue = yd[j] + ((s0 + s1) + (s2 + s3)) + du * ua
         ym = ytrue
         if has_noise:
-            ym += noise[k]
+            ym += noise[j]
         if adc_step > 0.0:
             code = np.floor(ym / adc_step + 0.5)
             if code > adc_hi:
@@ -334,11 +390,11 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
         # 2. control, on the compensated reading
         yc = ym - dc * ua
         v = Dd * yc
-        for j in range(nc):
-            v += Cd[j] * x[j]
+        for q in range(nc):
+            v += Cd[q] * x[q]
         v = sign * v
         diverged = not (abs(ytrue) <= bound and abs(v) <= bound)
-        if k < k_on:
+        if k0 + j < k_on:
             v = 0.0
         clipped = False
         if v > saturation:
@@ -358,23 +414,23 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
             v = (code - dac_offset) / dac_scale
         if clipped:
             n_sat += 1
-        y_out[k] = ym
-        u_out[k] = v
-        sensor_out[k] = ytrue
+        y_out[j] = ym
+        u_out[j + m1] = v
+        sensor_out[j] = ytrue
         if diverged:
-            n = k + 1
-            return LoopOutput(y_out[:n], u_out[:n], sensor_out[:n], n, n_sat, True)
+            counts[0] = k0 + j + 1
+            counts[1] = n_sat
+            return j
         # 3. controller state
-        for j in range(nc):
-            acc = Bd[j] * yc
-            for m in range(nc):
-                acc += Ad[j, m] * x[m]
-            xn[j] = acc
-        for j in range(nc):
-            x[j] = xn[j]
+        for q in range(nc):
+            acc = Bd[q] * yc
+            for r in range(nc):
+                acc += Ad[q, r] * x[r]
+            xn[q] = acc
+        for q in range(nc):
+            x[q] = xn[q]
         # 4. the held (and delayed) control into the plant over the step
-        ib = k - m_delay
-        ub = u_out[ib] if ib >= 0 else 0.0
+        ub = u_out[j + 1]  # u[k - m]
         if has_a:
             for i in range(nm):
                 a = zr[i]
@@ -387,7 +443,9 @@ def _loop_kernel(p, y_out, u_out, sensor_out):  # pragma: no cover - compiled
                 b = zi[i]
                 zr[i] = phr[i] * a - phi_im[i] * b + gbr[i] * ub
                 zi[i] = phi_im[i] * a + phr[i] * b + gbi[i] * ub
-    return LoopOutput(y_out, u_out, sensor_out, K, n_sat, False)
+    counts[0] = k0 + yd.size
+    counts[1] = n_sat
+    return yd.size
 
 
 def reference_loop(p: LoopInput) -> LoopOutput:

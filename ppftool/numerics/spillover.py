@@ -22,9 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.numerics.discrete_loop import closed_loop_response, plant_response
-from ppftool.numerics.sampling import frequency_response as sampled_frequency_response
 from ppftool.numerics.statespace import frequency_response, pole_frequency_damping
+
+# the loop algebra (ppftool.numerics.discrete_loop, and through it scipy.signal) is imported by
+# the reports that use it: run's band measures need only mode_bands
 
 #: A filter targets the open-loop mode nearest its ``target_hz`` when within this distance.
 TARGET_MATCH = 0.05
@@ -322,6 +323,8 @@ def continuous_spillover(
         ``S (1 + sign Dc K)`` where the compensated input ``y_c`` changes by ``S``.
     """
 
+    from ppftool.numerics.discrete_loop import closed_loop_response
+
     def responses(f):
         T = frequency_response(plant.A, plant.B_disturbance, plant.C, plant.D_disturbance, f)
         K = sum(flt.response(2j * np.pi * f) for flt in filters)
@@ -356,6 +359,9 @@ def sampled_spillover(
         Samples by which the held control lags the sample: ``m + 1`` for a computational delay
         of ``m`` whole samples (and any fraction).
     """
+
+    from ppftool.numerics.discrete_loop import closed_loop_response, plant_response
+    from ppftool.numerics.sampling import frequency_response as sampled_frequency_response
 
     def responses(f):
         Pu, Pw = plant_response(plant_d, f, control_input=0, disturbance_input=1)

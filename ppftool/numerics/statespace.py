@@ -5,7 +5,6 @@ polynomial roots, which lose accuracy on a 40-state beam and at fast sampling.
 """
 
 import numpy as np
-import scipy.linalg
 
 from ppftool.errors import ParameterError
 
@@ -98,6 +97,8 @@ def transmission_zeros(A, B, C, D):
     pencil_a = np.block([[A, Bs], [Cs, Ds]])
     pencil_e = np.zeros((n + m, n + m))
     pencil_e[:n, :n] = np.eye(n)
+    import scipy.linalg  # here: show and model start without it
+
     alpha, beta = scipy.linalg.eig(pencil_a, pencil_e, right=False, homogeneous_eigvals=True)
     scale = np.maximum(np.abs(alpha), 1.0)
     finite = np.abs(beta) > 1e-9 * scale
@@ -139,11 +140,22 @@ def frequency_response(A, B, C, D, freq_hz):
     return np.stack([C @ np.linalg.solve(si * eye - A, B) + D for si in s])
 
 
+#: :func:`sampled_frequency_response` goes modal from this many states (below, the LU solves
+#: are cheap), when the eigenvectors' condition number is below the bound (its error is about
+#: that times the rounding, 1e-10 relative) ...
+_MODAL_FROM_STATES = 96
+_MODAL_CONDITION = 1e6
+#: ... and for this many frequencies at least (the decomposition costs a few LU solves).
+_MODAL_FROM_FREQUENCIES = 8
+
+
 def sampled_frequency_response(A, B, C, D, freq_hz, dt: float):
     """Frequency response ``C (zI - A)^-1 B + D`` of a sampled system at ``z = exp(j 2 pi f dt)``.
 
-    One LU solve per frequency (``numpy.linalg.solve`` on the stacked pencils): exact for any
-    ``A``, defective or not, which a closed loop near a coalescence can be.
+    A large system whose ``A`` is well diagonalisable (a modal plant) is solved through its
+    eigen-decomposition, O(n) per frequency, as :func:`frequency_response` does; otherwise one
+    LU solve per frequency (``numpy.linalg.solve`` on the stacked pencils), exact for any ``A``,
+    defective or not, which a closed loop near a coalescence can be.
 
     Parameters
     ----------
@@ -170,6 +182,12 @@ def sampled_frequency_response(A, B, C, D, freq_hz, dt: float):
     n = A.shape[0] if A.size else 0
     if n == 0:
         return np.broadcast_to(D, (f.size, *D.shape)).astype(complex)
+    if n >= _MODAL_FROM_STATES and f.size >= _MODAL_FROM_FREQUENCIES:
+        lam, V = np.linalg.eig(A)
+        if np.linalg.cond(V) < _MODAL_CONDITION:
+            Bm, Cm = np.linalg.solve(V, B), C @ V
+            G = np.einsum("pk,fk,km->fpm", Cm, 1.0 / (z[:, None] - lam[None, :]), Bm)
+            return G + D[None, :, :]
     pencil = z[:, None, None] * np.eye(n) - A[None, :, :]
     x = np.linalg.solve(pencil, np.broadcast_to(B.astype(complex), (f.size, *B.shape)))
     return C[None, :, :] @ x + D[None, :, :]

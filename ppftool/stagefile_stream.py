@@ -1,0 +1,222 @@
+"""Stage files too long for memory: written as their stage runs, read leaving data in the file.
+
+A long run's records need not be held whole: :class:`StageWriter` writes a stage file while its
+stage runs (the input's groups, then the new group's long records appended as they come, then the
+rest of its record), with :func:`ppftool.stagefile.write_stage_file`'s guarantee that the output
+appears only when complete; :func:`open_stage_file` reads one leaving its large datasets in the
+file until used (:class:`LazyDataset`), so that a summary of it holds only what it prints.
+"""
+
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+
+import h5py
+import numpy as np
+
+from ppftool.errors import StageFileError
+from ppftool.stagefile import (
+    HDF5_SIGNATURE,
+    Record,
+    StageFile,
+    _check_destination,
+    _damaged,
+    _open_input,
+    _read_file,
+    _umask,
+    _write_file,
+    _write_group,
+    with_stage,
+)
+
+LAZY_BYTES = 1 << 20
+"""Datasets larger than this stay in the file until used (:func:`open_stage_file`)."""
+
+SERIES_CHUNK = 1 << 16
+"""Elements per HDF5 chunk of a dataset :class:`StageWriter` appends to."""
+
+
+class StageWriter:
+    """A stage file written while its stage runs: :func:`with_stage`'s file, the new group's
+    long records appended as they come, the rest of its record when the stage is done.
+
+    The file is built in a temporary file (in the destination's folder, or the temporary folder
+    for ``-``, stdout) and appears only at :meth:`finish`: moved into place with ``os.replace``
+    (or copied to stdout), so an error or Ctrl-C at any point leaves no partial output and the
+    old file, if any, as it was. Use it as a context manager.
+
+    Parameters
+    ----------
+    source : StageFile
+        The input (its groups upstream of ``stage`` are copied, as :func:`with_stage` does).
+    stage : str
+        The new group.
+    output : str
+        The file to write; ``-`` writes stdout.
+    parameters, command
+        The provenance, as :func:`with_stage` takes them.
+
+    Raises
+    ------
+    StageFileError
+        Before anything is written, when ``output`` is a folder or its folder does not exist.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from ppftool.stagefile import new_stage_file, read_stage_file
+    >>> path = os.path.join(tempfile.mkdtemp(), "run.h5")
+    >>> with StageWriter(new_stage_file(), "run", path) as out:
+    ...     for start in (0, 3):
+    ...         out.append("y", np.arange(start, start + 3.0))
+    ...     out.finish({"n_steps": 6})
+    >>> group = read_stage_file(path).groups["run"]
+    >>> group["y"].tolist(), group["n_steps"]
+    ([0.0, 1.0, 2.0, 3.0, 4.0, 5.0], 6)
+    """
+
+    def __init__(
+        self,
+        source: StageFile,
+        stage: str,
+        output: str,
+        parameters: dict | None = None,
+        command: list[str] | None = None,
+    ):
+        self.output, self.stage = output, stage
+        if output == "-":
+            folder, prefix = None, ".ppftool-stdout."
+        else:
+            _check_destination(output)
+            folder = os.path.dirname(os.path.abspath(output))
+            prefix = f".{os.path.basename(output)}."
+        handle, self._temporary = tempfile.mkstemp(dir=folder, prefix=prefix, suffix=".tmp")
+        os.close(handle)
+        self._h5 = None
+        try:
+            self._h5 = h5py.File(self._temporary, "w")
+            _write_file(self._h5, with_stage(source, stage, {}, parameters, command))
+        except BaseException:
+            self._discard()
+            raise
+        self._group = self._h5[stage]
+
+    def __enter__(self) -> "StageWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._discard()  # after finish: nothing left to discard
+
+    def append(self, name: str, values) -> None:
+        """Add ``values`` at the end of the group's one-dimensional dataset ``name``."""
+        values = np.asarray(values)
+        if name not in self._group:
+            # a run shorter than one chunk (the first stretch is all of it) keeps its own size
+            chunk = max(1, min(SERIES_CHUNK, values.size))
+            self._group.create_dataset(name, data=values, maxshape=(None,), chunks=(chunk,))
+            return
+        dataset = self._group[name]
+        start = dataset.shape[0]
+        dataset.resize((start + values.size,))
+        dataset[start:] = values
+
+    def finish(self, record: Record) -> None:
+        """Write the rest of the group's ``record`` and put the file in place (or on stdout)."""
+        _write_group(self._group, record)
+        self._h5.close()
+        self._h5 = None
+        if self.output == "-":
+            with open(self._temporary, "rb") as done:
+                shutil.copyfileobj(done, sys.stdout.buffer, 1 << 20)
+            sys.stdout.buffer.flush()
+            os.unlink(self._temporary)
+        else:
+            with open(self._temporary, "rb+") as done:
+                os.fsync(done.fileno())
+            os.chmod(self._temporary, 0o666 & ~_umask())
+            os.replace(self._temporary, self.output)
+        self._temporary = None
+
+    def _discard(self) -> None:
+        if self._h5 is not None:
+            self._h5.close()
+            self._h5 = None
+        if self._temporary is not None and os.path.exists(self._temporary):
+            os.unlink(self._temporary)
+        self._temporary = None
+
+
+def open_stage_file(path: str) -> StageFile:
+    """A stage file (``-``: stdin) whose datasets of more than :data:`LAZY_BYTES` are
+    :class:`LazyDataset` s, read from the file (stdin: a temporary copy) when used.
+
+    The same checks and errors as :func:`ppftool.stagefile.read_stage_file`; the file's bytes
+    are hashed as they are read (``sha256``), never held whole.
+    """
+    name = "stdin" if path == "-" else path
+    digest = hashlib.sha256()
+    if path == "-":
+        if sys.stdin is None or sys.stdin.isatty():
+            raise StageFileError(
+                "no input: give a stage file, or pipe one in (stdin is a terminal)"
+            )
+        handle = tempfile.TemporaryFile()  # a pipe cannot seek: a copy HDF5 can read
+        for block in iter(lambda: sys.stdin.buffer.read(1 << 20), b""):
+            digest.update(block)
+            handle.write(block)
+        if handle.tell() == 0:
+            raise StageFileError("no input on stdin: the previous command wrote nothing")
+        handle.seek(0)
+    else:
+        handle = _open_input(path, "a ppftool stage file", StageFileError)
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+        handle.seek(0)
+    if handle.read(len(HDF5_SIGNATURE)) != HDF5_SIGNATURE:
+        raise StageFileError(f"{name} is not an HDF5 file (expected a ppftool stage file)")
+    handle.seek(0)
+    try:
+        h5 = h5py.File(handle, "r")
+        attrs, groups = _read_file(h5, name, _defer_large)
+    except StageFileError:
+        raise
+    except Exception as exc:  # h5py reports damage as OSError, KeyError, RuntimeError, ...
+        raise _damaged(name, exc) from None
+    return StageFile(name, groups, attrs, digest.hexdigest())
+
+
+def _defer_large(dataset: h5py.Dataset):
+    # read when the module's LAZY_BYTES is looked up, so that a test may lower it
+    return LazyDataset(dataset) if dataset.nbytes > LAZY_BYTES else None
+
+
+class LazyDataset:
+    """A dataset of a lazily read stage file, read when used: whole (``numpy.asarray``) or in
+    part (indexing reads only the part).
+
+    Attributes
+    ----------
+    shape : tuple of int
+    dtype : numpy.dtype
+    """
+
+    def __init__(self, dataset: h5py.Dataset):
+        self._dataset = dataset  # it holds the file open
+        self.shape, self.dtype = dataset.shape, dataset.dtype
+
+    @property
+    def size(self) -> int:
+        """The number of elements."""
+        return int(np.prod(self.shape))
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, key) -> np.ndarray:
+        return np.asarray(self._dataset[key])
+
+    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+        values = self._dataset[()]
+        return values if dtype is None else values.astype(dtype)
