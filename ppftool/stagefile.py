@@ -355,30 +355,39 @@ def write_atomically(path: str, data: bytes) -> None:
     StageFileError
         Before anything is written, when ``path`` is a folder or its folder does not exist.
     """
-    _check_destination(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    handle, temporary = tempfile.mkstemp(
-        dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp"
-    )
+    temporary = _temporary_beside(path)
     try:
-        with os.fdopen(handle, "wb") as out:
+        with open(temporary, "wb") as out:
             out.write(data)
-            out.flush()
-            os.fsync(out.fileno())
-        os.chmod(temporary, 0o666 & ~_umask())
-        os.replace(temporary, path)
+        _put_in_place(temporary, path)
     except BaseException:
         if os.path.exists(temporary):
             os.unlink(temporary)
         raise
 
 
-def _check_destination(path: str) -> None:
+def _temporary_beside(path: str) -> str:
+    """A new empty temporary file in ``path``'s folder (``.NAME.XXXXXXXX.tmp``), after the
+    destination's checks (a folder, a missing folder: :class:`StageFileError`)."""
     if os.path.isdir(path):
         raise StageFileError(f"{path}: is a folder, expected a file")
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise StageFileError(f"{path}: folder {folder} does not exist")
+    handle, temporary = tempfile.mkstemp(
+        dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp"
+    )
+    os.close(handle)
+    return temporary
+
+
+def _put_in_place(temporary: str, path: str) -> None:
+    """Move a complete ``temporary`` (from :func:`_temporary_beside`) to ``path``: synced to
+    disk first, with the permissions a new file gets, in one ``os.replace``."""
+    with open(temporary, "rb+") as done:
+        os.fsync(done.fileno())
+    os.chmod(temporary, 0o666 & ~_umask())
+    os.replace(temporary, path)
 
 
 def _umask() -> int:

@@ -21,11 +21,11 @@ from ppftool.stagefile import (
     HDF5_SIGNATURE,
     Record,
     StageFile,
-    _check_destination,
     _damaged,
     _open_input,
+    _put_in_place,
     _read_file,
-    _umask,
+    _temporary_beside,
     _write_file,
     _write_group,
     with_stage,
@@ -87,13 +87,10 @@ class StageWriter:
     ):
         self.output, self.stage = output, stage
         if output == "-":
-            folder, prefix = None, ".ppftool-stdout."
+            handle, self._temporary = tempfile.mkstemp(prefix=".ppftool-stdout.", suffix=".tmp")
+            os.close(handle)
         else:
-            _check_destination(output)
-            folder = os.path.dirname(os.path.abspath(output))
-            prefix = f".{os.path.basename(output)}."
-        handle, self._temporary = tempfile.mkstemp(dir=folder, prefix=prefix, suffix=".tmp")
-        os.close(handle)
+            self._temporary = _temporary_beside(output)
         self._h5 = None
         try:
             self._h5 = h5py.File(self._temporary, "w")
@@ -133,10 +130,7 @@ class StageWriter:
             sys.stdout.buffer.flush()
             os.unlink(self._temporary)
         else:
-            with open(self._temporary, "rb+") as done:
-                os.fsync(done.fileno())
-            os.chmod(self._temporary, 0o666 & ~_umask())
-            os.replace(self._temporary, self.output)
+            _put_in_place(self._temporary, self.output)
         self._temporary = None
 
     def _discard(self) -> None:

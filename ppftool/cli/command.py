@@ -28,16 +28,18 @@ class PlainValues:
 
     def __init__(self, descriptor):
         info = descriptor.parameter_info
-        base = get_args(descriptor.annotation)[0] if descriptor.is_list else descriptor.annotation
-        self.parser, self.choices, self.base = info.parser, descriptor.choices, base
+        self.parser, self.choices, self.base = info.parser, descriptor.choices, _base(descriptor)
         self.case_sensitive = info.case_sensitive
 
     @classmethod
     def applies(cls, descriptor) -> bool:
         """Whether this conversion covers the parameter's type (else typer keeps its own)."""
-        base = get_args(descriptor.annotation)[0] if descriptor.is_list else descriptor.annotation
         info = descriptor.parameter_info
-        plain = info.parser is not None or descriptor.choices is not None or base in cls.TYPES
+        plain = (
+            info.parser is not None
+            or descriptor.choices is not None
+            or _base(descriptor) in cls.TYPES
+        )
         return plain and not descriptor.is_file and not descriptor.is_path
 
     def coerce(self, value, param, ctx):
@@ -90,6 +92,11 @@ class PlainValues:
 
 
 _NAMES = {int: "an integer", float: "a number", str: "text"}
+
+
+def _base(descriptor):
+    """The type of one value of the parameter (a list option's item type)."""
+    return get_args(descriptor.annotation)[0] if descriptor.is_list else descriptor.annotation
 
 
 def plain_values(params) -> list:

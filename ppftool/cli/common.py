@@ -101,6 +101,11 @@ def write_stage(source, stage: str, content: dict, parameters: dict, output: str
     from ppftool.stagefile import with_stage, write_stage_file
 
     write_stage_file(with_stage(source, stage, content, parameters, command_line()), output)
+    wrote(stage, output)
+
+
+def wrote(stage: str, output: str) -> None:
+    """``--verbose``'s line for a stage file written (``design: wrote /design to d.h5``)."""
     detail(f"wrote /{stage} to {'stdout' if output == '-' else output}")
 
 

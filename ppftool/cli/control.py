@@ -24,6 +24,7 @@ from ppftool.cli.common import (
     refuse_given,
     stage_plant,
     write_stage,
+    wrote,
 )
 from ppftool.cli.options import number_or_word, numbers, plant_option, quantity, quantity_or_word
 from ppftool.errors import DataError, ParameterError, StageFileError
@@ -522,7 +523,7 @@ def run(
                 progress=lambda done, total: report(done / total),
             )
         out.finish(loop_run.run_record(result, flags))
-    detail(f"wrote /run to {'stdout' if output == '-' else output}")
+    wrote("run", output)
     _report_run(result, flags)
     if not result.stable:
         sys.exit(4)

@@ -29,8 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ppftool.errors import DataError, ParameterError
-from ppftool.numerics.modal import modal_fractions
+from ppftool.errors import ParameterError
 from ppftool.numerics.rootlocus import discrete_stable, stability_limit
 from ppftool.numerics.sampling import filter_bank, frequency_response, zoh
 from ppftool.numerics.secular import (
@@ -39,6 +38,7 @@ from ppftool.numerics.secular import (
     RankOneLoop,
     block_coefficients,
 )
+from ppftool.numerics.statespace import MODAL_CONDITION, modal_form
 from ppftool.numerics.system import System, as_system
 
 # --------------------------------------------------------------------------------------------
@@ -219,21 +219,15 @@ def _control_channel(plant_d: System) -> PoleChannel | None:
     feedthrough sees the held input, a pole at z = 0), or None when ``Ad`` is defective (a
     delay line)."""
     if plant_d not in _CHANNELS:
-        try:
-            fractions = modal_fractions(
-                (plant_d.A, plant_d.B[:, [0]], plant_d.C, np.zeros((1, 1))), "plant"
+        channel = PoleChannel.of_system(plant_d.A, plant_d.B[:, [0]], plant_d.C)
+        du = float(plant_d.D[0, 0])
+        if channel is not None and du != 0:
+            channel = replace(
+                channel,
+                poles=np.append(channel.poles, 0.0),
+                residues=np.append(channel.residues, du),
             )
-        except DataError:
-            _CHANNELS[plant_d] = None
-        else:
-            poles, residues = fractions.poles, fractions.residues[:, 0, 0]
-            pair = poles.imag > 0
-            poles = np.concatenate([poles, poles[pair].conj()])
-            residues = np.concatenate([residues, residues[pair].conj()])
-            du = float(plant_d.D[0, 0])
-            if du != 0:
-                poles, residues = np.append(poles, 0.0), np.append(residues, du)
-            _CHANNELS[plant_d] = PoleChannel(poles, residues, 0.0)
+        _CHANNELS[plant_d] = channel
     return _CHANNELS[plant_d]
 
 
@@ -343,12 +337,8 @@ def _modal_columns(plant: System, columns: tuple):
         return None
     cache = _MODAL.setdefault(plant, {})
     if columns not in cache:
-        lam, V = np.linalg.eig(plant.A)
-        cache[columns] = (
-            (lam, np.linalg.solve(V, plant.B[:, list(columns)]), (plant.C @ V)[0])
-            if np.linalg.cond(V) < 1e6
-            else None
-        )
+        modal = modal_form(plant.A, plant.B[:, list(columns)], plant.C, MODAL_CONDITION)
+        cache[columns] = None if modal is None else (modal[0], modal[1], modal[2][0])
     return cache[columns]
 
 

@@ -14,7 +14,6 @@ import numpy as np
 import scipy.linalg
 
 from ppftool.errors import DataError, ParameterError
-from ppftool.numerics.modal import modal_fractions
 from ppftool.numerics.secular import PoleChannel
 from ppftool.numerics.statespace import frequency_response
 from ppftool.numerics.system import System, as_system
@@ -74,17 +73,7 @@ class Plant(System):
         solver (:mod:`ppftool.numerics.secular`) evaluates the channel from it in O(n). None
         when ``A`` has no partial fractions (defective); the loops then use dense eigenvalues.
         """
-        try:
-            fractions = modal_fractions((self.A, self.B_control, self.C, self.D_control))
-        except DataError:
-            return None
-        poles, residues = fractions.poles, fractions.residues[:, 0, 0]
-        pair = poles.imag > 0
-        return PoleChannel(
-            np.concatenate([poles, poles[pair].conj()]),
-            np.concatenate([residues, residues[pair].conj()]),
-            float(self.D[0, 0]),
-        )
+        return PoleChannel.of_system(self.A, self.B_control, self.C, self.D[0, 0])
 
     @property
     def B_control(self) -> np.ndarray:

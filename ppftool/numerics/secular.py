@@ -29,6 +29,9 @@ from functools import cached_property
 
 import numpy as np
 
+from ppftool.errors import DataError
+from ppftool.numerics.modal import modal_fractions
+
 #: A root is converged when its last step is below this fraction of its modulus plus
 #: ``_ABSOLUTE`` times the largest open-loop pole (roots through s = 0): the error left after
 #: such a step is of the order of its square, below rounding.
@@ -67,6 +70,24 @@ class PoleChannel:
     poles: np.ndarray
     residues: np.ndarray
     feedthrough: float
+
+    @classmethod
+    def of_system(cls, A, B, C, feedthrough: float = 0.0) -> "PoleChannel | None":
+        """The channel ``C (sI - A)^-1 B + feedthrough`` (one input column ``B``, one output row
+        ``C``) from :func:`~ppftool.numerics.modal.modal_fractions`, each conjugate pair's
+        partner listed too; ``None`` when ``A`` has no partial fractions (defective), where the
+        loops keep the dense eigenvalues."""
+        try:
+            fractions = modal_fractions((A, B, C, np.zeros((1, 1))))
+        except DataError:
+            return None
+        poles, residues = fractions.poles, fractions.residues[:, 0, 0]
+        pair = poles.imag > 0
+        return cls(
+            np.concatenate([poles, poles[pair].conj()]),
+            np.concatenate([residues, residues[pair].conj()]),
+            float(feedthrough),
+        )
 
     @cached_property
     def _series(self):

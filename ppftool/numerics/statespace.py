@@ -105,6 +105,23 @@ def transmission_zeros(A, B, C, D):
     return alpha[finite] / beta[finite]
 
 
+def modal_form(A, B, C, condition: float):
+    """``(lam, V^-1 B, C V)``, the system in its eigenvector coordinates, when the eigenvectors'
+    condition number is below ``condition`` (a response from it then loses about that factor
+    times the rounding); ``None`` for a defective or nearly defective ``A``.
+
+    Examples
+    --------
+    >>> lam, Bm, Cm = modal_form(np.diag([-1.0, -2.0]), np.ones((2, 1)), np.ones((1, 2)), 1e8)
+    >>> lam.real.tolist(), (Cm @ Bm).real.round(12).tolist()
+    ([-1.0, -2.0], [[2.0]])
+    """
+    lam, V = np.linalg.eig(A)
+    if not np.linalg.cond(V) < condition:
+        return None
+    return lam, np.linalg.solve(V, B), C @ V
+
+
 def frequency_response(A, B, C, D, freq_hz):
     """Frequency response ``C (j w I - A)^-1 B + D`` of a continuous system.
 
@@ -130,10 +147,9 @@ def frequency_response(A, B, C, D, freq_hz):
     """
     A, B, C, D = as_matrices(A, B, C, D)
     s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) < 1e8:
-        Bm = np.linalg.solve(V, B)  # modal input matrix
-        Cm = C @ V
+    modal = modal_form(A, B, C, 1e8)
+    if modal is not None:
+        lam, Bm, Cm = modal
         G = np.einsum("pk,fk,km->fpm", Cm, 1.0 / (s[:, None] - lam[None, :]), Bm)
         return G + D[None, :, :]
     eye = np.eye(A.shape[0])
@@ -144,7 +160,7 @@ def frequency_response(A, B, C, D, freq_hz):
 #: are cheap), when the eigenvectors' condition number is below the bound (its error is about
 #: that times the rounding, 1e-10 relative) ...
 _MODAL_FROM_STATES = 96
-_MODAL_CONDITION = 1e6
+MODAL_CONDITION = 1e6
 #: ... and for this many frequencies at least (the decomposition costs a few LU solves).
 _MODAL_FROM_FREQUENCIES = 8
 
@@ -183,9 +199,9 @@ def sampled_frequency_response(A, B, C, D, freq_hz, dt: float):
     if n == 0:
         return np.broadcast_to(D, (f.size, *D.shape)).astype(complex)
     if n >= _MODAL_FROM_STATES and f.size >= _MODAL_FROM_FREQUENCIES:
-        lam, V = np.linalg.eig(A)
-        if np.linalg.cond(V) < _MODAL_CONDITION:
-            Bm, Cm = np.linalg.solve(V, B), C @ V
+        modal = modal_form(A, B, C, MODAL_CONDITION)
+        if modal is not None:
+            lam, Bm, Cm = modal
             G = np.einsum("pk,fk,km->fpm", Cm, 1.0 / (z[:, None] - lam[None, :]), Bm)
             return G + D[None, :, :]
     pencil = z[:, None, None] * np.eye(n) - A[None, :, :]
