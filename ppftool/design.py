@@ -20,7 +20,9 @@ import numpy as np
 
 from ppftool.design_checks import (
     COMPENSATIONS,
+    amplification_limit,
     check_design,
+    check_given_gains,
     check_harm,
     check_negative_imaginary,
     mode_directions,
@@ -35,11 +37,12 @@ from ppftool.design_rule import (
     DEFAULT_RATIO_STEPS,
     DEFAULT_ZETA_F,
     DesignStep,
+    check_past,
     rule_design,
     rule_with_ratio_search,
     top_down,
 )
-from ppftool.design_targets import TARGET_TOLERANCE, per_target, select_targets
+from ppftool.design_targets import TARGET_TOLERANCE, check_filter_shapes, per_target, select_targets
 from ppftool.errors import ParameterError
 from ppftool.numerics.continuous_loop import (
     Certificate,
@@ -53,7 +56,6 @@ from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.spillover import Spillover, continuous_spillover
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.numerics.system import System
-from ppftool.units import parse_number
 
 __all__ = [
     "COMPENSATIONS",
@@ -344,13 +346,11 @@ def design_filters(
             "frequency_tolerance",
             f"must be a fraction in [0, 0.2) (got {frequency_tolerance:g})",
         )
-    if not (np.isfinite(past) and past > -1):
-        raise ParameterError("past", f"must be a fraction above -1 (got {past:g})")
+    check_past(past)
     targets_hz = [float(t) for t in np.atleast_1d(targets_hz)]
     if not targets_hz:
         raise ParameterError("targets_hz", "give at least one target frequency")
-    if max_amplification_db is not None:
-        max_amplification_db = parse_number(max_amplification_db, "max_amplification_db")
+    max_amplification_db = amplification_limit(max_amplification_db)
     plant = plant_from_state_space(plant, parameter="plant")
     dc, compensation = resolve_compensation(plant, feedthrough_compensation)
     uncompensated, plant = plant, plant.compensated(dc)
@@ -364,6 +364,7 @@ def design_filters(
     # without a ratio (and gains, which fix the thesis's table as given) the ratio is searched
     search_ratio = ratio is None and gains is None and method != "placement"
     zetas = per_target(zeta_f, count, "zeta_f", DEFAULT_ZETA_F)
+    check_filter_shapes(ratios, zetas)
     zeta_targets = per_target(zeta_target, count, "zeta_target", DEFAULT_ZETA_TARGET)
     if any(z >= 1 for z in zeta_targets):
         raise ParameterError("zeta_target", f"must lie in (0, 1) (got {max(zeta_targets):g})")
@@ -438,6 +439,7 @@ def design_filters(
     else:
         filters, steps = rule_design(plant, sign, poles, ratios, zetas, past, gains, directions)
         if gains is not None:
+            check_given_gains(steps, allow_unstable)
             notes.append("gains given: the coalescence search was skipped")
     if method == "optimize":
         filters, steps, report, extra = optimized_design(

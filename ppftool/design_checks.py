@@ -37,6 +37,57 @@ _HINTS = {
 }
 
 
+class UnstableGainError(ParameterError, UnstableError):
+    """A given gain at or beyond its loop's stability limit: a bad option value (exit 2 on the
+    command line) and, from Python, an unstable design as any other."""
+
+
+def check_given_gains(steps, allow_unstable: bool) -> None:
+    """Refuse given gains (``gains``) at or above each design step's largest stable gain, naming
+    the range that works, unless ``allow_unstable``.
+
+    Raises
+    ------
+    UnstableGainError
+        ``gains: 1e+06 for the filter at 48.1 Hz is at or above the largest stable gain 3.2 of
+        its loop: give a gain in (0, 3.2) ...``.
+    """
+    if allow_unstable:
+        return
+    for step in steps:
+        if np.isfinite(step.stable_gain) and 0 < step.stable_gain <= step.chosen_gain:
+            raise UnstableGainError(
+                "gains",
+                f"{step.chosen_gain:g} for the filter at {step.filter.freq_hz:.4g} Hz is at or "
+                f"above the largest stable gain {step.stable_gain:.4g} of its loop: give a gain "
+                f"in (0, {step.stable_gain:.4g}) (the rule's, at coalescence: "
+                f"{step.coalescence_gain:.4g}), or pass {{allow}}",
+                allow=_HINTS["allow"],
+            )
+
+
+def amplification_limit(value) -> float | None:
+    """``max_amplification_db`` as a number, refused unless positive: no loop attenuates the
+    sensor response at every frequency (Bode's sensitivity integral: what the filters take off
+    near their modes comes back elsewhere), so a limit of 0 dB or less can never be met.
+
+    Examples
+    --------
+    >>> amplification_limit("6"), amplification_limit(None)
+    (6.0, None)
+    """
+    if value is None:
+        return None
+    limit = parse_number(value, "max_amplification_db")
+    if not limit > 0:
+        raise ParameterError(
+            "max_amplification_db",
+            f"must be a positive number of dB (got {limit:g}): every feedback loop amplifies "
+            "somewhere (Bode's sensitivity integral)",
+        )
+    return limit
+
+
 def resolve_compensation(plant, value) -> tuple[float, str]:
     """The compensation ``Dc`` (V/V) and its kind for ``feedthrough_compensation``.
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ppftool.errors import ParameterError
 from ppftool.numerics.continuous_loop import (
     PpfFilter,
     continuous_loop,
@@ -41,6 +42,24 @@ _LOCUS_POINTS = 121
 #: (the branches only part as the gain grows, e.g. one lightly damped mode and a filter 1.45 times
 #: above it): the ratio search treats it as failing.
 COALESCENCE_FLOOR = 1e-3
+
+
+MAX_PAST = 10.0
+"""The most ``past`` takes: a gain eleven times the coalescence gain. Beyond it a design is only a
+way to overflow the locus (``past`` 1e300 put a pole at 2e152 rad/s)."""
+
+
+def check_past(past: float) -> None:
+    """Refuse ``past`` outside (-1, :data:`MAX_PAST`].
+
+    Examples
+    --------
+    >>> check_past(0.0)
+    """
+    if not (np.isfinite(past) and -1 < past <= MAX_PAST):
+        raise ParameterError(
+            "past", f"must be a fraction above -1 and at most {MAX_PAST:g} (got {past:g})"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,8 +161,10 @@ def locus_step(
         eigenvalues=None if solver is None else lambda a, guess: solver(a * g_ref, guess),
     )
     g_hi = stable_gain if np.isfinite(stable_gain) and stable_gain > 0 else 2 * g_ref
-    if chosen_gain is not None:
+    if chosen_gain is not None and not chosen_gain >= stable_gain > 0:
         g_hi = max(g_hi, 1.1 * chosen_gain)
+    # (a given gain past the stable one is reached by the tail below: a locus stretched to it
+    # could leave no point under the stable gain for the coalescence search)
 
     # labels of this step's open loop: the loop so far, followed from the plant, and the filter
     so_far = label_closed_loop(plant, closed, sign)

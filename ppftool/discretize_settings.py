@@ -8,7 +8,10 @@ the field.
 
 from dataclasses import dataclass
 
+from ppftool.design_checks import amplification_limit
+from ppftool.design_targets import check_rate_ceiling
 from ppftool.errors import ParameterError
+from ppftool.limits import require_delay
 from ppftool.numerics.sampling import FILTER_METHODS
 from ppftool.units import parse_number
 
@@ -67,11 +70,11 @@ class DiscretizeSettings:
         delay = parse_number(self.delay, "delay")
         if delay < 0:
             raise ParameterError("delay", f"must be a number of samples >= 0 (got {delay:g})")
+        require_delay(delay)
         object.__setattr__(self, "fs", fs)
         object.__setattr__(self, "delay", delay)
-        if self.max_amplification_db is not None:
-            limit = parse_number(self.max_amplification_db, "max_amplification_db")
-            object.__setattr__(self, "max_amplification_db", limit)
+        limit = amplification_limit(self.max_amplification_db)
+        object.__setattr__(self, "max_amplification_db", limit)
 
     @property
     def ts(self) -> float:
@@ -80,7 +83,8 @@ class DiscretizeSettings:
 
     def check_filters(self, filters, parameter: str = "fs", fs: float | None = None) -> None:
         """Raise ParameterError (naming ``parameter``) unless ``fs`` (default: this ``fs``) is
-        above twice the highest filter frequency."""
+        above twice the highest filter frequency and at most
+        :data:`~ppftool.design_targets.MAX_RATE_RATIO` times the lowest."""
         fs = self.fs if fs is None else fs
         top = max(f.freq_hz for f in filters)
         if not fs > 2 * top:
@@ -89,3 +93,4 @@ class DiscretizeSettings:
                 f"{fs:g} Hz is not above twice the highest filter frequency "
                 f"(2 x {top:.4g} Hz = {2 * top:.4g} Hz)",
             )
+        check_rate_ceiling(parameter, fs, min(f.freq_hz for f in filters), "filter frequency")

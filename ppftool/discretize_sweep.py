@@ -14,6 +14,7 @@ import numpy as np
 from ppftool.discretize_prediction import predict_loop
 from ppftool.discretize_settings import DiscretizeSettings
 from ppftool.errors import ParameterError
+from ppftool.limits import require_at_most
 from ppftool.numerics.discrete_loop import causal_loop, with_structure
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.sampling import filter_bank, sampled_zeros, zoh, zoh_with_delay
@@ -22,6 +23,12 @@ from ppftool.numerics.sampling import filter_bank, sampled_zeros, zoh, zoh_with_
 MAP_FS = (3000.0, 17000.0)
 
 SWEEP_GRAMMAR = "LO:HI:N (N rates from LO to HI Hz, evenly spaced, N >= 2)"
+
+
+MAX_SWEEP_RATES = 1000
+"""The most rates one ``--sweep-fs`` takes: each is a whole sampled-loop prediction (eigenvalues,
+margins, the whole-band report), a fraction of a second to seconds, so 1000 rates already take
+minutes (the examples use 9 to 20)."""
 
 
 def parse_sweep(spec: str) -> tuple:
@@ -44,6 +51,7 @@ def parse_sweep(spec: str) -> tuple:
         raise ParameterError("sweep_fs", f"needs 0 < LO < HI Hz (got {spec!r})")
     if n < 2:
         raise ParameterError("sweep_fs", f"needs N >= 2 rates (got {spec!r})")
+    require_at_most("sweep_fs", n, MAX_SWEEP_RATES, "rates")
     return lo, hi, n
 
 
@@ -194,6 +202,7 @@ def sweep_fs(
         raise ParameterError("sweep_fs", f"needs n >= 2 rates (got {n})")
     filters = list(filters)
     settings.check_filters(filters, "sweep_fs", lo)
+    settings.check_filters(filters, "sweep_fs", hi)
     p = plant_from_state_space(plant, parameter="plant")
     rates = np.linspace(lo, hi, int(n))
     runs = []

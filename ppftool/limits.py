@@ -14,6 +14,18 @@ from ppftool.errors import ParameterError
 MEMORY_SHARE = 0.8
 """The share of the memory available now (``MemAvailable``) one command may plan to use."""
 
+MAX_DELAY_SAMPLES = 32
+"""The longest computational delay ``discretize`` and ``run`` model, samples. Each whole sample
+is one more state of every dense eigenvalue problem the prediction solves (the delay line): 64
+samples took 17 s and 0.8 GB, 100 samples 37 s and 1.6 GB, 1e9 samples would need exabytes. 32
+samples lag a mode at f by 32 x 360 f / fs degrees (the thesis's 33 Hz mode at 2500 Hz: 152
+degrees), beyond any PPF loop that still damps it; the thesis's board had under one sample."""
+
+MAX_SEED = 2**64 - 1
+"""The largest seed of ``measure`` and ``run``: numpy's ``SeedSequence`` takes any whole number
+>= 0, a seed here one 64-bit word of it, so that every seed is stored (JSON, HDF5 as uint64) and
+typed back exactly."""
+
 
 def available_memory_bytes() -> int:
     """The memory a new allocation can have without swapping: Linux's ``MemAvailable``, else the
@@ -118,3 +130,27 @@ def require_at_most(parameter: str, value: float, limit: float, what: str, unit:
         raise ParameterError(
             parameter, f"{value:.4g}{unit} {what} asked for; the limit is {limit:.4g}{unit}"
         )
+
+
+def require_seed(seed) -> None:
+    """Refuse a seed that is no whole number from 0 to :data:`MAX_SEED` (booleans included).
+
+    Examples
+    --------
+    >>> require_seed(1993)
+    >>> require_seed(-1)
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.ParameterError: seed: must be a whole number from 0 to 2**64 - 1 (got -1)
+    """
+    import numpy as np  # here: the CLI's start-up imports this module before numpy
+
+    whole = isinstance(seed, int | np.integer) and not isinstance(seed, bool)
+    if not (whole and 0 <= seed <= MAX_SEED):
+        raise ParameterError("seed", f"must be a whole number from 0 to 2**64 - 1 (got {seed!r})")
+
+
+def require_delay(delay: float) -> None:
+    """Refuse a computational delay above :data:`MAX_DELAY_SAMPLES` (``discretize --delay``,
+    ``run --delay``)."""
+    require_at_most("delay", delay, MAX_DELAY_SAMPLES, "samples of computational delay")

@@ -51,7 +51,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.errors import DataError, ParameterError, require_instance
+from ppftool.errors import DataError, Hint, ParameterError, require_instance
+from ppftool.limits import require_memory, require_seed
 from ppftool.measure_chain import ANTI_ALIAS_PASSBAND, EXCITATIONS, analyzer_chain, analyzer_records
 from ppftool.numerics.converters import ADC_GAIN, ADC_RANGE_V, adc_step
 from ppftool.numerics.modal import modal_fractions
@@ -207,9 +208,9 @@ class MeasureSettings:
         if not (_is_int(self.nperseg) and self.nperseg >= 8):
             raise ParameterError("nperseg", f"must be a whole number >= 8 (got {self.nperseg!r})")
         if not (is_finite_number(self.overlap) and 0 <= self.overlap < 1):
-            raise ParameterError("overlap", f"must lie in [0, 1) (got {self.overlap!r})")
+            raise ParameterError("overlap", f"must lie in [0, 1) (got {_plain(self.overlap)})")
         if not (is_finite_number(self.noise) and self.noise >= 0):
-            raise ParameterError("noise", f"must be >= 0 V RMS (got {self.noise!r})")
+            raise ParameterError("noise", f"must be >= 0 V RMS (got {_plain(self.noise)})")
         if not (_is_int(self.adc_bits) and (self.adc_bits == 0 or 2 <= self.adc_bits <= 32)):
             raise ParameterError(
                 "adc_bits", f"must be 0 (ideal) or a whole number 2..32 (got {self.adc_bits!r})"
@@ -218,8 +219,8 @@ class MeasureSettings:
             raise ParameterError(
                 "oversample", f"must be a whole number 1..64 (got {self.oversample!r})"
             )
-        if not (_is_int(self.seed) and self.seed >= 0):
-            raise ParameterError("seed", f"must be a whole number >= 0 (got {self.seed!r})")
+        require_seed(self.seed)
+        self._check_adc_scale()
         import scipy.signal  # here, not at the top: `import frf` reads ESTIMATORS from here
 
         try:
@@ -242,6 +243,35 @@ class MeasureSettings:
                 f"its line spacing fs / nperseg = {self.fs / self.nperseg:g} Hz leaves no line "
                 f"below fmax = {self.fmax_hz:g} Hz",
             )
+
+    def _check_adc_scale(self) -> None:
+        """Refuse an ADC range (in sensor volts) no response can use, and sensor noise that
+        alone overloads it; an ideal channel (``adc_bits`` 0) takes any noise below 1e100 V."""
+        full_scale = self.adc_range_v / self.adc_gain
+        low, high = ADC_FULL_SCALE_RANGE_V
+        if not low <= full_scale <= high:
+            default = MeasureSettings()
+            blamed = max(
+                ("adc_range_v", "adc_gain"),
+                key=lambda n: abs(math.log10(getattr(self, n) / getattr(default, n))),
+            )
+            raise ParameterError(
+                blamed,
+                f"{_plain(getattr(self, blamed))} puts the ADC's range at +-{full_scale:g} V "
+                f"at the sensor (adc_range / adc_gain), outside {low:g} to {high:g} V",
+            )
+        top, what = (
+            (full_scale, "the ADC's range") if self.adc_bits else (1e100, "an ideal channel's")
+        )
+        if self.noise > top:
+            raise ParameterError(
+                "noise", f"{_plain(self.noise)} V RMS exceeds {what} +-{top:g} V alone"
+            )
+
+
+ADC_FULL_SCALE_RANGE_V = (1e-9, 1e9)
+"""The ADC ranges in sensor volts ``measure`` accepts (the thesis board: +-3.33 V): beyond them
+the quantisation step and the spectra's squares leave double precision's range."""
 
 
 @dataclass(frozen=True)
@@ -332,6 +362,7 @@ def measure_frf(
     """
     s = require_instance(settings or MeasureSettings(), MeasureSettings, "settings")
     s.validate()
+    require_record_memory(s)
     report = progress or (lambda fraction: None)
     fractions = _plant_fractions(plant)
     chain = analyzer_chain(fractions, s.fs, s.oversample, None if s.periodic else s.fmax_hz)
@@ -369,6 +400,44 @@ def measure_frf(
 
 # --- validation helpers ---------------------------------------------------------------------
 
+BYTES_PER_SAMPLE = 32
+"""Memory per record sample at fs at a measurement's peak, bytes: the two records and the ADC's
+codes and clipped copy. The held values at the oversampled rate are drawn a chunk at a time."""
+
+BYTES_PER_SEGMENT_SAMPLE = 48
+"""Memory per sample of the Welch segments (``duration x fs / (1 - overlap)`` of them), bytes:
+their windowed copies and half-spectra in the three estimates run side by side. With
+:data:`BYTES_PER_SAMPLE`, 128 bytes per sample at the default 50 % overlap; numpy's peak
+allocation (tracemalloc) measured 127.6 (800 s, 131072, random), 75.5 (multisine, no overlap),
+486 (overlap 0.9, estimate 512)."""
+
+
+def require_record_memory(s: MeasureSettings) -> None:
+    """Refuse a record whose estimate (:data:`BYTES_PER_SAMPLE` per sample and
+    :data:`BYTES_PER_SEGMENT_SAMPLE` per segment sample) exceeds the memory available
+    (:func:`ppftool.limits.require_memory`), naming ``duration`` or ``fs``, whichever the user
+    raised more above its default.
+
+    Examples
+    --------
+    >>> require_record_memory(MeasureSettings())  # 800 s at 2500 Hz: 256 MB
+    >>> try:
+    ...     require_record_memory(MeasureSettings(duration=1e12))
+    ... except ParameterError as error:
+    ...     print(error.message[:48])
+    2 records of 2.5e+15 samples (duration 1e+12 s x
+    """
+    n = s.duration * s.fs  # a float: no overflow however large
+    needed = n * (BYTES_PER_SAMPLE + BYTES_PER_SEGMENT_SAMPLE / (1 - s.noverlap / s.nperseg))
+    default = MeasureSettings()
+    blamed = "fs" if s.fs / default.fs > s.duration / default.duration else "duration"
+    require_memory(
+        blamed,
+        needed,
+        f"2 records of {n:.3g} samples (duration {s.duration:g} s x fs {s.fs:g} Hz) and their "
+        "spectra",
+    )
+
 
 def _is_int(value) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
@@ -376,7 +445,16 @@ def _is_int(value) -> bool:
 
 def _require_positive(value, name: str) -> None:
     if not (is_finite_number(value) and value > 0):
-        raise ParameterError(name, f"must be a positive number (got {value!r})")
+        raise ParameterError(name, f"must be a positive number (got {_plain(value)})")
+
+
+def _plain(value) -> str:
+    """A value as a message repeats it: a number in %g (1e-300, never rounded), else repr."""
+    return (
+        f"{value:g}"
+        if isinstance(value, int | float) and not isinstance(value, bool)
+        else repr(value)
+    )
 
 
 def _plant_fractions(plant):
@@ -403,6 +481,14 @@ def _adc(y: np.ndarray, s: MeasureSettings) -> tuple[np.ndarray, float]:
         return y, 0.0
     codes = np.rint(y / step)
     top = 2 ** (s.adc_bits - 1)
+    if not np.any(codes):
+        raise ParameterError(
+            "adc_range_v",
+            f"the ADC's step {step:.3g} V (range +-{s.adc_range_v / s.adc_gain:.4g} V at the "
+            f"sensor, {s.adc_bits} bits) exceeds twice the response's peak "
+            f"{float(np.max(np.abs(y))):.3g} V: every sample reads 0; lower it or raise {{rms}}",
+            rms=Hint("excitation_rms"),
+        )
     clipped = np.count_nonzero((codes < -top) | (codes > top - 1)) / y.size
     if clipped > MAX_CLIPPED_FRACTION:
         peak = float(np.max(np.abs(y)))

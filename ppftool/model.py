@@ -28,12 +28,13 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from ppftool.errors import ParameterError, require_instance
+from ppftool.model_checks import check_parameters
 from ppftool.numerics.beam import Beam, ModeSet, modes_of, static_slope_change
 from ppftool.numerics.converters import ADC_GAIN
 from ppftool.numerics.modal import modal_blocks
 from ppftool.numerics.statespace import frequency_response, transmission_zeros, upper_half
 from ppftool.numerics.system import System
-from ppftool.units import LENGTH_UNITS_M, is_finite_number, parse_length, parse_number
+from ppftool.units import LENGTH_UNITS_M, parse_length, parse_number
 
 INCH = LENGTH_UNITS_M["in"]
 
@@ -78,7 +79,8 @@ class BeamParameters:
     youngs, density : float
         Its Young's modulus, Pa, and density, kg/m^3.
     modes : int
-        Modes kept in the state space (1 to 2000); the others enter as the static correction.
+        Modes kept in the state space (1 to :data:`~ppftool.model_checks.MAX_MODES`, 400); the
+        others enter as the static correction.
     zeta : float or tuple of float
         Modal damping ratios: one for every mode, or one per mode from mode 1 (the thesis's
         measured values by default; modes beyond the list take 0.01).
@@ -198,79 +200,25 @@ class BeamParameters:
             raise
         zeta = tuple(np.atleast_1d(self.zeta).tolist())  # one ratio for every mode, or one each
         params = BeamParameters(**{**asdict(self), **derived, "zeta": zeta})
-        params.validate()
+        params.validate(derived={name for name in derived if getattr(self, name) is None})
         return params
 
-    def validate(self) -> None:
-        """Raise :class:`ParameterError` naming the first bad field."""
-        for name in (
-            "length",
-            "width",
-            "thickness",
-            "youngs",
-            "density",
-            "patch_length",
-            "patch_thickness",
-            "patch_youngs",
-            "gauge_factor",
-            "bridge_volts",
-            "strain_gain",
-            "adc_gain",
-            "amp_gain",
-            "smoothing_zeta",
-            "patch_width",
-        ):
-            value = getattr(self, name)
-            if value is not None and not (is_finite_number(value) and value > 0):
-                raise ParameterError(name, f"must be a positive number (got {value!r})")
-        if not (isinstance(self.modes, int) and 1 <= self.modes <= 2000):
-            raise ParameterError(
-                "modes", f"must be a whole number from 1 to 2000 (got {self.modes!r})"
-            )
-        too_many = (
-            len(self.zeta) > self.modes and self.zeta != THESIS_ZETA
-        )  # the default may be longer
-        if not self.zeta or too_many:
-            raise ParameterError(
-                "zeta",
-                f"give one value, or one per mode: at most {self.modes} (got {len(self.zeta)})",
-            )
-        if any(not (0 < z < 1) for z in self.zeta):
-            raise ParameterError(
-                "zeta", f"each damping ratio must lie in (0, 1) (got {list(self.zeta)})"
-            )
-        if not (np.isfinite(self.support_stiffness) and self.support_stiffness >= 0):
-            raise ParameterError(
-                "support_stiffness", f"must be >= 0 N m/rad (got {self.support_stiffness!r})"
-            )
-        if self.smoothing_hz is not None and not (
-            np.isfinite(self.smoothing_hz) and self.smoothing_hz > 0
-        ):
-            raise ParameterError(
-                "smoothing_hz", f"must be a positive frequency (got {self.smoothing_hz!r})"
-            )
-        if not np.isfinite(self.d31) or self.d31 == 0:
-            raise ParameterError("d31", f"must be a non-zero number in m/V (got {self.d31!r})")
-        if self.gauge_length is not None and self.gauge_length < 0:
-            raise ParameterError(
-                "gauge_length", f"must be >= 0 (0 = a point gauge) (got {self.gauge_length!r})"
-            )
-        for name, span in (
-            ("actuator_at", self.patch_length),
-            ("disturbance_at", self.patch_length),
-            ("sensor_at", self.gauge_length or 0.0),
-        ):
-            centre = getattr(self, name)
-            if centre is None:
-                continue
-            if not (span / 2 < centre < self.length - span / 2) or (
-                span == 0 and not 0 < centre < self.length
-            ):
-                raise ParameterError(
-                    name,
-                    f"a patch or gauge of {span * 1e3:.1f} mm centred at {centre * 1e3:.1f} mm "
-                    f"leaves the {self.length * 1e3:.1f} mm beam",
-                )
+    def validate(self, derived: set[str] = frozenset()) -> None:
+        """Raise :class:`ParameterError` naming the first bad field.
+
+        ``derived`` names the fields :meth:`resolved` filled in: a derived position that leaves
+        the beam is blamed on the option it was derived from (``--length`` for the disturbance
+        pair, ``--actuator-at`` for the gauge).
+
+        Examples
+        --------
+        >>> try:
+        ...     BeamParameters(length=0.3).resolved()
+        ... except ParameterError as error:
+        ...     print(error.parameter)
+        length
+        """
+        check_parameters(self, derived, BeamParameters())
 
     def damping(self) -> np.ndarray:
         """Modal damping ratios for modes 1..modes (a list shorter than modes is padded)."""

@@ -14,14 +14,17 @@ loaded by the caller (:meth:`FileSignal.with_samples`).
 """
 
 import math
+import shutil
 from dataclasses import dataclass
 
 import numpy as np
 
-from ppftool.errors import ParameterError, require_instance
+from ppftool.errors import Hint, ParameterError, require_instance
+from ppftool.limits import format_bytes, require_at_most, require_memory
 from ppftool.numerics.modal_sampling import (
     DisturbanceResponse,
     FineResponse,
+    disturbance_phasor,
     modal_plant,
     sample_modes,
     sine_steady_state,
@@ -50,6 +53,16 @@ from ppftool.run_settings import SINE_STARTS, STORE_MODES, RunSettings
 #: its records and of its fine-rate disturbance, whatever its duration.
 CHUNK_STEPS = 1 << 16
 
+#: The most fine points (``duration x fs x oversample``) one run simulates: about 120 times the
+#: 600 s run at 17.5 kHz (oversample 8), an hour or more at the few million fine points a second
+#: the loop and its disturbance response take on one core; beyond it a run is a typing error
+#: (``--duration 1e12``) far more often than an experiment.
+MAX_FINE_POINTS = 1e10
+
+#: Bytes one stretch of :data:`CHUNK_STEPS` steps holds per fine point: the disturbance, its
+#: response's temporaries and the fine-rate records (an estimate, generous).
+STRETCH_BYTES_PER_POINT = 64
+
 #: The records a run hands on, in the order of each stretch.
 RECORDS = ("t", "y", "u", "d")
 FINE_RECORDS = ("t_fine", "y_fine")
@@ -66,6 +79,7 @@ __all__ = [
     "STORE_MODES",
     "Sine",
     "parse_disturbance",
+    "require_resources",
     "run_record",
     "simulate",
     "switch_on_step",
@@ -123,8 +137,40 @@ class RunResult:
 
     @property
     def stable(self) -> bool:
-        """The loop neither diverged nor has a pole outside the unit circle."""
+        """The loop is linearly stable (:attr:`RunMetrics.stable`); it may still have
+        :attr:`diverged` (a response beyond the numeric bound)."""
         return self.metrics.stable
+
+    @property
+    def diverged(self) -> bool:
+        """The run stopped early: a response passed ``divergence_bound``."""
+        return self.metrics.diverged
+
+    @property
+    def verdict(self) -> str | None:
+        """What went wrong, in a sentence: the loop unstable (it diverged, or clipping holds it
+        in a limit cycle) or a response past the bound on a stable loop; ``None``: it settled."""
+        m = self.metrics
+        radius = "" if m.spectral_radius is None else f" (spectral radius {m.spectral_radius:.6g})"
+        what = "the sensor" if m.exceeded == "sensor" else "the controller's output"
+        stop = (
+            f"response exceeded {self.settings.divergence_bound:g} V at t = "
+            f"{self.stopped_at_s:.6g} s ({what}), the run stopped there"
+        )
+        if not m.stable:
+            why = stop if m.diverged else "clipping holds it in a limit cycle"
+            return f"the loop is UNSTABLE{radius}: {why}"
+        if m.diverged:
+            return f"{stop}; the loop is linearly stable{radius}: the disturbance is too large"
+        return None
+
+    @property
+    def stopped_at_s(self) -> float:
+        """When the run stopped, s: the time of its last sample when it diverged, else the
+        duration asked for."""
+        if self.metrics.diverged:
+            return (self.n_steps - 1) / self.fs
+        return float(self.settings.duration)
 
 
 def switch_on_step(t_on: float | None, fs: float, n_samples: int) -> int:
@@ -197,12 +243,15 @@ def simulate(
     Returns
     -------
     RunResult
-        ``metrics.stable`` is false when the loop diverged; the arrays then stop there.
+        ``metrics.stable`` is false when the loop, linearised, is unstable; ``diverged`` when a
+        response passed ``settings.divergence_bound`` (the arrays then stop there,
+        ``stopped_at_s`` says when); ``verdict`` words either.
 
     Raises
     ------
     ParameterError
-        For a bad setting, disturbance, plant or controller.
+        For a bad setting, disturbance, plant or controller; a run past the resource limits
+        (:func:`require_resources`); a sine whose steady state passes the bound before switch-on.
     DataError
         For systems of the wrong shape or a plant modal form cannot represent.
 
@@ -246,6 +295,7 @@ def simulate(
     M = settings.oversample
     if K < 2:
         raise ParameterError("duration", f"{settings.duration} s is under two samples at {fs} Hz")
+    require_resources(settings, fs, in_memory=records is None)
 
     steady = settings.sine_start == "steady" and any(isinstance(i, Sine) for i in disturbances)
     # sines in steady state come in closed form, the rest of the disturbance from rest
@@ -256,8 +306,10 @@ def simulate(
         n_samples=K,
         seed=settings.seed,
         include_sines=not steady,
+        pad=settings.pad,
     )
     modal = modal_plant(plant)
+    _require_sines_within_bound(modal, controller, disturbances, settings, fs)
     modes = sample_modes(modal, fs, settings.delay)
     response = None if stream.silent else DisturbanceResponse(modal, fs, M)
     noise = random_streams(settings.seed, len(disturbances))[0] if settings.noise > 0 else None
@@ -321,11 +373,23 @@ def simulate(
             break
     n = stepper.n_steps
     on_steps = max(0, n - k_on)
+    converters = loop.converters
     metrics = measures.finish(
         n,
         diverged=stepper.diverged,
         saturated_fraction=stepper.n_clipped / on_steps if on_steps else 0.0,
         spectral_radius=loop_spectral_radius(loop) if k_on < K else None,
+        clipped_fraction=stepper.n_adc_clipped / n,
+        adc_range_v=(
+            (converters.adc_lo * converters.adc_step, converters.adc_hi * converters.adc_step)
+            if converters.adc_step > 0
+            else None
+        ),
+        exceeded=(
+            ("sensor" if not abs(out.sensor[-1]) <= settings.divergence_bound else "control")
+            if stepper.diverged
+            else None
+        ),
     )
     arrays = kept.arrays() if records is None else {}
     return RunResult(
@@ -342,6 +406,100 @@ def simulate(
         settings=settings,
         feedthrough_compensation=float(feedthrough_compensation),
     )
+
+
+def require_resources(
+    settings: RunSettings, fs: float, *, in_memory: bool = False, folder: str | None = None
+) -> None:
+    """Refuse, before any work, a run beyond :data:`MAX_FINE_POINTS`, whose stretches would not
+    fit in the memory available, or whose records (those ``settings`` keep) would not fit in
+    memory (``in_memory``) or in the free space of ``folder`` (where they stream to).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``duration`` (or ``oversample`` when it alone is the excess).
+
+    Examples
+    --------
+    >>> require_resources(RunSettings(duration=600.0), 17500.0)
+    >>> require_resources(RunSettings(duration=1e12), 2500.0)
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.ParameterError: duration: 2e+16 fine points (...) asked for; the limit is 1e+10
+    """
+    K = int(round(settings.duration * fs))
+    M = settings.oversample
+    points = float(K) * M
+    # the option to blame: oversample when it alone takes the run past the limit
+    blamed = "oversample" if M > 8 and K * 8.0 <= MAX_FINE_POINTS else "duration"
+    require_at_most(
+        blamed, points, MAX_FINE_POINTS, f"fine points (duration x fs x oversample, at {fs:g} Hz)"
+    )
+    require_memory(
+        "oversample",
+        STRETCH_BYTES_PER_POINT * min(K, CHUNK_STEPS) * (M + 1.0),
+        f"the run's stretches of {min(K, CHUNK_STEPS)} steps x {M} fine points",
+    )
+    every = settings.kept_every
+    kept = 4.0 * (-(-K // every) if every else 0) + (2.0 * points if settings.store_fine else 0)
+    what = f"the records kept ({kept:.4g} values)"
+    if in_memory:
+        require_memory("duration", 8 * kept, what)
+    if folder is not None:
+        try:
+            free = shutil.disk_usage(folder).free
+        except OSError:  # the folder's own errors are the writer's to report
+            return
+        if 8 * kept > free:
+            raise ParameterError(
+                "duration",
+                f"{what} need {format_bytes(8 * kept)}; {format_bytes(free)} is free in {folder} "
+                "(give {none}, or {decimated} with a larger {decimate})",
+                none=Hint("store", "'none'", "none"),
+                decimated=Hint("store", "'decimated'", "decimated"),
+                decimate=Hint("decimate"),
+            )
+
+
+def _require_sines_within_bound(modal, controller, disturbances, settings, fs) -> None:
+    """Refuse a sine whose open-loop steady state, which a run in steady state shows before
+    switch-on, takes the sensor or the controller's output past ``divergence_bound``.
+
+    Exact for one sine (the sensor's amplitude is ``|T_w(j w)| AMP_V``, the controller's that
+    times its own gain at ``e^{j w T}``, an ideal ADC assumed there: a real one's reading is
+    clipped to its range). Checked when the sines start steady and at least one period of each
+    runs before switch-on; otherwise the run reports where the response passed the bound.
+    """
+    if settings.sine_start != "steady":
+        return
+    Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(m, dtype=float)) for m in controller)
+    bound, t_on = settings.divergence_bound, settings.switch_on
+    for item in disturbances:
+        if not isinstance(item, Sine) or (t_on is not None and t_on * item.freq_hz < 1):
+            continue
+        sensor = abs(item.amplitude * disturbance_phasor(modal, item.freq_hz))
+        control = sensor * _controller_gain(Ad, Bd, Cd, Dd, item.freq_hz / fs)
+        control = control if settings.adc_bits == 0 else 0.0
+        peak, what = max((sensor, "the sensor"), (control, "the controller's output"))
+        if peak > bound:
+            raise ParameterError(
+                "disturbances",
+                f"{item.spec} drives {what} to {peak:.4g} V (its open-loop steady state, before "
+                f"switch-on), beyond the run's numeric bound {bound:g} V: give AMP_V below "
+                f"{item.amplitude * bound / peak:.4g} V",
+            )
+
+
+def _controller_gain(Ad, Bd, Cd, Dd, cycles: float) -> float:
+    """``|Cd (z I - Ad)^-1 Bd + Dd|`` at ``z = e^{2 pi j cycles}`` (0 on a pole: not checked)."""
+    if Bd.size == 0:
+        return float(abs(Dd[0, 0]))
+    z = np.exp(2j * np.pi * cycles)
+    try:
+        return float(abs((Cd @ np.linalg.solve(z * np.eye(Bd.shape[0]) - Ad, Bd) + Dd)[0, 0]))
+    except np.linalg.LinAlgError:
+        return 0.0
 
 
 class _Collected:
@@ -399,7 +557,10 @@ def run_record(result: RunResult, flag_for=None) -> dict:
         "rms_after": m.rms_after,
         "stable": m.stable,
         "saturated_fraction": m.saturated_fraction,
+        "clipped_fraction": m.clipped_fraction,
         "diverged": m.diverged,
+        "stopped_at_s": result.stopped_at_s,
+        "divergence_bound": float(s.divergence_bound),
         "spectral_radius": m.spectral_radius,
         "feedthrough_compensation": float(result.feedthrough_compensation),
         "sine_start": s.sine_start,

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ppftool.errors import DataError, ParameterError
+from ppftool.errors import DataError, Hint, ParameterError
 
 DISTURBANCE_GRAMMAR = (
     "sine:FREQ_HZ:AMP_V | random:RMS_V[:FMAX_HZ] | chirp:F0_HZ:F1_HZ:AMP_V | file:PATH "
@@ -82,12 +82,13 @@ class Chirp:
 class FileSignal:
     """A signal read from ``path`` by the caller: volts at ``fs * oversample`` from t = 0.
 
-    Shorter than the run: zero afterwards; longer: cut.
+        Longer than the run: cut; shorter: zero afterwards when the run pads
+    (:attr:`ppftool.run.RunSettings.pad`), refused otherwise.
 
-    Examples
-    --------
-    >>> FileSignal("d.npy").with_samples([0.0, 0.1, 0.2]).samples
-    array([0. , 0.1, 0.2])
+        Examples
+        --------
+        >>> FileSignal("d.npy").with_samples([0.0, 0.1, 0.2]).samples
+        array([0. , 0.1, 0.2])
     """
 
     path: str
@@ -104,13 +105,24 @@ class FileSignal:
         Raises
         ------
         DataError
-            When ``samples`` is not one column of finite numbers.
+            When ``samples`` is not one column of finite real numbers, saying what it holds.
         """
-        a = np.asarray(samples, dtype=float)
+        expected = f"{self.spec}: expected one column of finite values"
+        raw = np.asarray(samples)
+        if raw.dtype.kind not in "biuf":  # text, complex, objects: no float cast to warn
+            raise DataError(f"{expected}, got {raw.dtype.name} values")
+        a = raw.astype(float)
         if a.ndim == 2 and 1 in a.shape:
             a = a.ravel()
-        if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
-            raise DataError(f"{self.spec}: expected one column of finite values, got {a.shape}")
+        if a.ndim != 1:
+            raise DataError(f"{expected}, got shape {a.shape}")
+        if a.size == 0:
+            raise DataError(f"{expected}, got none")
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise DataError(
+                f"{expected}, got {a[bad[0]]} at sample {bad[0] + 1} ({bad.size} not finite)"
+            )
         return replace(self, samples=a)
 
 
@@ -284,13 +296,48 @@ class _RandomNoise:
             out[lo - start : hi - start] += part
 
 
-def _check_below_nyquist(spec: str, freq: float, fine_fs: float) -> None:
+def _check_below_nyquist(
+    spec: str, freq: float, fs: float, fine_fs: float, band_edge: bool = False
+) -> None:
+    # At or above the loop's Nyquist frequency the ADC reads a sine aliased, and the run's
+    # lock-in and spectra, at the loop rate, would measure the alias: refused rather than
+    # misreported. A random disturbance's band may end at it (its default). At or above the fine
+    # rate's (one fine point per step), the disturbance itself is not represented.
+    if freq > fs / 2 if band_edge else freq >= fs / 2:
+        folded = (
+            "folds the band above it back"
+            if band_edge
+            else f"reads it aliased at {abs(freq - fs * round(freq / fs)):.4g} Hz"
+        )
+        raise ParameterError(
+            "disturbances",
+            f"{spec}: {freq:g} Hz is {'above' if band_edge else 'not below'} the loop's Nyquist "
+            f"frequency fs/2 = {fs / 2:g} Hz "
+            f"(the ADC at {fs:g} Hz {folded})",
+        )
     if freq >= fine_fs / 2:
         raise ParameterError(
             "disturbances",
             f"{spec}: {freq:g} Hz is not below the fine rate's Nyquist frequency "
             f"{fine_fs / 2:g} Hz (raise the oversample setting)",
         )
+
+
+def _file_points(item: "FileSignal", n: int, pad: bool, fs: float, oversample: int):
+    """A file's samples for ``n`` fine points; refused when shorter than the run's fine points
+    unless ``pad`` (the end point of the last step, one more, is never required)."""
+    if item.samples is None:
+        raise DataError(f"{item.spec}: the file's samples were not loaded")
+    needed = n - 1
+    if item.samples.size < needed and not pad:
+        raise ParameterError(
+            "disturbances",
+            f"{item.spec} holds {item.samples.size} samples; the run needs {needed} (duration x "
+            f"fs x oversample = {needed // oversample} steps at {fs:g} Hz x {oversample}): give "
+            "a longer file, or {pad} to zero-pad it",
+            pad=Hint("pad", "True"),
+        )
+    return item.samples[:n]
 
 
 class DisturbanceStream:
@@ -311,8 +358,9 @@ class DisturbanceStream:
     Raises
     ------
     ParameterError
-        For ``disturbances`` with a frequency at or above the fine rate's Nyquist frequency, or
-        items that are no disturbance.
+        For ``disturbances`` with a frequency above the loop's Nyquist frequency ``fs / 2`` (or
+        at or above the fine rate's), a file shorter than the run's ``n_samples * oversample``
+        points without ``pad``, or items that are no disturbance.
     DataError
         For a :class:`FileSignal` without its samples.
 
@@ -332,6 +380,7 @@ class DisturbanceStream:
         n_samples: int,
         seed: int = 0,
         include_sines: bool = True,
+        pad: bool = True,
     ):
         fine_fs = fs * oversample
         n = self.size = n_samples * oversample + 1
@@ -339,7 +388,7 @@ class DisturbanceStream:
         rngs = random_streams(seed, len(disturbances))[1:]
         for item, rng in zip(disturbances, rngs):
             if isinstance(item, Sine):
-                _check_below_nyquist(item.spec, item.freq_hz, fine_fs)
+                _check_below_nyquist(item.spec, item.freq_hz, fs, fine_fs)
                 if include_sines:
                     cycles = item.freq_hz / fine_fs
                     self._parts.append(
@@ -349,15 +398,13 @@ class DisturbanceStream:
                     )
             elif isinstance(item, RandomSignal):
                 fmax = fs / 2 if item.fmax_hz is None else item.fmax_hz
-                _check_below_nyquist(item.spec, fmax, fine_fs)
+                _check_below_nyquist(item.spec, fmax, fs, fine_fs, band_edge=True)
                 self._parts.append(_RandomNoise(rng, n, fine_fs, fmax, item.rms).add_to)
             elif isinstance(item, Chirp):
-                _check_below_nyquist(item.spec, max(item.f0_hz, item.f1_hz), fine_fs)
+                _check_below_nyquist(item.spec, max(item.f0_hz, item.f1_hz), fs, fine_fs)
                 self._parts.append(_closed_form(_chirp(item, fine_fs, (n - 1) / fine_fs)))
             elif isinstance(item, FileSignal):
-                if item.samples is None:
-                    raise DataError(f"{item.spec}: the file's samples were not loaded")
-                self._parts.append(_file_part(item.samples[:n]))
+                self._parts.append(_file_part(_file_points(item, n, pad, fs, oversample)))
             else:
                 raise ParameterError(
                     "disturbances",
@@ -448,7 +495,7 @@ def disturbance_signal(
     Raises
     ------
     ParameterError
-        For ``disturbances`` with a frequency at or above the fine rate's Nyquist frequency.
+        As :class:`DisturbanceStream`.
 
     Examples
     --------

@@ -109,21 +109,25 @@ class RunNote(NamedTuple):
 class RunMetrics:
     """What the run measured; ``None`` where it does not apply.
 
-    ``stable`` is false when the run diverged (``diverged``: the sensor or the unclipped control
-    passed ``divergence_bound``, the run stopped there) or when the loop it ran, linearised, has
-    a pole outside the unit circle (``spectral_radius >= 1``; clipping then holds it in a limit
-    cycle instead of letting it diverge). ``saturated_fraction`` is the share of the samples
-    after switch-on whose control was clipped. ``amplitude_before``, ``amplitude_after`` and
-    ``reduction_db`` are those of the first sine disturbance (``sines`` holds every one); a run
-    without a sine but with a random or file disturbance and targeted modes has as
-    ``reduction_db`` the smallest of its ``band_reduction_db``. ``rms_*`` and the FRFs need a
-    random or file disturbance. ``notes``: :class:`RunNote` s.
+    ``stable``: the loop the run closed, linearised, has no pole on or outside the unit circle
+    (``spectral_radius < 1``; unknown, a closed loop that diverged counts as unstable); an
+    unstable loop diverges or clipping holds it in a limit cycle. ``diverged``: the sensor or the
+    unclipped control (``exceeded``: ``"sensor"`` or ``"control"``) passed ``divergence_bound``
+    and the run stopped there; on a stable loop that is a disturbance too large for the bound.
+    An unsettled run (unstable or diverged) measures nothing after switch-on. Of the samples after
+    switch-on, ``saturated_fraction`` had their control clipped (saturation or the DAC); of all,
+    ``clipped_fraction`` their ADC input beyond its range. ``amplitude_before``,
+    ``amplitude_after``, ``reduction_db``: the first sine's (``sines`` holds every one); without
+    a sine, with random or file disturbances and targets, ``reduction_db`` is the smallest
+    ``band_reduction_db``. ``rms_*`` and the FRFs need a random or file disturbance.
     """
 
     stable: bool
     saturated_fraction: float
     diverged: bool = False
     spectral_radius: float | None = None
+    clipped_fraction: float = 0.0
+    exceeded: str | None = None
     sines: tuple[SineMetrics, ...] = ()
     amplitude_before: float | None = None
     amplitude_after: float | None = None
@@ -136,6 +140,11 @@ class RunMetrics:
     mode_peak_change_db: tuple[ModePeakChange, ...] | None = None
     band_reduction_db: tuple[BandReduction, ...] | None = None
     notes: tuple[RunNote, ...] = ()
+
+    @property
+    def settled(self) -> bool:
+        """A stable loop that ran to the end: its measures after switch-on hold."""
+        return self.stable and not self.diverged
 
 
 def sine_phasor(t, y, freq_hz: float) -> complex:
@@ -361,18 +370,24 @@ class RunMeasures:
         diverged: bool,
         saturated_fraction: float,
         spectral_radius: float | None = None,
+        clipped_fraction: float = 0.0,
+        adc_range_v: tuple[float, float] | None = None,
+        exceeded: str | None = None,
     ) -> RunMetrics:
-        """The measures, ``n`` samples having been fed (fewer than asked when it diverged)."""
+        """The measures, ``n`` samples fed; ``adc_range_v``: the ADC's lowest, highest reading."""
         fs = self.fs
+        unknown = spectral_radius is None  # then a closed loop that diverged is unstable
+        unstable = diverged and self.t_on is not None if unknown else not spectral_radius < 1
+        unsettled = diverged or unstable  # nothing after switch-on is measured
         done = [
-            w is not None and w.stop <= n and not (i == 1 and diverged)
+            w is not None and w.stop <= n and not (i == 1 and unsettled)
             for i, w in enumerate(self.settled)
         ]
         sines = []
         for freq_hz, *locks in self.sines:
             a0, a1 = (
                 lock.amplitude() if lock is not None and lock.span.stop <= n and ok else None
-                for lock, ok in zip(locks, (True, not diverged))
+                for lock, ok in zip(locks, (True, not unsettled))
             )
             sines.append(SineMetrics(freq_hz, a0, a1, reduction_db(a0, a1)))
         first = sines[0] if sines else SineMetrics(0.0, None, None, None)
@@ -407,15 +422,17 @@ class RunMeasures:
                     extra["band_reduction_db"] = bands
                     if not sines and bands:
                         reduction = min(b.reduction_db for b in bands)
-            if self.t_on is not None:
-                note = _window_note(fs, self.t_on, self.end, self.mode_freq_hz)
-                extra["notes"] = (note,) if note else ()
-        unstable = diverged or (spectral_radius is not None and not spectral_radius < 1)
+        window = self.randoms and self.t_on is not None
+        notes = (window and _window_note(fs, self.t_on, self.end, self.mode_freq_hz),)
+        notes += (clipped_fraction > 0 and _clipping_note(clipped_fraction, adc_range_v),)
+        extra["notes"] = tuple(note for note in notes if note)
         return RunMetrics(
             stable=not unstable,
             saturated_fraction=saturated_fraction,
             diverged=diverged,
             spectral_radius=spectral_radius,
+            clipped_fraction=float(clipped_fraction),
+            exceeded=exceeded,
             sines=tuple(sines),
             amplitude_before=first.amplitude_before,
             amplitude_after=first.amplitude_after,
@@ -543,6 +560,12 @@ def _band_reductions(psds, fs, mode_freq_hz, target_hz, fmax):
             )
         )
     return tuple(out)
+
+
+def _clipping_note(fraction: float, adc_range_v) -> RunNote:
+    where = "" if adc_range_v is None else f" ({adc_range_v[0]:.4g} to {adc_range_v[1]:.4g} V)"
+    text = f"the sensor signal was beyond the ADC's range{where} on {fraction:.2%} of the samples"
+    return RunNote(text + ": the controller read the range's end there", {})
 
 
 def _seconds_up(x: float) -> float:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppftool.errors import Hint, ParameterError
+from ppftool.limits import require_delay, require_seed
 from ppftool.numerics.converters import ADC_GAIN, DAC_RANGE_V, adc_step
 from ppftool.numerics.simulation import Converters
 
@@ -50,7 +51,8 @@ class RunSettings:
     oversample : int
         Fine points of the disturbance per loop step (linear between them).
     seed : int
-        Seeds every random signal (``numpy.random.default_rng``).
+        Seeds every random signal (``numpy.random.default_rng``), 0 to 2**64 - 1
+        (:data:`ppftool.limits.MAX_SEED`).
     store_fine : bool
         Also return the response at the fine rate.
     decimate : int
@@ -65,6 +67,9 @@ class RunSettings:
         four averages.
     divergence_bound : float
         The run stops, unstable, when the sensor or the unclipped controller output exceeds it, V.
+    pad : bool
+        A ``file:`` disturbance shorter than the run is zero-padded (true, the default from
+        Python) or refused (false: the command line's default, ``--pad`` sets it).
     sine_start : str
         ``steady``: each sine disturbance has run since long before t = 0 (the lab's shaker runs
         before the controller is switched on), so the sensor's response to it is its exact
@@ -96,6 +101,7 @@ class RunSettings:
     divergence_bound: float = 1e6
     sine_start: str = "steady"
     store: str | None = None
+    pad: bool = True
 
     @property
     def store_mode(self) -> str:
@@ -156,6 +162,7 @@ class RunSettings:
             raise ParameterError("noise", f"must be an RMS voltage >= 0 (got {self.noise})")
         if not (math.isfinite(self.delay) and self.delay >= 0):
             raise ParameterError("delay", f"must be >= 0 samples (got {self.delay})")
+        require_delay(self.delay)
         for name, value in (("oversample", self.oversample), ("decimate", self.decimate)):
             if not (isinstance(value, int | np.integer) and value >= 1):
                 raise ParameterError(name, f"must be a whole number >= 1 (got {value!r})")
@@ -163,6 +170,7 @@ class RunSettings:
             isinstance(self.nperseg, int | np.integer) and self.nperseg >= 16
         ):
             raise ParameterError("nperseg", f"must be a whole number >= 16 (got {self.nperseg!r})")
+        require_seed(self.seed)
         if not self.divergence_bound > 0:
             raise ParameterError(
                 "divergence_bound", f"must be positive (got {self.divergence_bound})"

@@ -5,8 +5,9 @@ its input and adds its own (``/model``, ``/measure``, ...); re-running a stage r
 and drops the groups downstream of it, which would be stale. Groups are read into plain nested
 dictionaries (:class:`Record`): numpy arrays are datasets, nested dictionaries are subgroups,
 everything else (numbers, strings, lists of them) is an attribute. Writing goes through memory
-and then an atomic ``os.replace`` of a temporary file in the destination folder, so a failed or
-interrupted command leaves no output file and never damages an existing one. Stage files too
+and then an atomic ``os.replace`` of a temporary file in the destination folder
+(:mod:`ppftool.atomic_files`), so a failed or interrupted command leaves no output file and never
+damages an existing one. Stage files too
 long for memory (a long run's records) are written as they come and read lazily by
 :mod:`ppftool.stagefile_stream`, with the same guarantees.
 """
@@ -14,9 +15,7 @@ long for memory (a long run's records) are written as they come and read lazily 
 import hashlib
 import io
 import json
-import os
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 
@@ -24,7 +23,9 @@ import h5py
 import numpy as np
 
 from ppftool import __version__
+from ppftool.atomic_files import write_atomically
 from ppftool.errors import DataError, PpfError, StageFileError
+from ppftool.stage_schema import check_groups
 
 FORMAT = "ppftool"
 """The root attribute ``format`` of every stage file."""
@@ -256,7 +257,19 @@ def _read_file(h5: h5py.File, name: str, defer=None) -> tuple[dict, dict]:
             f"{name} has schema_version {version}; this ppftool ({__version__}) reads "
             f"up to {SCHEMA_VERSION}: upgrade ppftool"
         )
-    return attrs, {key: _read_group(h5[key], defer) for key in h5.keys()}
+    groups = {}
+    for key in h5.keys():
+        item = h5[key]
+        if not isinstance(item, h5py.Group):
+            raise StageFileError(f"{name}: /{key}: a dataset, expected a group")
+        try:
+            groups[key] = _read_group(item, defer)
+        except Exception as exc:  # an item h5py or numpy cannot read: say which group holds it
+            raise StageFileError(
+                f"{name}: /{key}: cannot be read ({type(exc).__name__}: {exc})"
+            ) from None
+    check_groups(name, groups)  # every stage group against its schema (stage_schema.py)
+    return attrs, groups
 
 
 def new_stage_file() -> StageFile:
@@ -345,55 +358,6 @@ def write_stage_file(stage_file: StageFile, output: str) -> None:
         sys.stdout.buffer.flush()
         return
     write_atomically(output, data)
-
-
-def write_atomically(path: str, data: bytes) -> None:
-    """Replace ``path`` with ``data`` through a temporary file in the same folder.
-
-    Raises
-    ------
-    StageFileError
-        Before anything is written, when ``path`` is a folder or its folder does not exist.
-    """
-    temporary = _temporary_beside(path)
-    try:
-        with open(temporary, "wb") as out:
-            out.write(data)
-        _put_in_place(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-
-
-def _temporary_beside(path: str) -> str:
-    """A new empty temporary file in ``path``'s folder (``.NAME.XXXXXXXX.tmp``), after the
-    destination's checks (a folder, a missing folder: :class:`StageFileError`)."""
-    if os.path.isdir(path):
-        raise StageFileError(f"{path}: is a folder, expected a file")
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise StageFileError(f"{path}: folder {folder} does not exist")
-    handle, temporary = tempfile.mkstemp(
-        dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp"
-    )
-    os.close(handle)
-    return temporary
-
-
-def _put_in_place(temporary: str, path: str) -> None:
-    """Move a complete ``temporary`` (from :func:`_temporary_beside`) to ``path``: synced to
-    disk first, with the permissions a new file gets, in one ``os.replace``."""
-    with open(temporary, "rb+") as done:
-        os.fsync(done.fileno())
-    os.chmod(temporary, 0o666 & ~_umask())
-    os.replace(temporary, path)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _json_default(value):

@@ -8,7 +8,6 @@ file until used (:class:`LazyDataset`), so that a summary of it holds only what 
 """
 
 import hashlib
-import os
 import shutil
 import sys
 import tempfile
@@ -16,6 +15,15 @@ import tempfile
 import h5py
 import numpy as np
 
+from ppftool.atomic_files import (
+    is_special_file,
+    put_in_place,
+    remove_stale,
+    remove_temporary,
+    temporary_beside,
+    temporary_in,
+    writing,
+)
 from ppftool.errors import StageFileError
 from ppftool.stagefile import (
     HDF5_SIGNATURE,
@@ -23,9 +31,7 @@ from ppftool.stagefile import (
     StageFile,
     _damaged,
     _open_input,
-    _put_in_place,
     _read_file,
-    _temporary_beside,
     _write_file,
     _write_group,
     with_stage,
@@ -36,6 +42,10 @@ LAZY_BYTES = 1 << 20
 
 SERIES_CHUNK = 1 << 16
 """Elements per HDF5 chunk of a dataset :class:`StageWriter` appends to."""
+
+STDOUT_NAME = "ppftool-stdout"
+"""The name :class:`StageWriter`'s temporary files for stdout are made after (in the temporary
+folder: ``.ppftool-stdout.PID.XXXXXXXX.tmp``)."""
 
 
 class StageWriter:
@@ -61,7 +71,9 @@ class StageWriter:
     Raises
     ------
     StageFileError
-        Before anything is written, when ``output`` is a folder or its folder does not exist.
+        One line naming ``output`` (never the temporary file): before anything is written, as
+        :func:`ppftool.atomic_files.check_destination` says; while writing, when the folder
+        refuses the file or the disk is full.
 
     Examples
     --------
@@ -86,15 +98,20 @@ class StageWriter:
         command: list[str] | None = None,
     ):
         self.output, self.stage = output, stage
-        if output == "-":
-            handle, self._temporary = tempfile.mkstemp(prefix=".ppftool-stdout.", suffix=".tmp")
-            os.close(handle)
+        self._temporary = self._target = self._h5 = None
+        # stdout, or a device or pipe (``-o /dev/null``): built in the temporary folder, copied
+        # out at the end; a file: built beside it, moved into place
+        self._copied = output == "-" or is_special_file(output)
+        if self._copied:
+            folder = tempfile.gettempdir()
+            remove_stale(folder, STDOUT_NAME)
+            self._temporary = temporary_in(folder, STDOUT_NAME, f"{self._name} (through {folder})")
         else:
-            self._temporary = _temporary_beside(output)
-        self._h5 = None
+            self._temporary, self._target = temporary_beside(output)
         try:
-            self._h5 = h5py.File(self._temporary, "w")
-            _write_file(self._h5, with_stage(source, stage, {}, parameters, command))
+            with self._writing():
+                self._h5 = h5py.File(self._temporary, "w")
+                _write_file(self._h5, with_stage(source, stage, {}, parameters, command))
         except BaseException:
             self._discard()
             raise
@@ -109,36 +126,51 @@ class StageWriter:
     def append(self, name: str, values) -> None:
         """Add ``values`` at the end of the group's one-dimensional dataset ``name``."""
         values = np.asarray(values)
-        if name not in self._group:
-            # a run shorter than one chunk (the first stretch is all of it) keeps its own size
-            chunk = max(1, min(SERIES_CHUNK, values.size))
-            self._group.create_dataset(name, data=values, maxshape=(None,), chunks=(chunk,))
-            return
-        dataset = self._group[name]
-        start = dataset.shape[0]
-        dataset.resize((start + values.size,))
-        dataset[start:] = values
+        with self._writing():
+            if name not in self._group:
+                # a run shorter than one chunk (the first stretch is all of it) keeps its size
+                chunk = max(1, min(SERIES_CHUNK, values.size))
+                self._group.create_dataset(name, data=values, maxshape=(None,), chunks=(chunk,))
+                return
+            dataset = self._group[name]
+            start = dataset.shape[0]
+            dataset.resize((start + values.size,))
+            dataset[start:] = values
 
     def finish(self, record: Record) -> None:
         """Write the rest of the group's ``record`` and put the file in place (or on stdout)."""
-        _write_group(self._group, record)
-        self._h5.close()
-        self._h5 = None
-        if self.output == "-":
-            with open(self._temporary, "rb") as done:
-                shutil.copyfileobj(done, sys.stdout.buffer, 1 << 20)
-            sys.stdout.buffer.flush()
-            os.unlink(self._temporary)
-        else:
-            _put_in_place(self._temporary, self.output)
-        self._temporary = None
+        with self._writing():
+            _write_group(self._group, record)
+            self._h5.close()
+            self._h5 = None
+            if not self._copied:
+                put_in_place(self._temporary, self._target)
+                self._temporary = None
+            elif self.output != "-":
+                with open(self.output, "wb") as device:
+                    self._copy_to(device)
+        if self.output == "-":  # outside _writing: a closed pipe is the reader's doing
+            self._copy_to(sys.stdout.buffer)
+        self._discard()
+
+    def _copy_to(self, out) -> None:
+        with open(self._temporary, "rb") as done:
+            shutil.copyfileobj(done, out, 1 << 20)
+        out.flush()
+
+    @property
+    def _name(self) -> str:
+        return "stdout" if self.output == "-" else self.output
+
+    def _writing(self):
+        """Operating-system errors as one error naming the output (never the temporary)."""
+        return writing(self._name)
 
     def _discard(self) -> None:
         if self._h5 is not None:
             self._h5.close()
             self._h5 = None
-        if self._temporary is not None and os.path.exists(self._temporary):
-            os.unlink(self._temporary)
+        remove_temporary(self._temporary)
         self._temporary = None
 
 

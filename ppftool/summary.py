@@ -30,9 +30,20 @@ from ppftool.summary_text import (
 SHOW_NEEDS = {
     "model": ("mode_n", "freq_hz", "zeta", "zeros", "dc_gain"),
     "measure": ("freq_hz", "coherence"),
+    "identify": (
+        *("poles", "zeros", "gain", "dc_gain", "fit_error_db", "fmin", "fmax", "residual"),
+        *(f"modes/{k}" for k in ("freq_hz", "zeta", "band_lo_hz", "band_hi_hz")),
+        "modes/band_fit_error_db",
+    ),
+    "design": ("filters/gain_fraction",),
+    "run": (
+        *("fs", "duration", "disturbance", "saturated_fraction", "stable", "diverged"),
+        *(f"sines/{k}" for k in ("freq_hz", "amplitude_before", "amplitude_after")),
+    ),
 }
-"""The items ``show`` needs of the groups a user can build or import (the other stages' groups
-are always ppftool's own); everything else they report is optional."""
+"""The items ``show`` needs that a group's schema does not require (``ppftool.stage_schema``:
+``/model``, ``/measure`` and ``/identify`` may be built by hand with fewer items, ``/run`` is
+read by no stage); everything else they report is optional or required on read."""
 
 
 def summarize(stage_file: StageFile) -> dict:

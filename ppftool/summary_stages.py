@@ -238,6 +238,9 @@ RUN_KEYS = (
     "saturated_fraction",
     "diverged",
     "spectral_radius",
+    "clipped_fraction",
+    "stopped_at_s",
+    "divergence_bound",
 )
 """The ``show --json`` keys of ``/run`` stored as the group's attributes, read back as they are."""
 
@@ -247,12 +250,17 @@ def run_summary(group: dict) -> dict:
     ``band_reduction_db`` (``{freq_hz, band_hz, reduction_db}`` per targeted mode),
     ``feedthrough_compensation``, ``sine_start``, ``store``, ``notes`` and ``sines`` (``None``
     where a key does not apply; a file from before compensation and steady sines reads 0 and
-    ``rest``, one from before store modes ``full``, or ``decimated`` with ``decimate`` > 1).
+    ``rest``, one from before store modes ``full``, or ``decimated`` with ``decimate`` > 1; one
+    from before ``stopped_at_s`` the time of its last sample when it diverged, else its
+    duration, and ``clipped_fraction`` ``None``: not counted).
 
     ``group`` is the group read from a stage file or the record ``ppftool.run.run_record``
     makes, numpy scalars and all: the summary is the same.
     """
     out = {key: _plain(group.get(key)) for key in RUN_KEYS}
+    if out["stopped_at_s"] is None and out["fs"]:  # a file from before it
+        n = int(group.get("n_steps", 0))
+        out["stopped_at_s"] = (n - 1) / out["fs"] if out["diverged"] else out["duration"]
     disturbance = out["disturbance"]
     out["disturbance"] = [disturbance] if isinstance(disturbance, str) else list(disturbance)
     changes = group.get("mode_peak_change")

@@ -101,8 +101,21 @@ def model_text(summary: dict) -> str:
                 f"{zero['zeta']:.4f}" if zero else "",
             ]
         )
-    head = _beam_text(summary) if "length" in summary["parameters"] else _plant_text(summary)
+    head = _beam_text(summary) if _is_beam(summary) else _plant_text(summary)
     return head + "\n" + _table(["mode", "freq Hz", "zeta", "zero Hz", "zero zeta"], rows)
+
+
+_BEAM_KEYS = ("modes", "length", "width", "thickness", "youngs", "density")
+_BEAM_KEYS += ("support_stiffness", "actuator_at", "disturbance_at", "sensor_at")
+
+
+def _is_beam(summary: dict) -> bool:
+    """Whether the summary is of ppftool's beam: its parameters (numbers) and both gains; a
+    group that lacks any (hand-built, or damaged) is told as a plant."""
+    p = summary["parameters"]
+    numbers = all(type(p.get(k)) in (int, float) for k in _BEAM_KEYS)
+    gains = summary["static_correction"] is not None and summary["disturbance_dc_gain"] is not None
+    return numbers and gains
 
 
 def _beam_text(summary: dict) -> str:
@@ -303,14 +316,25 @@ def design_text(summary: dict) -> str:
 
 
 def run_text(summary: dict) -> str:
-    """``/run`` as text: the disturbance, the reductions, stability."""
+    """``/run`` as text: the disturbance, the reductions, stability (and where a diverged run
+    stopped)."""
     t_on = "never" if summary["t_on"] is None else f"{summary['t_on']:g} s"
+    if summary["diverged"]:
+        stopped = summary["stopped_at_s"]
+        span = "stopped early" if stopped is None else f"stopped at {stopped:.5g} s"
+        span += f" of {summary['duration']:g} s"
+        bound = summary.get("divergence_bound")
+        exceeded = f"response exceeded {bound:g} V" if bound is not None else "diverged"
+        verdict = f"UNSTABLE ({exceeded})" if not summary["stable"] else f"stable, {exceeded}"
+    else:
+        span = f"{summary['duration']:g} s"
+        verdict = "stable" if summary["stable"] else "UNSTABLE (limit cycle)"
+    clipped = summary.get("clipped_fraction")
     lines = [
-        f"run: {summary['duration']:g} s at {summary['fs']:g} Hz, control on at {t_on}, "
-        f"disturbance {' + '.join(summary['disturbance'])}; "
-        f"{'stable' if summary['stable'] else 'UNSTABLE'}"
-        f"{' (diverged)' if summary['diverged'] else ''}, "
-        f"{summary['saturated_fraction']:.2%} of samples saturated",
+        f"run: {span} at {summary['fs']:g} Hz, control on at {t_on}, "
+        f"disturbance {' + '.join(summary['disturbance'])}; {verdict}, "
+        f"{summary['saturated_fraction']:.2%} of samples saturated"
+        + ("" if clipped is None else f", {clipped:.2%} beyond the ADC's range"),
         f"  feedthrough compensation {summary.get('feedthrough_compensation', 0.0):.4g} V/V"
         + (
             ", sines in steady state from t = 0"
@@ -320,14 +344,16 @@ def run_text(summary: dict) -> str:
         * bool(summary["sines"]),
     ]
     for sine in summary["sines"]:
-        if sine["reduction_db"] is not None:
+        if None not in (sine["reduction_db"], sine["amplitude_before"], sine["amplitude_after"]):
             lines.append(
                 f"  {sine['freq_hz']:g} Hz: amplitude {sine['amplitude_before']:.4g} V before, "
                 f"{sine['amplitude_after']:.4g} V after: reduction {sine['reduction_db']:.2f} dB"
             )
     if summary["rms_before"] is not None:
+        after = summary["rms_after"]
         lines.append(
-            f"  RMS {summary['rms_before']:.4g} V before, {summary['rms_after']:.4g} V after"
+            f"  RMS {summary['rms_before']:.4g} V before"
+            + (", not measured after" if after is None else f", {after:.4g} V after")
         )
     if summary["mode_peak_change_db"]:
         lines.append(

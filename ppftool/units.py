@@ -96,7 +96,8 @@ def parse_quantity(value, parameter: str, quantity: str, *, finite: bool = True)
                 parameter, f"unknown unit {unit!r} in {value!r} (a {quantity} takes {known})"
             )
         raise ParameterError(
-            parameter, f"{unit!r} is a unit of {other}, not of {quantity} (takes {known})"
+            parameter,
+            f"{unit!r} is a unit of {other}, not of {quantity} (takes {known}); got {value!r}",
         )
     # 15 significant digits: "37in" is 0.9398 m, not 0.9398000000000001
     return number if factor == 1.0 else float(f"{number * factor:.15g}")

@@ -54,6 +54,23 @@ def run_cli(*args, stdin: bytes | None = None, cwd=None) -> subprocess.Completed
     return subprocess.CompletedProcess(["ppftool", *argv], status, out.getvalue(), err.getvalue())
 
 
+SMALL_LOOP = (
+    ("model", "--modes", "4", "-o", "m.h5"),
+    ("design", "m.h5", "--plant", "model", "--target", "33", "-o", "d.h5"),
+    ("discretize", "d.h5", "--fs", "2500", "-o", "z.h5"),
+)
+"""A four-mode beam (m.h5), its rule design on the 33 Hz mode (d.h5) and the loop at 2500 Hz
+(z.h5), as :func:`run_commands` makes them."""
+
+
+def run_commands(folder, *commands) -> None:
+    """Run each command line (a tuple of arguments) in-process in ``folder``, in order; each
+    must succeed."""
+    for args in commands:
+        result = run_cli(*args, cwd=folder)
+        assert result.returncode == 0, (args, result.stderr.decode())
+
+
 def run_subprocess(*args, stdin: bytes | None = None, cwd=None) -> subprocess.CompletedProcess:
     """Run ``python -m ppftool ARGS`` in a real subprocess (bytes out, ``PPFTOOL_DEBUG`` unset)."""
     env = {**os.environ, "PPFTOOL_DEBUG": ""}

@@ -297,7 +297,9 @@ def test_config_counts_as_giving_an_option(ppftool, files, tmp_path):
     result = ppftool(
         "design", files["model"], "--plant", "model", "--target", "33", "--config", config
     )
-    assert_one_line_error(result, 2, "--objective: applies to --method optimize only")
+    assert_one_line_error(
+        result, 2, f"--config: {config}: [design] objective: applies to --method optimize only"
+    )
 
 
 # --- --target lists and units ---------------------------------------------------------------
@@ -415,7 +417,7 @@ def test_config_values_are_checked_as_strictly_as_the_command_line(ppftool, tmp_
     ):
         config.write_text(f"[model]\n{text}\n")
         assert_one_line_error(ppftool("model", "--config", config), 2, fragment)
-    config.write_text("[model]\nmodes = 6.0\nyoungs = '70GPa'\n")  # a whole float is an integer
+    config.write_text("[model]\nmodes = 6\nyoungs = '70GPa'\n")  # 6.0 is refused, as --modes 6.0 is
     assert ppftool("model", "--config", config).returncode == 0
 
 

@@ -176,7 +176,7 @@ def test_unstable_run_exits_4_and_still_writes(pipeline, tmp_path):
     assert json.loads(ppf("show", out, "--json").stdout)["run"]["stable"] is False
 
 
-def test_a_bad_value_from_a_stage_file_is_named_as_python_spells_it(pipeline, tmp_path):
+def test_a_bad_value_in_a_stage_file_names_the_file_and_item(pipeline, tmp_path):
     z = read_stage_file(str(pipeline / "z.h5"))
     z.groups["discretize"]["sign"] = 3.0
     from ppftool.stagefile import write_stage_file
@@ -184,7 +184,7 @@ def test_a_bad_value_from_a_stage_file_is_named_as_python_spells_it(pipeline, tm
     bad = tmp_path / "bad.h5"
     write_stage_file(z, str(bad))
     result = ppf("run", bad, "--disturbance", "sine:33.2:0.3", "-o", tmp_path / "r.h5")
-    assert_one_line_error(result, 2, "Error: sign: must be +1 or -1")  # no --sign flag
+    assert_one_line_error(result, 1, f"{bad}: /discretize/sign: must be +1 or -1 (got 3.0)")
 
 
 @pytest.mark.parametrize(

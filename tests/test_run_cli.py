@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from helpers import run_cli
+from helpers import SMALL_LOOP, run_cli, run_commands
 
 from ppftool.stagefile import read_stage_file
 
@@ -77,13 +77,7 @@ def test_a_random_run_reports_band_reductions_the_compensation_and_a_short_windo
 @pytest.fixture(scope="module")
 def loop_file(tmp_path_factory):
     folder = tmp_path_factory.mktemp("store")
-    for args in (
-        ("model", "--modes", "4", "-o", "m.h5"),
-        ("design", "m.h5", "--plant", "model", "--target", "33", "-o", "d.h5"),
-        ("discretize", "d.h5", "--fs", "2500", "-o", "z.h5"),
-    ):
-        result = run_cli(*args, cwd=folder)
-        assert result.returncode == 0, result.stderr.decode()
+    run_commands(folder, *SMALL_LOOP)
     return folder
 
 

@@ -19,7 +19,7 @@ from ppftool.stagefile import (
 )
 
 RECORD = {
-    "A": np.arange(6.0).reshape(2, 3),
+    "M": np.arange(6.0).reshape(2, 3),
     "H": np.array([1 + 2j, 3 - 4j]),
     "names": ["control_volts", "disturbance_volts"],
     "count": 3,
@@ -72,7 +72,7 @@ def test_interrupted_write_leaves_no_file_and_keeps_the_old_one(tmp_path, monkey
     def interrupted(*_args, **_kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(stagefile.os, "replace", interrupted)
+    monkeypatch.setattr(os, "replace", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_stage_file(with_stage(new_stage_file(), "model", {"v": 2}), str(path))
     assert path.read_bytes() == before

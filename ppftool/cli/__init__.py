@@ -2,14 +2,16 @@
 
 Each command reads its input stage file, calls one stage function, and writes the result. Errors
 become one line ``Error: ...`` on stderr: exit status 2 for a bad option value (a usage error),
-1 for bad data or files, 130 for Ctrl-C; ``--debug`` shows the traceback instead.
+1 for bad data or files, 130 for Ctrl-C and 143 for SIGTERM (``Error: interrupted``); ``--debug``
+shows the traceback instead.
 
 The commands live by what they work on: :mod:`ppftool.cli.plant` (model, measure, identify),
 :mod:`ppftool.cli.control` (design, discretize, run), :mod:`ppftool.cli.view` (show, plot); what
 they share (options, stage-file I/O, config files, messages) is in :mod:`ppftool.cli.common`, the
 option values beyond typer's (units, lists, words) in :mod:`ppftool.cli.options`, and how a
-command converts its values and draws its help in :mod:`ppftool.cli.command`. This module builds
-the application, maps parameter names to flags and errors to exit statuses.
+command converts its values, draws its help and spells a parameter as its flag (:func:`flag_for`)
+in :mod:`ppftool.cli.command`. This module builds the application and maps errors to exit
+statuses.
 """
 
 import os
@@ -23,11 +25,11 @@ from typer._click.exceptions import MissingParameter, NoArgsIsHelpError
 
 from ppftool import __version__
 from ppftool.cli import control, export, imports, plant, view
-from ppftool.cli.command import Command, Group
+from ppftool.cli.command import FLAGS, Command, Group, Interrupted, flag_for
 from ppftool.cli.common import reset_messages, set_invocation
 from ppftool.errors import ParameterError, PpfError
 
-__all__ = ["app", "flag_for", "main"]
+__all__ = ["FLAGS", "app", "flag_for", "main"]
 
 app = typer.Typer(
     name="ppftool",
@@ -54,43 +56,6 @@ for _command in (
     app.command(cls=Command)(_command)
 app.add_typer(imports.app, name="import")
 app.command(cls=Command)(export.export)
-
-# Python names of parameters whose flag is not "--" + name with "-" for "_": a settings field
-# or function argument named for what it holds, beside the option named for what a user types.
-FLAGS = {
-    "targets_hz": "--target",
-    "gains": "--gain",
-    "adc_range_v": "--adc-range",
-    "disturbances": "--disturbance",
-}
-"""Parameter names whose command-line flag differs from the rule of :func:`flag_for`."""
-
-
-def flag_for(parameter: str) -> str:
-    """The command-line flag of a parameter named as Python spells it.
-
-    Parameters
-    ----------
-    parameter : str
-        A function argument or settings field, as :class:`ppftool.errors.ParameterError`
-        carries it (``"zeta_f"``); a name that already starts with ``-`` is kept.
-
-    Returns
-    -------
-    str
-        ``"--" + parameter`` with ``-`` for ``_``, or the flag :data:`FLAGS` gives.
-
-    Examples
-    --------
-    >>> flag_for("zeta_f")
-    '--zeta-f'
-    >>> flag_for("targets_hz")
-    '--target'
-    """
-    if parameter.startswith("-"):
-        return parameter
-    return FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
-
 
 _debug = False
 
@@ -161,6 +126,54 @@ def _fail(message: str, status: int) -> None:
     sys.exit(status)
 
 
+STOPPING_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM") if hasattr(signal, name)
+)
+"""The signals that end a command with ``Error: interrupted``, its temporary files removed."""
+
+
+_stopping: int | None = None
+
+
+def _interrupt(signum, frame) -> None:
+    """The handler of :data:`STOPPING_SIGNALS` in the console script: the first one ends the
+    command (:class:`Interrupted`); later ones are ignored, so that the cleanup it starts runs
+    to its end."""
+    global _stopping
+    if _stopping is None:
+        _stopping = signum
+        raise Interrupted(signum)
+
+
+def _unraisable(unraisable) -> None:
+    """``sys.unraisablehook``: an :class:`Interrupted` that the signal raised inside a finalizer
+    (a weak reference's callback, a ``__del__``), where Python prints and drops it, is sent again
+    a moment later, to land in the command's own code; any other goes to Python's hook."""
+    global _stopping
+    if not isinstance(unraisable.exc_value, Interrupted):
+        sys.__unraisablehook__(unraisable)
+        return
+    import threading
+
+    _stopping = None
+    again = threading.Timer(0.01, signal.raise_signal, (unraisable.exc_value.signum,))
+    again.daemon = True
+    again.start()
+
+
+def _handle_signals() -> None:
+    """The console script's signals: a closed pipe ends the process quietly (``ppftool show
+    ... | head``: status 141 in the shell), SIGINT and SIGTERM raise :class:`Interrupted`."""
+    global _stopping
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    _stopping = None
+    sys.unraisablehook = _unraisable
+    for stopping in STOPPING_SIGNALS:
+        if signal.getsignal(stopping) is not signal.SIG_IGN:  # nohup's choice stands
+            signal.signal(stopping, _interrupt)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run one ``ppftool`` command line and exit with its status (the console script's entry).
 
@@ -168,21 +181,24 @@ def main(argv: list[str] | None = None) -> None:
     ----------
     argv : list of str, optional
         The arguments after the program name; ``None`` (the console script) reads ``sys.argv``
-        and lets a closed pipe end the process quietly (``ppftool show ... | head``). Given
-        arguments run in-process, as the tests and notebooks do, without touching signals.
+        and handles signals: a closed pipe ends the process quietly (``ppftool show ... |
+        head``), SIGINT and SIGTERM end the command with ``Error: interrupted``. Given
+        arguments run in-process, as the tests and notebooks do, without touching signals
+        (Ctrl-C still ends the command as SIGINT does).
 
     Raises
     ------
     SystemExit
         Always: status 0 on success, 2 for a bad option value, 1 for bad data or a failed
-        stage, 4 for an unstable run, 130 on Ctrl-C. Errors are one ``Error: ...`` line on
+        stage, 4 for an unstable run, 130 on Ctrl-C (SIGINT), 143 on SIGTERM; the temporary
+        output files are removed first. Errors are one ``Error: ...`` line on
         stderr, naming the flag (``Error: --fs: must be positive``); ``--debug`` or
         ``PPFTOOL_DEBUG=1`` re-raise them with their traceback.
     """
-    global _debug
+    global _debug, _stopping
     _debug = os.environ.get("PPFTOOL_DEBUG", "") not in ("", "0")
-    if argv is None and hasattr(signal, "SIGPIPE"):
-        signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `ppftool show ... | head` ends quietly
+    if argv is None:
+        _handle_signals()
     set_invocation(argv)
     reset_messages()
     command = typer.main.get_command(app)
@@ -201,7 +217,9 @@ def main(argv: list[str] | None = None) -> None:
     except typer.TyperException as exc:  # usage errors: unknown option, missing value
         _fail(exc.format_message().replace("\n", " "), exc.exit_code)
     except KeyboardInterrupt:
-        _fail("interrupted", 130)
+        _fail("interrupted", 128 + signal.SIGINT)
+    except Interrupted as exc:
+        _fail("interrupted", 128 + exc.signum)
     except ParameterError as exc:
         if _debug:
             raise
@@ -218,4 +236,5 @@ def main(argv: list[str] | None = None) -> None:
         )
     finally:
         set_invocation(None)
+        _stopping = _stopping or 0  # the command is over: a signal now changes nothing
     sys.exit(status if isinstance(status, int) else 0)

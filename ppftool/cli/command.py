@@ -8,12 +8,54 @@ building the adapters is about half of a command's start-up. The values ppftool'
 :class:`PlainValues` converts them, and a parameter of any other type keeps typer's conversion.
 """
 
+import signal
 from typing import get_args
 
 import typer.core
 from typer import BadParameter
 
 from ppftool.errors import ParameterError
+
+# Python names of parameters whose flag is not "--" + name with "-" for "_": a settings field
+# or function argument named for what it holds, beside the option named for what a user types.
+FLAGS = {
+    "targets_hz": "--target",
+    "gains": "--gain",
+    "adc_range_v": "--adc-range",
+    "disturbances": "--disturbance",
+}
+"""Parameter names whose command-line flag differs from the rule of :func:`flag_for`."""
+
+
+def flag_for(parameter: str) -> str:
+    """The command-line flag of a parameter named as Python spells it.
+
+    Parameters
+    ----------
+    parameter : str
+        A function argument or settings field, as :class:`ppftool.errors.ParameterError`
+        carries it (``"zeta_f"``); a name that already starts with ``-`` is kept.
+
+    Returns
+    -------
+    str
+        ``"--" + parameter`` with ``-`` for ``_``, or the flag :data:`FLAGS` gives.
+
+    Examples
+    --------
+    >>> flag_for("zeta_f")
+    '--zeta-f'
+    >>> flag_for("targets_hz")
+    '--target'
+    """
+    if parameter.startswith("-"):
+        return parameter
+    return FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
+
+
+CONFIG_SOURCES = "ppftool.config"
+"""The key of ``ctx.meta`` under which ``--config`` records where each option it set came
+from: parameter name -> ``FILE: [TABLE] KEY``."""
 
 
 class PlainValues:
@@ -74,12 +116,13 @@ class PlainValues:
             if isinstance(value, bool):
                 return value
             raise ValueError(f"expected true or false (got {value!r})")
-        if isinstance(value, bool) or isinstance(value, list | dict):
+        # A config file's values arrive typed, the command line's as text: a boolean is no
+        # number, a float (6.0 too, as on the command line) no integer. A text option takes a
+        # number as its text: the stage parses it (``length = 0.5``, as ``--length 0.5``).
+        if isinstance(value, bool | list | dict) or (isinstance(value, float) and self.base is int):
             raise ValueError(f"expected {_NAMES[self.base]} (got {value!r})")
         if self.base is int:
-            try:  # a config file's 6.0 is 6, its 6.5 no integer (int() would truncate it)
-                if isinstance(value, float) and not value.is_integer():
-                    raise ValueError
+            try:
                 return int(value)
             except ValueError:
                 raise ValueError(f"expected an integer (got {value!r})") from None
@@ -97,6 +140,19 @@ _NAMES = {int: "an integer", float: "a number", str: "text"}
 def _base(descriptor):
     """The type of one value of the parameter (a list option's item type)."""
     return get_args(descriptor.annotation)[0] if descriptor.is_list else descriptor.annotation
+
+
+def _config_origin(ctx, parameter: str) -> str | None:
+    """``FILE: [TABLE] KEY:`` when the option of the Python name ``parameter`` took its value
+    from ``--config``'s file (not from the command line), else ``None``."""
+    sources = ctx.meta.get(CONFIG_SOURCES, {})
+    flag = flag_for(parameter)
+    for param in ctx.command.params:
+        if flag in param.opts or param.name == parameter:
+            source = ctx.get_parameter_source(param.name)
+            if param.name in sources and source is not None and source.name == "DEFAULT_MAP":
+                return sources[param.name] + ":"
+    return None
 
 
 def plain_values(params) -> list:
@@ -122,6 +178,19 @@ class Command(typer.core.TyperCommand):
         """The parameters, converted plainly (the help option is made after ``__init__``)."""
         return plain_values(super().get_params(ctx))
 
+    def invoke(self, ctx):
+        """Run the command; a value refused that ``--config``'s file gave is reported on
+        ``--config``, naming the file, its table and key, as a refused type is."""
+        try:
+            return super().invoke(ctx)
+        except ParameterError as exc:
+            origin = _config_origin(ctx, exc.parameter)
+            if origin is None:
+                raise
+            template = exc.template[len(exc.parameter) + 2 :]
+            origin = origin.replace("{", "{{").replace("}", "}}")
+            raise ParameterError("config", f"{origin} {template}", **exc.hints) from None
+
     def format_options(self, ctx, formatter) -> None:
         """The arguments, each panel's options, then the other options, each a section."""
         arguments, panels = [], {}
@@ -141,9 +210,35 @@ class Command(typer.core.TyperCommand):
                     formatter.write_dl(rows)
 
 
+class Interrupted(BaseException):
+    """The command was interrupted by a signal: Ctrl-C (SIGINT) or SIGTERM.
+
+    A ``BaseException``, as ``KeyboardInterrupt`` is, so that no ``except Exception`` takes it
+    and every cleanup on the way out (the temporary output files) runs. ``main`` prints
+    ``Error: interrupted`` and exits with ``128 + signum``, as a shell reports a signal.
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number.
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
 class Group(typer.core.TyperGroup):
     """The ``ppftool`` group (and ``import``), its own options converted plainly too."""
 
     def get_params(self, ctx) -> list:
         """The parameters, converted plainly (typer adds the completion options late)."""
         return plain_values(super().get_params(ctx))
+
+    def invoke(self, ctx):
+        """Run the command; Ctrl-C as :class:`Interrupted` (typer would turn its
+        ``KeyboardInterrupt`` into a silent exit status 130 before ``main`` could tell it)."""
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise Interrupted(signal.SIGINT) from None

@@ -11,6 +11,7 @@ from typing import Annotated
 
 import typer
 
+from ppftool.cli.command import CONFIG_SOURCES
 from ppftool.errors import ParameterError
 
 InputArg = Annotated[
@@ -57,19 +58,53 @@ def command_line() -> list[str]:
 
 
 def check_output(output: str) -> None:
-    """Refuse binary output to a terminal before any work is done.
+    """Refuse, before any work is done, an ``--output`` no write could make: binary output to a
+    terminal, and what :func:`check_file_option` refuses.
 
     Raises
     ------
     ParameterError
-        When ``output`` is ``-`` and stdout is a terminal.
+        When ``output`` is ``-`` and stdout is a terminal, or is empty.
+    StageFileError
+        As :func:`ppftool.atomic_files.check_destination`, naming the file.
     """
-    if output == "-" and sys.stdout.isatty():
-        raise ParameterError(
-            "output",
-            "refusing to write a binary HDF5 stage file to a terminal; "
-            "use -o FILE or pipe into the next command",
-        )
+    if output == "-":
+        if sys.stdout.isatty():
+            raise ParameterError(
+                "output",
+                "refusing to write a binary HDF5 stage file to a terminal; "
+                "use -o FILE or pipe into the next command",
+            )
+        return
+    check_file_option(output, "output")
+
+
+def check_file_option(path: str | None, option: str) -> None:
+    """Refuse, before any work is done, a file to write that no write could make: an empty
+    name (a bad value, exit 2), a folder, in a folder that does not exist or is a file (a file
+    problem, exit 1). ``None`` (the option not given) passes.
+
+    Parameters
+    ----------
+    path : str or None
+        The option's value.
+    option : str
+        The option, as :class:`ParameterError` names it (``"output"``, ``"emit_c"``).
+
+    Raises
+    ------
+    ParameterError
+        On ``option`` for an empty name.
+    StageFileError
+        As :func:`ppftool.atomic_files.check_destination`, naming the file.
+    """
+    if path is None:
+        return
+    if path == "":
+        raise ParameterError(option, "expected a file name (got '')")
+    from ppftool.atomic_files import check_destination
+
+    check_destination(path)
 
 
 def read_input(path: str):
@@ -141,6 +176,8 @@ def config_options(path: str, ctx) -> dict:
         raise ParameterError("config", f"{path} is a folder, not a TOML file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ParameterError("config", f"{path} is not valid TOML ({exc})") from None
+    except OSError as exc:  # unreadable: permissions, a device, a name too long
+        raise ParameterError("config", f"{path}: cannot read ({exc.strerror or exc})") from None
     names = ctx.command_path.split()[1:]  # "ppftool import frf" -> import, frf
     table = ".".join(names)
     section = data
@@ -173,6 +210,7 @@ def config_options(path: str, ctx) -> dict:
             message = getattr(exc, "message", str(exc))
             raise ParameterError("config", f"{path}: [{table}] {key}: {message}") from None
         options[param.name] = value
+        ctx.meta.setdefault(CONFIG_SOURCES, {})[param.name] = f"{path}: [{table}] {key}"
     return options
 
 

@@ -15,6 +15,7 @@ from ppftool.cli.common import (
     Progress,
     QuietOpt,
     VerboseOpt,
+    check_file_option,
     check_output,
     command_line,
     design_plant,
@@ -285,8 +286,7 @@ def discretize(
     )
     sweep_spec = dz.parse_sweep(sweep_fs) if sweep_fs is not None else None
     for path, option in ((emit_c, "emit_c"), (emit_mat, "emit_mat")):
-        if path is not None and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
-            raise ParameterError(option, f"the folder of {path} does not exist")
+        check_file_option(path, option)  # before any work: empty, a folder, no such folder
     source = read_input(file)
     d = source.require("design", "discretize")
     identified, truth = (
@@ -296,6 +296,8 @@ def discretize(
     filters = filters_from_record(d)
     if not filters:
         raise DataError(f"{source.name}: the /design group holds no filter to discretize")
+    for rate in sweep_spec[:2] if sweep_spec is not None else ():
+        settings.check_filters(filters, "sweep_fs", rate)  # before the work, not after it
     plants = [f"/{n}" for n, p in (("identify", identified), ("model", truth)) if p is not None]
     detail(
         f"{len(filters)} filters, {method} at {fs:g} Hz, delay {delay:g} samples, "
@@ -407,6 +409,14 @@ def run(
     store_fine: Annotated[
         bool, typer.Option("--store-fine", help="Also store the response at the fine rate.")
     ] = False,
+    pad: Annotated[
+        bool,
+        typer.Option(
+            "--pad",
+            help="Zero-pad a file: disturbance shorter than the run (refused without it).",
+            rich_help_panel=_LOOP,
+        ),
+    ] = False,
     store: Annotated[
         Literal["full", "decimated", "none"] | None,
         typer.Option(
@@ -430,7 +440,9 @@ def run(
 ):
     """Run the sampled closed loop as the real-time C loop ran it and write /run.
 
-    Exit status 4 when the loop is unstable (the run stops at divergence and writes what it has).
+    Exit status 4 when the loop is unstable (linearly: a pole outside the unit circle, whether it
+    diverges or clipping holds it in a limit cycle) or a response exceeded the numeric bound (the
+    run stops there and writes the record up to then, with diverged and stopped_at_s).
 
     \b
     Examples:
@@ -439,6 +451,8 @@ def run(
       ppftool run z.h5 --disturbance sine:74:0.4 --t-on never -o open.h5
     """
     parameters = {k: v for k, v in locals().items() if k not in SHARED}
+    import tempfile
+
     import numpy as np
 
     from ppftool import run as loop_run
@@ -492,9 +506,13 @@ def run(
         decimate=decimate,
         store=store,
         sine_start=sine_start,
+        pad=pad,
     )
     settings.validate()
     parameters["delay"] = settings.delay
+    # the records stream to the output's folder (stdout's: the temporary folder it is built in)
+    folder = tempfile.gettempdir() if output == "-" else os.path.dirname(os.path.abspath(output))
+    loop_run.require_resources(settings, loop_fs, folder=folder)
     # the compensation the controller was designed with (none in files older than it), applied
     # to whichever plant runs; the targets' band reductions when the file has the design
     compensation = float(z.get("feedthrough_compensation", 0.0))
@@ -525,7 +543,7 @@ def run(
         out.finish(loop_run.run_record(result, flags))
     wrote("run", output)
     _report_run(result, flags)
-    if not result.stable:
+    if not result.metrics.settled:
         sys.exit(4)
 
 
@@ -535,20 +553,27 @@ def _load_signal(item):
 
     if not isinstance(item, FileSignal):
         return item
+    import warnings
+
     import numpy as np
 
+    # every problem with the file is the option's value: exit 2, the file named, one line
     try:
-        if item.path.endswith(".npy"):
-            samples = np.load(item.path, allow_pickle=False)
-        else:
-            samples = np.loadtxt(item.path, delimiter=",", ndmin=1)
-    except (OSError, ValueError) as exc:
-        raise ParameterError("disturbance", f"cannot read {item.path}: {exc}") from None
-    if samples.ndim != 1:
-        raise ParameterError(
-            "disturbance", f"{item.path} must hold one column (got shape {samples.shape})"
-        )
-    return item.with_samples(samples)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # numpy's "input contained no data" and the like
+            if item.path.endswith(".npy"):
+                samples = np.load(item.path, allow_pickle=False)
+            else:
+                samples = np.loadtxt(item.path, delimiter=",", ndmin=1)
+    except (OSError, ValueError, EOFError, UserWarning) as exc:
+        said = {UserWarning: "it holds no data", EOFError: "it holds no data"}
+        said.update({IsADirectoryError: "it is a folder", FileNotFoundError: "no such file"})
+        why = said.get(type(exc)) or (str(exc).splitlines() or [type(exc).__name__])[0]
+        raise ParameterError("disturbance", f"cannot read {item.spec}: {why}") from None
+    try:
+        return item.with_samples(samples)
+    except DataError as exc:
+        raise ParameterError("disturbance", str(exc)) from None
 
 
 def _report_run(result, flags) -> None:
@@ -569,5 +594,5 @@ def _report_run(result, flags) -> None:
             f"run: {band.freq_hz:.4g} Hz mode: power in {band.lo_hz:.4g}-{band.hi_hz:.4g} Hz "
             f"reduced {band.reduction_db:.2f} dB"
         )
-    if not m.stable:
-        inform("run: the loop is UNSTABLE" + (" (diverged)" if m.diverged else ""))
+    if result.verdict is not None:
+        inform(f"run: {result.verdict}")

@@ -6,7 +6,15 @@ from typing import Annotated, Literal
 
 import typer
 
-from ppftool.cli.common import ConfigOpt, InputArg, QuietOpt, VerboseOpt, detail, read_input
+from ppftool.cli.common import (
+    ConfigOpt,
+    InputArg,
+    QuietOpt,
+    VerboseOpt,
+    check_file_option,
+    detail,
+    read_input,
+)
 from ppftool.errors import ParameterError
 
 
@@ -49,9 +57,11 @@ def export(
       ppftool export z.h5 --what frf -o frf.csv
       ppftool export z.h5 --what controller --format mat -o ppf.mat
     """
+    from ppftool.atomic_files import write_atomically
     from ppftool.exchange.export import export_bytes, export_format
-    from ppftool.stagefile import write_atomically
 
+    if output != "-":
+        check_file_option(output, "output")  # first: a folder is a folder, whatever its name
     fmt = export_format(what, output, format)
     if ascii and fmt != "uff":
         raise ParameterError("ascii", f"applies to UFF output only (the format is {fmt})")

@@ -27,6 +27,11 @@ _PATCH = "Patches and sensor"
 _CHAIN = "Signal chain"
 
 
+_MANY_MODES = 200
+"""Above this many modes ``model`` says that it will take a while (200 modes: about 10 s on a
+busy two-core machine)."""
+
+
 def model(
     length: Annotated[
         str | None,
@@ -167,6 +172,11 @@ def model(
 
     check_output(output)
     params = BeamParameters.from_options(given)
+    if params.modes > _MANY_MODES:  # the zeros' dense eigenproblem grows as modes^3
+        inform(
+            f"model: {params.modes} modes: the zeros of {2 * params.modes + 2} states take a while "
+            f"(about half a minute at 400 modes)"
+        )
     beam = build_model(params)
     detail(f"{params.modes} modes, {params.length:g} m span")
     write_stage(new_stage_file(), "model", model_record(beam), asdict(beam.parameters), output)

@@ -11,6 +11,7 @@ from ppftool.cli.common import (
     InputArg,
     QuietOpt,
     VerboseOpt,
+    check_file_option,
     design_plant,
     detail,
     read_input,
@@ -65,8 +66,9 @@ def plot(
       ppftool plot frf.h5 --with-model -o frf.pdf
     """
     from ppftool import plots
-    from ppftool.stagefile import write_atomically
+    from ppftool.atomic_files import write_atomically
 
+    check_file_option(output, "output")  # first: a folder is a folder, whatever its name
     fmt = Path(output).suffix.lower().lstrip(".")
     if fmt not in plots.FORMATS:
         raise ParameterError("output", f"expected a .png, .pdf or .svg file name (got {output!r})")
@@ -107,14 +109,13 @@ def _figure_of(stage_file, stage: str, with_model: bool = False):
         return plots.draw_measure(freq_hz, H, coherence, model_H, coherence_given=given)
     if stage == "identify":
         freq_hz, H = stage_file.items("measure", ("freq_hz", "H"), needs)
-        i = groups["identify"]
-        return plots.draw_identify(
-            freq_hz, H, i["H_fit"], i["poles"], i["zeros"], i["fmin"], i["fmax"]
-        )
+        fitted = stage_file.items("identify", ("H_fit", "poles", "zeros", "fmin", "fmax"), needs)
+        return plots.draw_identify(freq_hz, H, *fitted)
     if stage == "design":
         from ppftool.design_figure import design_figure_data
 
         record = groups["design"]
+        stage_file.item("design", "steps", needs)
         plant = design_plant(stage_file, record["plant"])
         return plots.draw_design(design_figure_data(plant, record))
     if stage == "discretize":

@@ -11,6 +11,7 @@ import os
 from dataclasses import dataclass, field
 
 from ppftool.errors import DataError, ParameterError
+from ppftool.stage_schema import check_group
 from ppftool.stagefile import read_file_bytes
 
 SOURCE_FORMATS = ("csv", "mat", "npy", "npz", "uff58")
@@ -61,6 +62,11 @@ class Imported:
     record: dict
     parameters: dict
     notes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        # the group another tool's file made is held to the schema a stage file's is on read
+        name = self.record.get("source_file", f"import into /{self.stage}")
+        check_group(name, self.stage, self.record)
 
 
 def read_source(path: str, fmt: str, data: bytes | None = None) -> bytes:

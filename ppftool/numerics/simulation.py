@@ -141,6 +141,9 @@ class LoopOutput(NamedTuple):
         Steps whose control was clipped (saturation or the DAC's range).
     diverged : bool
         The loop passed the divergence bound and stopped.
+    n_adc_clipped : int
+        Steps whose ADC input (sensor plus noise) was beyond the ADC's range, so that the
+        controller read the range's end (counted from the start of the run; 0 for an ideal ADC).
     """
 
     y: np.ndarray
@@ -149,6 +152,7 @@ class LoopOutput(NamedTuple):
     n_steps: int
     n_clipped: int
     diverged: bool
+    n_adc_clipped: int = 0
 
 
 def _real(a) -> np.ndarray:
@@ -271,8 +275,9 @@ class LoopStepper:
 
     Attributes
     ----------
-    n_steps, n_clipped : int
-        Steps done and steps clipped so far.
+    n_steps, n_clipped, n_adc_clipped : int
+        Steps done, steps whose control was clipped and steps whose ADC input was beyond its
+        range, so far.
     diverged : bool
         The loop passed the divergence bound (nothing more is simulated).
     """
@@ -284,6 +289,7 @@ class LoopStepper:
         self._held = np.zeros(m + 1)  # u[k0 - m - 1] .. u[k0 - 1]: none yet
         self.n_steps = 0
         self.n_clipped = 0
+        self.n_adc_clipped = 0
         self.diverged = False
 
     def advance(self, disturbance_response: np.ndarray, noise: np.ndarray) -> LoopOutput:
@@ -307,15 +313,23 @@ class LoopStepper:
         y, sensor = np.empty(n), np.empty(n)
         u = np.empty(held + n)  # the held controls, then this stretch's
         u[:held] = self._held
-        counts = np.array([self.n_steps, self.n_clipped], dtype=np.int64)
+        counts = np.array([self.n_steps, self.n_clipped, self.n_adc_clipped], dtype=np.int64)
         done = _loop_kernel(self._p, yd, noise, *self._state, counts, y, u, sensor)
-        self.n_steps, self.n_clipped = int(counts[0]), int(counts[1])
+        self.n_steps, self.n_clipped, self.n_adc_clipped = (int(c) for c in counts)
         self.diverged = done < n
         if self.diverged:
             done += 1  # the step that diverged is recorded
         self._held = u[done : done + held].copy()  # the last m + 1 controls
         u = u[held : held + done]
-        return LoopOutput(y[:done], u, sensor[:done], self.n_steps, self.n_clipped, self.diverged)
+        return LoopOutput(
+            y[:done],
+            u,
+            sensor[:done],
+            self.n_steps,
+            self.n_clipped,
+            self.diverged,
+            self.n_adc_clipped,
+        )
 
 
 @lazy_njit
@@ -324,7 +338,8 @@ def _loop_kernel(p, yd, noise, zr, zi, x, xn, counts, y_out, u_out, sensor_out):
 
     ``u_out`` starts with the ``m + 1`` controls held before the stretch; every later entry is
     written before it is read (``u[k - m - 1]``, ``m >= 0``). ``zr + j zi`` (modes), ``x``
-    (controller) and ``counts`` (steps, clipped steps) are read and left for the next stretch.
+    (controller) and ``counts`` (steps, clipped steps, ADC-clipped steps) are read and left for
+    the next stretch.
     Returns the steps done, the diverging one not counted (``yd.size`` when none diverged).
     """
     phr = p.phi_re
@@ -359,6 +374,7 @@ def _loop_kernel(p, yd, noise, zr, zi, x, xn, counts, y_out, u_out, sensor_out):
         if gar[i] != 0.0 or gai[i] != 0.0:
             has_a = True
     n_sat = counts[1]
+    n_adc = counts[2]
     for j in range(yd.size):
         # 1. sample: the sensor sees the input held since the previous step
         ua = u_out[j]  # u[k - m - 1]
@@ -384,8 +400,10 @@ def _loop_kernel(p, yd, noise, zr, zi, x, xn, counts, y_out, u_out, sensor_out):
             code = np.floor(ym / adc_step + 0.5)
             if code > adc_hi:
                 code = adc_hi
+                n_adc += 1
             elif code < adc_lo:
                 code = adc_lo
+                n_adc += 1
             ym = code * adc_step
         # 2. control, on the compensated reading
         yc = ym - dc * ua
@@ -420,6 +438,7 @@ def _loop_kernel(p, yd, noise, zr, zi, x, xn, counts, y_out, u_out, sensor_out):
         if diverged:
             counts[0] = k0 + j + 1
             counts[1] = n_sat
+            counts[2] = n_adc
             return j
         # 3. controller state
         for q in range(nc):
@@ -445,6 +464,7 @@ def _loop_kernel(p, yd, noise, zr, zi, x, xn, counts, y_out, u_out, sensor_out):
                 zi[i] = phi_im[i] * a + phr[i] * b + gbi[i] * ub
     counts[0] = k0 + yd.size
     counts[1] = n_sat
+    counts[2] = n_adc
     return yd.size
 
 
@@ -455,6 +475,7 @@ def reference_loop(p: LoopInput) -> LoopOutput:
 
         y    = y_d[k] + Re sum_i s_i + Du u[k-m-1]      sensor, held input before the sample
         y    = ADC(y + noise[k])                        round to the code, clip to the range
+                                                        (a step "ADC-clipped" when it was beyond)
         yc   = y - Dc u[k-m-1]                          feedthrough compensation
         u    = sign (Cd x + Dd yc);  0 when k < k_on;  clip to +-saturation;  DAC(u)
                                                         (a sample is "clipped" by either limit)
@@ -474,13 +495,15 @@ def reference_loop(p: LoopInput) -> LoopOutput:
     ga = p.gamma_a_re + 1j * p.gamma_a_im
     gb = p.gamma_b_re + 1j * p.gamma_b_im
     x = np.zeros(p.Bd.size)
-    n_sat = 0
+    n_sat = n_adc = 0
     for k in range(K):
         ua = u_out[k - m_delay - 1] if k - m_delay - 1 >= 0 else 0.0
         ytrue = yd[k] + z.real.sum() + p.d_control * ua
         ym = ytrue + (noise[k] if noise.size else 0.0)
         if c.adc_step > 0:
-            ym = np.clip(np.floor(ym / c.adc_step + 0.5), c.adc_lo, c.adc_hi) * c.adc_step
+            code = np.floor(ym / c.adc_step + 0.5)
+            n_adc += not c.adc_lo <= code <= c.adc_hi
+            ym = np.clip(code, c.adc_lo, c.adc_hi) * c.adc_step
         yc = ym - p.feedthrough_compensation * ua
         v = p.sign * (p.Cd @ x + p.Dd * yc)
         diverged = not (abs(ytrue) <= p.divergence_bound and abs(v) <= p.divergence_bound)
@@ -496,11 +519,11 @@ def reference_loop(p: LoopInput) -> LoopOutput:
         y_out[k], u_out[k], sensor_out[k] = ym, v, ytrue
         if diverged:
             n = k + 1
-            return LoopOutput(y_out[:n], u_out[:n], sensor_out[:n], n, n_sat, True)
+            return LoopOutput(y_out[:n], u_out[:n], sensor_out[:n], n, n_sat, True, n_adc)
         x = p.Ad @ x + p.Bd * yc
         ub = u_out[k - m_delay] if k - m_delay >= 0 else 0.0
         z = phi * z + ga * ua + gb * ub
-    return LoopOutput(y_out, u_out, sensor_out, K, n_sat, False)
+    return LoopOutput(y_out, u_out, sensor_out, K, n_sat, False, n_adc)
 
 
 def loop_spectral_radius(p: LoopInput) -> float:

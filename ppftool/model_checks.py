@@ -1,0 +1,194 @@
+"""What the ``model`` stage refuses in its parameters, before any work: each field's sign and
+range, the patch and gauge positions, the gain chains' magnitudes and the mode cap.
+
+:func:`check_parameters` is :meth:`ppftool.model.BeamParameters.validate`; a bad value is a
+:class:`~ppftool.errors.ParameterError` naming the field the user gave (a derived position is
+blamed on the option it derives from), numbers repeated in %g.
+"""
+
+import numpy as np
+
+from ppftool.errors import Hint, ParameterError
+from ppftool.limits import require_at_most
+from ppftool.units import is_finite_number
+
+MAX_MODES = 400
+"""The most modes ``model`` keeps. The frequency equation is not what limits it: its roots match
+the pinned closed form to 2e-16 and leave residuals under 1e-12 in the spring-supported equation
+(kappa 1 to 1e15) up to 4000 modes (measured while choosing the cap; tests/test_limits.py checks
+the pinned and the clamped limits at the cap). The cost is: the zeros come from a dense
+generalized eigenproblem on 2 x modes + 2 states, which grows as modes^3 (400 modes: 39 s for the
+whole command on a busy two-core machine, 2000 modes: 9.5 minutes), and every later stage carries
+those states. The physics ends sooner still: Bernoulli-Euler theory needs a half-wavelength L / n
+well above the thickness (the thesis beam's mode 400: 2.3 mm for 3.2 mm); the static correction
+stands in for the modes left out."""
+
+PLAUSIBLE_RANGES = {
+    **{
+        name: (1e-6, 1e3, "m")
+        for name in (
+            "length",
+            "width",
+            "thickness",
+            "patch_length",
+            "patch_width",
+            "patch_thickness",
+        )
+    },
+    "youngs": (1e3, 1e13, "Pa"),
+    "patch_youngs": (1e3, 1e13, "Pa"),
+    "density": (0.1, 1e5, "kg/m^3"),
+    "smoothing_hz": (1e-3, 1e9, "Hz"),
+    "smoothing_zeta": (1e-3, 1e3, ""),
+}
+"""Sizes and materials the model accepts: a micrometre to a kilometre, 1 kPa (soft gels) to ten
+times diamond's modulus, 0.1 kg/m^3 to four times osmium's density. Beyond them the beam's
+products (E w h^3 / 12, rho w h, the modal gains) underflow or overflow double precision before
+any physics goes wrong."""
+
+GAIN_CHAIN_RANGE = (1e-100, 1e100)
+"""The actuator's N m per volt and the sensor's volts per unit slope change the model accepts
+(the thesis beam: 0.1 and 17). Beyond them the modal gains' products and squares (the static
+correction, a measured FRF's spectra) overflow or underflow double precision."""
+
+#: For a position :meth:`BeamParameters.resolved` derives: the option it comes from and the rule.
+_DERIVED_FROM = {
+    "disturbance_at": ("length", "14 in from the right end"),
+    "sensor_at": ("actuator_at", "the actuator's centre"),
+}
+
+
+def plain(value) -> str:
+    """A value as a message repeats it: a number in %g (1e-300, never rounded to 0), else repr."""
+    return (
+        f"{value:g}"
+        if isinstance(value, int | float) and not isinstance(value, bool)
+        else repr(value)
+    )
+
+
+def check_parameters(p, derived=frozenset(), defaults=None) -> None:
+    """Raise :class:`ParameterError` naming the first bad field of ``p`` (a ``BeamParameters``).
+
+    ``derived`` names the fields ``resolved`` filled in; ``defaults`` is ``BeamParameters()``
+    (the gain chains blame the factor farthest from its default).
+    """
+    for name in (
+        "length",
+        "width",
+        "thickness",
+        "youngs",
+        "density",
+        "patch_length",
+        "patch_thickness",
+        "patch_youngs",
+        "gauge_factor",
+        "bridge_volts",
+        "strain_gain",
+        "adc_gain",
+        "amp_gain",
+        "smoothing_zeta",
+        "patch_width",
+    ):
+        value = getattr(p, name)
+        if value is not None and not (is_finite_number(value) and value > 0):
+            raise ParameterError(name, f"must be a positive number (got {plain(value)})")
+    for name, (low, high, unit) in PLAUSIBLE_RANGES.items():
+        value = getattr(p, name)
+        if is_finite_number(value) and not low <= value <= high:  # other types: below
+            raise ParameterError(
+                name,
+                f"{plain(value)}{unit and ' ' + unit} lies outside the range the beam "
+                f"model supports, {low:g} to {high:g}{unit and ' ' + unit}",
+            )
+    if not (isinstance(p.modes, int) and not isinstance(p.modes, bool) and p.modes >= 1):
+        raise ParameterError("modes", f"must be a whole number >= 1 (got {p.modes!r})")
+    require_at_most("modes", p.modes, MAX_MODES, "modes")
+    too_many = len(p.zeta) > p.modes and p.zeta != defaults.zeta  # the default may be longer
+    if not p.zeta or too_many:
+        raise ParameterError(
+            "zeta",
+            f"give one value, or one per mode: at most {p.modes} (got {len(p.zeta)})",
+        )
+    if any(not (0 < z < 1) for z in p.zeta):
+        raise ParameterError("zeta", f"each damping ratio must lie in (0, 1) (got {list(p.zeta)})")
+    if not (np.isfinite(p.support_stiffness) and p.support_stiffness >= 0):
+        raise ParameterError(
+            "support_stiffness", f"must be >= 0 N m/rad (got {plain(p.support_stiffness)})"
+        )
+    if p.smoothing_hz is not None and not (np.isfinite(p.smoothing_hz) and p.smoothing_hz > 0):
+        raise ParameterError(
+            "smoothing_hz", f"must be a positive frequency (got {plain(p.smoothing_hz)})"
+        )
+    if not np.isfinite(p.d31) or p.d31 == 0:
+        raise ParameterError("d31", f"must be a non-zero number in m/V (got {plain(p.d31)})")
+    if p.gauge_length is not None and p.gauge_length < 0:
+        raise ParameterError(
+            "gauge_length", f"must be >= 0 (0 = a point gauge) (got {plain(p.gauge_length)})"
+        )
+    for name in ("patch_length", "gauge_length"):
+        span = getattr(p, name)
+        if span is not None and span >= p.length:
+            raise ParameterError(
+                "patch_length" if name in derived else name,
+                f"{span:g} m does not fit on the {p.length:g} m beam",
+            )
+    _check_gain_chains(p, defaults)
+    for name, span in (
+        ("actuator_at", p.patch_length),
+        ("disturbance_at", p.patch_length),
+        ("sensor_at", p.gauge_length or 0.0),
+    ):
+        centre = getattr(p, name)
+        if centre is None:
+            continue
+        if not (span / 2 < centre < p.length - span / 2) or (
+            span == 0 and not 0 < centre < p.length
+        ):
+            where = (
+                f"a patch or gauge {span:g} m long centred at {centre:g} m leaves the "
+                f"{p.length:g} m beam"
+            )
+            if name not in derived:
+                raise ParameterError(name, where)
+            source, rule = _DERIVED_FROM[name]
+            raise ParameterError(
+                source,
+                f"{where}: {{position}} is not given and defaults to {rule}; give it",
+                position=Hint(name),
+            )
+
+
+def _check_gain_chains(p, defaults) -> None:
+    """Refuse factors whose product (the volts-to-moment and slope-to-volts gains) leaves
+    :data:`GAIN_CHAIN_RANGE`, naming the factor farthest from its default."""
+    h = p.thickness
+    chains = {
+        "actuator's N m per volt (patch modulus x d31 x patch width x (thickness + patch "
+        "thickness) x amplifier gain)": (
+            abs(p.patch_youngs * p.d31 * (p.patch_width or p.width))
+            * (h + p.patch_thickness)
+            * p.amp_gain,
+            ("patch_youngs", "d31", "patch_width", "amp_gain"),
+        ),
+        "sensor's volts per slope change (bridge volts x gauge factor x strain gain x "
+        "thickness / 2)": (
+            p.bridge_volts * p.gauge_factor * p.strain_gain * h / 2,
+            ("bridge_volts", "gauge_factor", "strain_gain"),
+        ),
+    }
+    low, high = GAIN_CHAIN_RANGE
+    for what, (gain, names) in chains.items():
+        if not low <= gain <= high:
+            culprit = max(
+                names,
+                key=lambda n: abs(
+                    np.log10(abs(getattr(p, n) or p.width))
+                    - np.log10(abs(getattr(defaults, n) or defaults.width))
+                ),
+            )
+            raise ParameterError(
+                culprit,
+                f"{plain(getattr(p, culprit))} makes the {what} {gain:g}, outside "
+                f"{low:g} to {high:g}",
+            )
