@@ -21,7 +21,9 @@ CHX := $(BIN)/python -m ppftool.chapters
 # sine-test `ppftool run` options (their defaults: 800 s at 131072-sample segments, 8 s runs).
 # CH_RANDOM, CH_RANDOM_DIST: the random run of Fig. 6.7, 100 s each side of switch-on, at a level
 # the thesis does not state. CH_SWEEP, CH_SWEEP_LOW: chapter 3's sampling-rate
-# sweep, LO:HI:N, in two spans so that the low rates are finely spaced too. CH_SMOOTHING_HZ:
+# sweep, LO:HI:N, in two spans so that the low rates are finely spaced too; CH_SWEEP's rates
+# include the thesis's z-map rates (3000 and 17000 Hz), so the chapter's z-maps are at rates the
+# sweep used. CH_SMOOTHING_HZ:
 # the smoothing filter's corner (the thesis gives none). CH_THESIS_MARGIN: --min-gain-margin of
 # the designs at the thesis's ratios (their margins are below the default 1.5). CH_RECOMMENDED:
 # options of the three-filter design with ppftool's defaults (none: the rule steps the ratio
@@ -53,7 +55,7 @@ chapters: chapter3 chapter4 chapter5 chapter6
 chapters-smoke:
 	$(MAKE) -j2 chapters CHAPTERS_OUT=build/chapters-smoke \
 	  CH_MEASURE="--duration 120 --nperseg 32768" CH_RUN="--duration 4" \
-	  CH_RANDOM="--t-on 10 --duration 20" CH_SWEEP="1000:17500:5" \
+	  CH_RANDOM="--t-on 10 --duration 20" CH_SWEEP="1000:17000:9" \
 	  CH_SWEEP_LOW="250:1000:3" CH_BUILD=--fast \
 	  CH6_MODES_one=2 CH6_MODES_two=2 CH6_MODES_three=2 CH6_LITERAL= \
 	  CH6_DESIGNS="one_rule one_optimize one_compensated two_rule three_rule"
@@ -93,6 +95,8 @@ $(CH3)/z825.h5: $(CH3)/two6.h5
 	$(PPF) discretize $< --fs 825 -o $@
 $(CH3)/%.png: $(CH3)/%.h5
 	$(PPF) plot $< -o $@
+$(CH3)/sweep.png: $(CH3)/sweep.h5
+	$(PPF) plot $< --kind sweep -o $@
 $(CH3)/README.md: $(CH3_FILES) $(wildcard ppftool/chapters/chapter3*.py) $(CH_CODE)
 	$(CHX) build 3 $(CH3) $(CH_BUILD)
 

@@ -29,5 +29,5 @@ red = "unstable" if not r["stable"] else "%.2f dB" % r["reduction_db"]
 print("%8g  %-8s  %10.6f  %12.3f  %s" % (z["fs"], z["stable"], z["max_abs_z"], z["gain_margin"], red))'
 done
 $PPF discretize "$OUT/design.h5" --fs 2500 --sweep-fs ${SWEEP:-200:17500:40} -o "$OUT/sweep.h5"
-$PPF plot "$OUT/sweep.h5" -o "$OUT/sweep.png"
+$PPF plot "$OUT/sweep.h5" --kind sweep -o "$OUT/sweep.png"
 echo "sampling_rate: figures and stage files in $OUT"

@@ -202,9 +202,9 @@ def reduction_db(before: float | None, after: float | None) -> float | None:
 MAX_NPERSEG = 1 << 19
 
 
-def _default_nperseg(length: int) -> int:
-    # about four 50 %-overlapped Hann segments, a power of two: without measurement noise the
-    # estimate of a lightly damped peak is limited by resolution far more than by averaging
+def default_nperseg(length: int) -> int:
+    """A run's default Welch segment for ``length`` samples: about four half-overlapped Hann
+    segments, a power of two (a lightly damped peak is limited by resolution, not averaging)."""
     return min(MAX_NPERSEG, max(64, 1 << max(0, int(np.floor(np.log2(max(length, 1) / 2.5))))))
 
 
@@ -342,7 +342,7 @@ class RunMeasures:
         if None in windows:
             return None
         shortest = min(w.stop - w.start for w in windows)
-        return min(self.nperseg or _default_nperseg(shortest), shortest)
+        return min(self.nperseg or default_nperseg(shortest), shortest)
 
     def add(self, start: int, y, d) -> None:
         """The sensor ``y`` and disturbance ``d`` of samples ``start .. start + y.size - 1``."""

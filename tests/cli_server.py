@@ -57,7 +57,8 @@ def _serve_one(connection: socket.socket) -> None:
 def serve(path: str) -> None:
     """Import the stages, listen on ``path`` and fork a child for each connection."""
     import ppftool.cli  # noqa: F401
-    from ppftool import design, discretize, identify, measure, model, plots, run  # noqa: F401
+    import ppftool.plotting.model  # noqa: F401  (matplotlib loaded once, before the forks)
+    from ppftool import design, discretize, identify, measure, model, run  # noqa: F401
 
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # children are reaped as they end
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)

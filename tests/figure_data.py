@@ -1,4 +1,4 @@
-"""Tiny, hand-built inputs for every figure function (plots and chapter figures)."""
+"""Tiny, hand-built inputs for the chapter figures' functions."""
 
 from types import SimpleNamespace
 
@@ -17,46 +17,6 @@ def second_order(f_hz, zeta, s=S):
 H = second_order(33.0, 0.01) - 0.5 * second_order(75.0, 0.02)
 
 
-def model_data():
-    return SimpleNamespace(
-        freq_hz=F,
-        control=H,
-        disturbance=0.3 * H,
-        mode_freq_hz=np.array([33.0, 75.0]),
-        mode_zeta=np.array([0.01, 0.02]),
-    )
-
-
-def design_data(n_steps=1):
-    gains = np.linspace(0.0, 1.0, 6)[:, None]
-    poles = np.hstack(
-        [
-            -1 + 1j * 2 * np.pi * (33 + 5 * gains),
-            -1 - 1j * 2 * np.pi * (33 + 5 * gains),
-            -5 + 1j * 2 * np.pi * (48 - 5 * gains),
-        ]
-    )
-    step = {
-        "poles": poles,
-        "kinds": np.array(["structure", "structure", "filter"]),
-        "structure_branch": 0,
-        "filter_branch": 2,
-        "freq_hz": 48.0,
-        "target_hz": 33.0,
-        "zeta": 0.15,
-        "chosen_poles": poles[3],
-        "chosen_gain": 0.6,
-        "coalescence_gain": 0.8,
-    }
-    return SimpleNamespace(
-        steps=(step,) * n_steps,
-        freq_hz=F,
-        open_loop=H,
-        closed_loop=0.5 * H,
-        disturbance="disturbance",
-    )
-
-
 def z_map(fs):
     return {
         "fs": fs,
@@ -64,15 +24,6 @@ def z_map(fs):
         "zeros": np.array([-1.0, 0.5, -20.0]),
         "filter_poles": np.exp(np.array([-0.05 + 0.5j])),
         "closed_loop": np.exp(np.array([-0.03 + 0.31j, -0.04 + 0.45j])),
-    }
-
-
-def discretize_prediction():
-    return {
-        "closed_loop": {
-            "z": np.exp(np.array([-0.03 + 0.31j, -0.04 + 0.45j])),
-            "kind": np.array(["structure", "filter"]),
-        }
     }
 
 
@@ -86,20 +37,6 @@ def discretize_sweep():
         "freq_hz": np.array([[32.0, 47.0], [32.5, 47.5], [33.0, 48.0]]),
         "open_loop_freq_hz": np.array([33.0, 48.0]),
     }
-
-
-def run_data(with_frf=False):
-    t = np.linspace(0.0, 1.0, 101)
-    y = np.sin(2 * np.pi * 33 * t)
-    u = np.where(t >= 0.5, -0.5 * y, 0.0)
-    frf = (F, H, 0.5 * H) if with_frf else None
-    return t, y, u, 0.5, frf
-
-
-def identify_data():
-    poles = 2 * np.pi * np.array([-0.33 + 33j, -1.5 + 75j])
-    zeros = 2 * np.pi * np.array([-0.5 + 50j])
-    return F, H, 1.01 * H, poles, zeros, 5.0, 300.0
 
 
 def scalar_loci(n=2):
@@ -152,6 +89,7 @@ def mode_shape_facts():
 
 
 def sine_panels(n=2):
-    t, y, *_ = run_data()
+    t = np.linspace(0.0, 1.0, 101)
+    y = np.sin(2 * np.pi * 33 * t)
     traces = [("controlled", t, y), ("uncontrolled", t, 0.5 * y)]
     return [{"title": f"panel {k}", "traces": traces, "t_on": 0.5} for k in range(n)]

@@ -65,11 +65,11 @@ def test_no_import_circle_even_through_imports_inside_functions():
 @pytest.mark.parametrize(
     "layer, forbidden",
     [
-        ("ppftool.numerics", ("ppftool.cli", "ppftool.stagefile", "ppftool.plots",
+        ("ppftool.numerics", ("ppftool.cli", "ppftool.stagefile", "ppftool.plotting",
                               "ppftool.summary", "ppftool.chapters", *[f"ppftool.{s}" for s in (
                                   "model", "measure", "identify", "design", "discretize",
                                   "run")])),
-        ("stages", ("ppftool.cli", "ppftool.stagefile", "ppftool.plots", "ppftool.summary",
+        ("stages", ("ppftool.cli", "ppftool.stagefile", "ppftool.plotting", "ppftool.summary",
                     "ppftool.chapters")),
     ],
 )  # fmt: skip

@@ -114,9 +114,10 @@ def test_a_run_with_no_records_is_refused_by_plot_and_export_in_one_line(loop_fi
                                                          "-o", "bare.csv")):  # fmt: skip
         result = run_cli(*args, cwd=loop_file)
         assert result.returncode == 1
-        assert result.stderr.decode() == (
-            f"Error: bare.h5: /run holds no time records (run --store none): nothing to {args[0]}\n"
-        )
+        err = result.stderr.decode()
+        assert err.startswith("Error: bare.h5: /run holds no time records")
+        assert "--store none" in err
+        assert err.count("\n") == 1
         assert not (loop_file / args[-1]).exists()
 
 

@@ -2,7 +2,8 @@
 
 Stage files in the chapter folder (``chapters.mk``): ``beam.h5`` (the 20-mode analytic beam),
 ``one.h5`` and ``two.h5`` (the thesis's one- and two-filter designs on the model plant),
-``sweep.h5`` (``two`` sampled at many rates, with the z-plane maps at 3000 and 17000 Hz),
+``sweep.h5`` (``two`` sampled at many rates, among them the thesis's z-map rates 3000 and
+17000 Hz, with the z-plane maps at those two),
 ``z2000.h5`` (``two`` at 2000 Hz), ``beam6.h5`` / ``two6.h5`` / ``z825.h5`` (a six-mode beam whose
 top mode is at 800 Hz, two filters, sampled at 825 Hz) and ``smooth.h5`` (the beam with a
 second-order smoothing filter after the DAC: relative degree 4 once the static correction is
@@ -196,12 +197,16 @@ def _locus_section(page: Page, files: Chapter3Files) -> None:
 
 def _maps_section(page: Page, files: Chapter3Files, directory: Path) -> None:
     t3 = thesis()["chapter3"]
-    page.heading("z-plane pole maps at 3000 and 17000 Hz (Figs. 3.7, 3.8)")
     if files.sweep is None:
+        page.heading("z-plane pole maps (Figs. 3.7, 3.8)")
         page.missing("sweep.h5")
         return
     sweep = files.sweep.groups["discretize"]["sweep"]
     maps = [sweep["maps"][k] for k in sorted(sweep["maps"], key=lambda k: int(k[3:]))]
+    map_rates = [float(m["fs"]) for m in maps]
+    page.heading(
+        f"z-plane pole maps at {' and '.join(num(f) for f in map_rates)} Hz (Figs. 3.7, 3.8)"
+    )
     # the neighbourhood of z = 1 shown: 1.5 x the angle of the fastest filter's pole
     top_filter = 2 * np.pi * max(files.sweep.groups["discretize"]["filters"]["freq_hz"])
     zooms = [1.5 * top_filter / float(m["fs"]) for m in maps]
@@ -224,11 +229,21 @@ def _maps_section(page: Page, files: Chapter3Files, directory: Path) -> None:
             ]
         )
     rates = t3["pole_map_rates_hz"]
+    swept = np.asarray(sweep["fs"], dtype=float)
+    among = all(np.min(np.abs(swept - f)) <= 1e-9 * f for f in map_rates)
     page.para(
-        f"The two-filter loop (`two.h5`) sampled at the thesis's two rates ({cite(rates)}). Each "
-        "open-loop pole is exp(s Ts): the angle of a mode's pole is 360 f / fs degrees, so fast "
-        "sampling bunches every controlled pole and zero into a sliver next to z = 1, and modes "
-        "above Nyquist fold back round the circle."
+        f"The two-filter loop (`two.h5`) sampled at {' and '.join(num(f) for f in map_rates)} Hz"
+        f" (the thesis's rates: {cite(rates)}), "
+        + (
+            f"two of the {len(swept)} rates of the sweep below"
+            if among
+            else f"not among the sweep's {len(swept)} rates ({num(swept[0])} to {num(swept[-1])} "
+            "Hz): `ppftool discretize` draws its maps at these rates whatever `--sweep-fs` asks"
+        )
+        + ". Each open-loop pole is exp(s Ts): the angle of a mode's pole is 360 f / fs "
+        "degrees, so fast sampling bunches every controlled pole and zero into a sliver next to "
+        "z = 1 (the lower panels, Re z stretched), and modes above Nyquist fold back round the "
+        "circle."
     )
     page.table(
         [
@@ -243,9 +258,9 @@ def _maps_section(page: Page, files: Chapter3Files, directory: Path) -> None:
     )
     page.figure(
         "fig3_7_3_8_pole_maps.png",
-        "Open-loop poles and zeros, filter poles and the closed "
-        "loop at 3000 and 17000 Hz; below, the neighbourhood of z = 1 (thesis Figs. 3.7, "
-        "3.8)",
+        "Open-loop poles and zeros, filter poles and the closed loop at "
+        f"{' and '.join(num(f) for f in map_rates)} Hz on a grid of constant damping and "
+        "natural frequency; below, the neighbourhood of z = 1 (thesis Figs. 3.7, 3.8)",
     )
 
 
@@ -497,7 +512,13 @@ def _rate_section(page: Page, files: Chapter3Files, directory: Path) -> None:
         "fig3_damping_vs_rate.png",
         "Closed-loop damping and frequency of the low poles against the sampling rate",
     )
-    page.figure("sweep.png", "The sweep as `ppftool plot sweep.h5` draws it")
+    page.figure(
+        "sweep.png",
+        f"The sweep as `ppftool plot sweep.h5 --kind sweep` draws it: the z-plane at its first "
+        f"and last rates ({num(files.sweep.groups['discretize']['sweep']['fs'][0])} and "
+        f"{num(files.sweep.groups['discretize']['sweep']['fs'][-1])} Hz), the fastest's "
+        "neighbourhood of z = 1, and every pole's damping against the rate",
+    )
 
 
 def render(files: Chapter3Files, directory: Path, fast: bool = False) -> str:

@@ -149,7 +149,9 @@ def sine_figures(files: Chapter6Files, directory: Path) -> list[tuple[str, str]]
                 run = files.runs.get((f"{case}_{method}", m, "mode"))
                 if run is not None:
                     r = run.groups["run"]
-                    traces.append((method, r["t"], r["y"]))
+                    red = run.show["run"]["reduction_db"]
+                    label = method if red is None else f"{method}: reduction {fixed(red, 1)} dB"
+                    traces.append((label, r["t"], r["y"]))
             if not traces:
                 continue
             ref = files.runs.get((f"{case}_rule", m, "mode")) or files.runs.get(
@@ -163,6 +165,7 @@ def sine_figures(files: Chapter6Files, directory: Path) -> list[tuple[str, str]]
                     f"{num(test['freq_hz'])} Hz); rule reduction {fixed(red, 1)} dB",
                     "traces": traces,
                     "t_on": ref.show["run"]["t_on"],
+                    "freq_hz": freq,
                 }
             )
         if panels:
@@ -177,7 +180,8 @@ def sine_figures(files: Chapter6Files, directory: Path) -> list[tuple[str, str]]
                 (
                     name,
                     f"The {case}-filter controller's sine tests (thesis Fig. "
-                    f"{thesis_figures[case]}), rule and optimized designs",
+                    f"{thesis_figures[case]}), rule and optimized designs: each trace faint, "
+                    "its envelope over it in a line style of its own",
                 )
             )
     return out

@@ -2,7 +2,7 @@
 
 Each function takes data computed by ``ppftool.chapters`` (or read from stage files) and returns a
 matplotlib Figure; :func:`save` writes it. The standard figure of each stage stays in
-:mod:`ppftool.plots`; these are the thesis's other figures: the scalar PPF locus (Fig. 3.4), the
+:mod:`ppftool.plotting`; these are the thesis's other figures: the scalar PPF locus (Fig. 3.4), the
 z-plane maps (3.7, 3.8), a pole's path and the excess zeros' paths as the sampling rate falls (3.9,
 3.10), closed-loop damping against the rate, the mode shapes at the patch, the analytic model
 against an imperfect clamp's FRF (5.7), the sine tests of each controller (6.2, 6.4-6.6) and the
@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ppftool.plots import figure_bytes
+from ppftool.plotting.common import figure_bytes, place_legend, source_style
+from ppftool.plotting.run import envelope_block, switched_envelopes
 from ppftool.units import db as _db
 
 
@@ -66,35 +67,37 @@ def scalar_locus(loci) -> Figure:
 
 
 def pole_maps(maps, zooms) -> Figure:
-    """Figs. 3.7 and 3.8: the open-loop poles and zeros and the closed loop in the z-plane at each
-    rate, the whole circle above and the neighbourhood of z = 1 below (half-width ``zooms[i]``)."""
+    """Figs. 3.7 and 3.8: the open-loop poles and zeros, the filter poles and the closed loop
+    in the z-plane at each rate, on a zgrid: the whole plane above, the neighbourhood of z = 1
+    below (its upper half, Re z stretched: the poles within ``zooms[i]`` rad of the real axis)."""
+    from ppftool.plotting.discretize import GRID_ZETAS, z_grid, zoom_box, zoom_grid
+
     fig = Figure(figsize=(6 * len(maps), 11), layout="constrained")
-    axes = fig.subplots(2, len(maps))
-    axes = np.atleast_2d(axes).reshape(2, len(maps))
+    axes = np.atleast_2d(fig.subplots(2, len(maps))).reshape(2, len(maps))
     for i, (m, zoom) in enumerate(zip(maps, zooms)):
+        fs = float(m["fs"])
+        zeros = m["zeros"][np.abs(m["zeros"]) < 12]
+        left = min(-1.15, zeros.real.min(initial=0.0) - 0.1)
+        whole = (left, 1.15, -1.15, 1.15)
+        box = zoom_box(np.concatenate([m["open_loop"], m["filter_poles"], m["closed_loop"]]), zoom)
+        z_grid(axes[0, i], fs, [k * fs / 20 for k in range(1, 11)], GRID_ZETAS, whole)
+        axes[0, i].set_aspect("equal")
+        zoom_grid(axes[1, i], fs, box)
         for row, ax in enumerate(axes[:, i]):
-            _unit_circle(ax)
-            ax.plot(
-                m["open_loop"].real,
-                m["open_loop"].imag,
-                "x",
-                color="C0",
-                ms=6,
-                label="open-loop poles",
-            )
-            z = m["zeros"][np.abs(m["zeros"]) < 12]
-            ax.plot(z.real, z.imag, "o", mfc="none", color="C2", ms=6, label="zeros")
-            f = m["filter_poles"]
-            ax.plot(f.real, f.imag, "x", color="C1", ms=7, label="filter poles")
-            c = m["closed_loop"]
-            ax.plot(c.real, c.imag, "+", color="k", ms=8, label="closed loop")
-            if row == 0:
-                ax.set_title(f"z-plane at {m['fs']:g} Hz", fontsize=10)
-            else:
-                ax.set_xlim(1 - 1.6 * zoom, 1 + 0.2 * zoom)
-                ax.set_ylim(-zoom, zoom)
-                ax.set_title(f"near z = 1 at {m['fs']:g} Hz", fontsize=10)
-    axes[0, 0].legend(loc="lower left", fontsize=8)
+            shown = row == 0 and i == 0  # one legend for the figure
+            for points, style, label in (
+                (m["open_loop"], {"marker": "x", "color": "C0", "ms": 6}, "open-loop poles"),
+                (zeros, {"marker": "o", "mfc": "none", "color": "C2", "ms": 6}, "zeros"),
+                (m["filter_poles"], {"marker": "x", "color": "C1", "ms": 7}, "filter poles"),
+                (m["closed_loop"], {"marker": "+", "color": "k", "ms": 8}, "closed loop"),
+            ):
+                ax.plot(points.real, points.imag, ls="none", label=label if shown else "_" + label,
+                        **style)  # fmt: skip
+        axes[0, i].set_title(f"z-plane at {fs:g} Hz (frequency curves every {fs / 20:g} Hz)")
+        axes[1, i].set_title(f"near z = 1 at {fs:g} Hz (upper half, Re z stretched)")
+        axes[0, i].indicate_inset_zoom(axes[1, i], edgecolor="0.3")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=9)
     return fig
 
 
@@ -161,25 +164,31 @@ def excess_zero_paths(paths, limits, reference) -> Figure:
 def damping_vs_rate(sweep, rows, fmax_hz: float, marks=()) -> Figure:
     """Closed-loop damping (z-plane equivalent) against the sampling rate for the poles
     ``rows`` (indices into the sweep's pole rows), the thesis's rates marked."""
-    fig = Figure(figsize=(10, 8), layout="constrained")
+    from ppftool.plotting.discretize import ROW_MARKERS, row_colours
+
+    fig = Figure(figsize=(11, 8), layout="constrained")
     zeta_ax, freq_ax = fig.subplots(2, 1, sharex=True)
-    for j in rows:
+    every = max(1, len(sweep["fs"]) // 10)
+    for j, colour in zip(rows, row_colours(len(rows))):
         kind = sweep["kind"][j]
-        style = "-" if kind == "structure" else "--"
+        style = {"ls": "-" if kind == "structure" else "--", "color": colour, "lw": 1.1}
+        style |= {"marker": ROW_MARKERS[j % len(ROW_MARKERS)], "ms": 4, "markevery": every}
         label = f"{kind} {sweep['open_loop_freq_hz'][j]:.1f} Hz"
-        zeta_ax.semilogx(sweep["fs"], sweep["zeta"][:, j], style, lw=1.1, label=label)
-        freq_ax.semilogx(sweep["fs"], sweep["freq_hz"][:, j], style, lw=1.1)
-    for f in marks:
+        zeta_ax.semilogx(sweep["fs"], sweep["zeta"][:, j], label=label, **style)
+        freq_ax.semilogx(sweep["fs"], sweep["freq_hz"][:, j], **style)
+    for k, f in enumerate(marks):
         for a in (zeta_ax, freq_ax):
-            a.axvline(f, color="0.6", lw=0.8, ls=":")
+            label = "thesis rates" if (a is zeta_ax and k == 0) else "_thesis rate"
+            a.axvline(f, color="0.6", lw=0.8, ls=":", label=label)
     zeta_ax.set_yscale("log")
-    zeta_ax.set_ylabel("closed-loop damping ratio")
+    zeta_ax.set_ylabel("closed-loop damping ratio ζ")
     freq_ax.set_ylabel("closed-loop frequency, Hz")
     freq_ax.set_ylim(0, fmax_hz)
     freq_ax.set_xlabel("sampling rate, Hz")
     for a in (zeta_ax, freq_ax):
         a.grid(True, which="both", alpha=0.3)
-    zeta_ax.legend(fontsize=8, ncol=3)
+    # beside the axes, so that it covers no curve
+    zeta_ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     zeta_ax.set_title("The sampled closed loop against the sampling rate (dotted: thesis rates)")
     return fig
 
@@ -238,24 +247,35 @@ def model_against_measured(freq_hz, measured, coherence, analytic, labels) -> Fi
 def sine_tests(panels, title: str) -> Figure:
     """Figs. 6.2, 6.4-6.6: the sensor against time for each sine test, control on marked.
 
-    ``panels``: dicts ``{title, traces: [(label, t, y)], t_on}``.
+    ``panels``: dicts ``{title, traces: [(label, t, y)], t_on}``, with ``freq_hz`` (the sine's,
+    optional: the envelope's blocks are then whole periods). Traces of one test (rule,
+    optimized) differ after switch-on by a few dB inside thousands of periods: drawn sample by
+    sample the larger hides the smaller. Each is drawn faint, and over it its envelope (each
+    block's lowest and highest sample, :func:`ppftool.plotting.run.switched_envelopes`) in a
+    line style of its own (solid, dashed, dotted), so every trace's amplitude reads before and
+    after.
     """
     fig = Figure(figsize=(10, 2.8 * len(panels) + 0.6), layout="constrained")
     axes = fig.subplots(len(panels), 1, squeeze=False)
     for ax, panel in zip(axes[:, 0], panels):
-        # the first trace drawn last, on top of the others; the legend in the given order
-        lines = {}
-        for k, (label, t, y) in reversed(list(enumerate(panel["traces"]))):
-            alpha = 1.0 if k == 0 else 0.55
-            (lines[k],) = ax.plot(t, y, lw=0.5, color=f"C{k}", alpha=alpha, label=label)
-        ax.legend(handles=[lines[k] for k in sorted(lines)], loc="upper right", fontsize=8)
+        for k, (label, t, y) in enumerate(panel["traces"]):
+            colour, style = f"C{k}", source_style(k)["ls"]
+            ax.plot(t, y, lw=0.4, color=colour, alpha=0.25, zorder=1, label="_nolegend_")
+            block = envelope_block(t[-1] - t[0], panel.get("freq_hz"), blocks=300)
+            for j, (mid, lo, hi, _) in enumerate(
+                switched_envelopes(t, y, panel.get("t_on"), block)
+            ):
+                for edge, name in ((hi, label if j == 0 else "_nolegend_"), (lo, "_nolegend_")):
+                    ax.plot(mid, edge, color=colour, ls=style, lw=1.3, zorder=3, label=name)
         if panel.get("t_on") is not None:
             ax.axvline(panel["t_on"], color="k", ls="--", lw=0.8)
         ax.set_ylabel("sensor, V")
         ax.set_title(panel["title"], fontsize=9)
         ax.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel("time, s (dashed: control on)")
+    axes[-1, 0].set_xlabel("time, s (dashed: control on; faint: the samples, lines: envelopes)")
     fig.suptitle(title)
+    for ax in axes[:, 0]:  # once the layout is whole: where the legend covers the least data
+        place_legend(ax, fontsize=8)
     return fig
 
 

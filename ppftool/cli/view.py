@@ -12,11 +12,12 @@ from ppftool.cli.common import (
     QuietOpt,
     VerboseOpt,
     check_file_option,
-    design_plant,
     detail,
     read_input,
 )
-from ppftool.errors import ParameterError, PpfError
+from ppftool.cli.options import quantity
+from ppftool.errors import ParameterError, PpfError, StageFileError
+from ppftool.plotting import KINDS, kinds_help
 
 
 def show(
@@ -42,91 +43,180 @@ def show(
     sys.stdout.write(to_json(summarize(stage_file)) + "\n" if json else render_text(stage_file))
 
 
+def _limits(value) -> tuple[float, float]:
+    """``--xlim`` / ``--ylim`` ``A:B``: two finite numbers, A < B, each plain (in the axis's
+    unit) or with a frequency or time unit suffix (``1kHz:2kHz``, ``500ms:1.5s``)."""
+    from ppftool.units import parse_quantity
+
+    parts = str(value).split(":")
+    if len(parts) != 2:
+        raise ValueError(f"expected A:B, two numbers (got {value!r})")
+    bounds = []
+    for part in parts:
+        for unit_of in ("frequency", "time"):
+            try:
+                bounds.append(parse_quantity(part, "limits", unit_of))
+                break
+            except ParameterError:
+                continue
+        else:
+            raise ValueError(f"expected A:B, two finite numbers (got {value!r})")
+    if not bounds[0] < bounds[1]:
+        raise ValueError(f"expected A:B with A < B (got {value!r})")
+    return bounds[0], bounds[1]
+
+
+def _complete_kind(incomplete: str) -> list[str]:
+    kinds = dict.fromkeys(kind for stage in KINDS.values() for kind in stage)
+    return [kind for kind in kinds if kind.startswith(incomplete.lower())]
+
+
 def plot(
     file: InputArg = "-",
     output: Annotated[
         str, typer.Option("--output", "-o", help="Figure file: .png, .pdf or .svg.")
     ] = ...,
+    kind: Annotated[
+        str | None,
+        typer.Option(
+            metavar="KIND",
+            autocompletion=_complete_kind,
+            rich_help_panel="Figure",
+            help="Which figure (the kinds below; default: the last stage's first): drawn from "
+            "the last stage of the file that has it.",
+        ),
+    ] = None,
+    # --xlim, --ylim: str as typer sees them (a tuple would take two words); _limits gives (A, B)
+    xlim: Annotated[
+        str | None,
+        typer.Option(
+            parser=_limits,
+            metavar="A:B",
+            rich_help_panel="Figure",
+            help="Limits of the main axes' x: Hz, s or Re z as the figure's axis is (a "
+            "frequency or time may carry its unit: 1kHz:2kHz, 500ms:2s).",
+        ),
+    ] = None,
+    ylim: Annotated[
+        str | None,
+        typer.Option(
+            parser=_limits,
+            metavar="A:B",
+            rich_help_panel="Figure",
+            help="Limits of the main axes' y, in its unit (dB, V, Im z, ...).",
+        ),
+    ] = None,
+    overlay: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="FILE",
+            rich_help_panel="Figure",
+            help="Another stage file whose same figure is drawn on the same axes, dashed, "
+            "the legend naming the files; repeatable.",
+        ),
+    ] = None,
+    title: Annotated[
+        str | None,
+        typer.Option(rich_help_panel="Figure", help="The figure's title, for the default."),
+    ] = None,
+    dpi: Annotated[
+        int,
+        typer.Option(
+            rich_help_panel="Figure",
+            help="Resolution of a .png (and of the images in a .pdf or .svg), dots per inch, "
+            "1 to 1200.",
+        ),
+    ] = 120,
+    unwrap: Annotated[
+        bool,
+        typer.Option(
+            "--unwrap",
+            rich_help_panel="Figure",
+            help="Phase unwrapped (default: wrapped to +-180 degrees).",
+        ),
+    ] = False,
+    window: Annotated[
+        float | None,
+        quantity(
+            "time",
+            "--kind time of /run: the length of the zoomed views just before and after the "
+            "switch-on (default: a few periods).",
+            rich_help_panel="Figure",
+        ),
+    ] = None,
     with_model: Annotated[
         bool,
         typer.Option(
             "--with-model",
-            help="Overlay /model's FRF on the measured one (a file whose last stage is /measure).",
+            rich_help_panel="Figure",
+            help="Overlay /model's FRF on the measured one (the /measure figure).",
         ),
     ] = False,
     config: ConfigOpt = None,
     quiet: QuietOpt = False,
     verbose: VerboseOpt = False,
 ):
-    """Draw the standard figure of the last stage in a stage file.
+    """Draw a figure of a stage file: its last stage's standard one, or --kind's.
 
     \b
     Examples:
       ppftool plot beam.h5 -o beam.png
-      ppftool plot frf.h5 --with-model -o frf.pdf
+      ppftool plot frf.h5 --with-model --xlim 10:500 -o frf.pdf
+      ppftool plot z.h5 --kind zplane -o z.png
+      ppftool plot r1.h5 --overlay r2.h5 --kind time --xlim 1.5:3 -o cmp.pdf
     """
-    from ppftool import plots
+    from ppftool import plotting
     from ppftool.atomic_files import write_atomically
+    from ppftool.plotting.common import FORMATS, MAX_DPI, figure_bytes
 
     check_file_option(output, "output")  # first: a folder is a folder, whatever its name
     fmt = Path(output).suffix.lower().lstrip(".")
-    if fmt not in plots.FORMATS:
+    if fmt not in FORMATS:
         raise ParameterError("output", f"expected a .png, .pdf or .svg file name (got {output!r})")
+    if not 1 <= dpi <= MAX_DPI:
+        raise ParameterError("dpi", f"expected dots per inch from 1 to {MAX_DPI} (got {dpi})")
+    if window is not None and not window > 0:
+        raise ParameterError("window", f"expected a duration above 0 s (got {window:g})")
     stage_file = read_input(file)
     if not stage_file.stages:
         raise PpfError(f"{stage_file.name} holds no ppftool stage to plot")
-    last = stage_file.stages[-1]
-    if with_model and last != "measure":
+    stage, kind = plotting.resolve(stage_file.stages, kind)
+    if with_model and stage != "measure":
         raise ParameterError(
             "with_model",
-            f"overlays the model on a measured FRF; the last stage of {stage_file.name} is "
-            f"/{last}, whose figure has no FRF to overlay",
+            f"overlays the model on a measured FRF; the figure drawn is /{stage}'s {kind}, "
+            "which has no measured FRF",
         )
-    figure = _figure_of(stage_file, last, with_model=with_model)
-    write_atomically(output, plots.figure_bytes(figure, fmt))
-    detail(f"wrote the figure of /{last} to {output}")
+    if window is not None and (stage, kind) != ("run", "time"):
+        raise ParameterError("window", f"applies to /run's time figure; this is /{stage}'s {kind}")
+    if file == "-" and "-" in (overlay or ()):
+        raise ParameterError("overlay", "stdin is the input already: name the overlay's file")
+    sources = [plotting.Source("stdin" if file == "-" else file, stage_file)]
+    for path in overlay or ():
+        sources.append(plotting.Source(path, _overlay_file(path, stage, kind)))
+    if with_model:
+        for source in sources:
+            source.file.require("model", "plot --with-model")
+    options = plotting.PlotOptions(xlim, ylim, title, unwrap, window, with_model)
+    figure = plotting.draw(sources, stage, kind, options)
+    write_atomically(output, figure_bytes(figure, fmt, dpi))
+    detail(f"wrote the {kind} figure of /{stage} to {output}")
 
 
-def _figure_of(stage_file, stage: str, with_model: bool = False):
-    from ppftool import plots
-    from ppftool.model import group_figure_data
-    from ppftool.model_imported import is_imported_model
+plot.__doc__ += "\n\n    \b\n    Kinds (--kind), by stage, the first its default:\n" + "".join(
+    f"      {line}\n" for line in kinds_help().splitlines()
+)
 
-    groups = stage_file.groups
-    needs = f"plot of /{stage}"
-    if stage == "model":
-        keys = ("A", "B", "C", "D", "freq_hz", "zeta", "zeros")
-        stage_file.items("model", keys, needs)
-        title = "Imported plant" if is_imported_model(groups["model"]) else "Analytic beam model"
-        return plots.draw_model(group_figure_data(groups["model"]), title=title)
-    if stage == "measure":
-        freq_hz, H, coherence = stage_file.items("measure", ("freq_hz", "H", "coherence"), needs)
-        model_H = None
-        if with_model:
-            truth = stage_file.system("model", "plot --with-model")
-            model_H = truth.frequency_response(freq_hz)[:, 0, 0]
-        given = bool(groups["measure"].get("coherence_given", True))
-        return plots.draw_measure(freq_hz, H, coherence, model_H, coherence_given=given)
-    if stage == "identify":
-        freq_hz, H = stage_file.items("measure", ("freq_hz", "H"), needs)
-        fitted = stage_file.items("identify", ("H_fit", "poles", "zeros", "fmin", "fmax"), needs)
-        return plots.draw_identify(freq_hz, H, *fitted)
-    if stage == "design":
-        from ppftool.design_figure import design_figure_data
 
-        record = groups["design"]
-        stage_file.item("design", "steps", needs)
-        plant = design_plant(stage_file, record["plant"])
-        return plots.draw_design(design_figure_data(plant, record))
-    if stage == "discretize":
-        z = groups["discretize"]
-        return plots.draw_discretize(z[z["plant"]], z["fs"], z.get("sweep"))
-    if stage == "run":
-        r = groups["run"]
-        if "t" not in r:
-            raise PpfError(
-                f"{stage_file.name}: /run holds no time records (run --store none): nothing to plot"
-            )
-        frf = (r["frf"]["freq_hz"], r["frf"]["open"], r["frf"]["closed"]) if "frf" in r else None
-        return plots.draw_run(r["t"], r["y"], r["u"], r.get("t_on"), frf)
-    raise PpfError(f"no figure for /{stage} yet")
+def _overlay_file(path: str, stage: str, kind: str):
+    """The ``--overlay`` file ``path`` read (schema-checked); it must hold ``stage``."""
+    from ppftool.stagefile import read_stage_file
+
+    overlay = read_stage_file(path)
+    if stage not in overlay.groups:
+        held = ", ".join(f"/{s}" for s in overlay.stages) or "no ppftool stage"
+        raise StageFileError(
+            f"--overlay {path}: the {kind} figure of /{stage} needs /{stage}; {path} holds {held}"
+        )
+    detail(f"read {path} (--overlay)")
+    return overlay

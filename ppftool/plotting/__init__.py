@@ -1,0 +1,119 @@
+"""The figures of ``ppftool plot``: every stage's figures by kind, drawn from stage files.
+
+Each stage module (:mod:`ppftool.plotting.model`, ``measure``, ``identify``, ``design``,
+``discretize``, ``run``) has one function per kind, ``draw_<kind>(sources, options)``: it takes
+the :class:`Source` list (the file asked for first, then each ``--overlay`` file, drawn on the
+same axes with a legend of their labels) and the :class:`PlotOptions`, and returns a
+:class:`matplotlib.figure.Figure`. :data:`KINDS` lists them, the first of each stage its default;
+:func:`draw` finds and calls one. Figures are built without pyplot (no backend or global state is
+touched); :func:`ppftool.plotting.common.figure_bytes` renders them.
+"""
+
+import importlib
+from dataclasses import dataclass
+
+from ppftool.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class Source:
+    """One stage file to draw: ``label`` (its name as typed, for legends) and ``file`` (a
+    :class:`ppftool.stagefile.StageFile`)."""
+
+    label: str
+    file: object
+
+
+@dataclass(frozen=True)
+class PlotOptions:
+    """What ``plot`` asks of a figure beyond its data.
+
+    Attributes
+    ----------
+    xlim, ylim : (float, float) or None
+        Limits of the figure's main axes (frequency in Hz, time in s, or the z-plane's real
+        part; the main quantity's unit for ``ylim``); ``None``: the figure's own.
+    title : str or None
+        Replaces the figure's title.
+    unwrap : bool
+        Phase unwrapped (default: wrapped to +-180 degrees).
+    window : float or None
+        ``run --kind time``: the length, s, of the zoomed views a few periods before and after
+        the switch-on; ``None``: the figure's choice.
+    with_model : bool
+        ``measure``: overlay ``/model``'s FRF.
+    """
+
+    xlim: tuple[float, float] | None = None
+    ylim: tuple[float, float] | None = None
+    title: str | None = None
+    unwrap: bool = False
+    window: float | None = None
+    with_model: bool = False
+
+
+KINDS = {
+    "model": {"frf": "magnitude and phase of each input -> sensor, with the mode table"},
+    "measure": {"frf": "measured FRF, phase and coherence (--with-model: the model's too)"},
+    "identify": {"frf": "measured against identified FRF, poles and zeros, the fit's error"},
+    "design": {
+        "locus": "each design step's root locus, and the open- and closed-loop FRF",
+        "frf": "disturbance -> sensor FRF, open and closed loop, the largest rise marked",
+        "spillover": "every mode's peak change and damping, open against closed loop",
+    },
+    "discretize": {
+        "zplane": "sampled closed-loop poles on a z-plane grid, open loop against closed",
+        "spillover": "every mode's peak change in the sampled loop",
+        "sweep": "damping against the loop rate and z-maps at the swept rates (--sweep-fs)",
+    },
+    "run": {
+        "time": "sensor and control against time: switch-on, envelopes, saturation, zooms",
+        "spectrum": "the sensor's spectrum before and after switch-on",
+        "frf": "random runs: disturbance -> sensor FRF before and after switch-on",
+    },
+}
+"""Stage -> kind -> what the figure shows; the first kind of each stage is its default."""
+
+
+def kinds_help() -> str:
+    """The kinds, stage by stage, as ``plot --help`` lists them.
+
+    Examples
+    --------
+    >>> kinds_help().splitlines()[0]
+    'model: frf'
+    """
+    return "\n".join(f"{stage}: {', '.join(kinds)}" for stage, kinds in KINDS.items())
+
+
+def resolve(stages: list[str], kind: str | None) -> tuple[str, str]:
+    """The stage and kind to draw for a file holding ``stages`` (pipeline order): the last
+    stage's default kind, or the last stage that has ``kind``.
+
+    Raises
+    ------
+    ParameterError
+        On ``kind`` when no stage of the file has it (naming the kinds it has).
+
+    Examples
+    --------
+    >>> resolve(["model", "measure"], None)
+    ('measure', 'frf')
+    >>> resolve(["model", "design", "discretize", "run"], "zplane")
+    ('discretize', 'zplane')
+    """
+    if not stages:
+        raise ParameterError("kind", "the file holds no ppftool stage to plot")
+    if kind is None:
+        return stages[-1], next(iter(KINDS[stages[-1]]))
+    for stage in reversed(stages):
+        if kind in KINDS[stage]:
+            return stage, kind
+    held = "; ".join(f"/{s}: {', '.join(KINDS[s])}" for s in stages)
+    raise ParameterError("kind", f"no stage of the file draws {kind!r}; it can draw {held}")
+
+
+def draw(sources: list[Source], stage: str, kind: str, options: PlotOptions):
+    """The figure ``kind`` of ``stage``, for ``sources`` (the first the file asked for)."""
+    module = importlib.import_module(f"ppftool.plotting.{stage}")
+    return getattr(module, f"draw_{kind}")(sources, options)
