@@ -21,6 +21,10 @@ samples took 17 s and 0.8 GB, 100 samples 37 s and 1.6 GB, 1e9 samples would nee
 samples lag a mode at f by 32 x 360 f / fs degrees (the thesis's 33 Hz mode at 2500 Hz: 152
 degrees), beyond any PPF loop that still damps it; the thesis's board had under one sample."""
 
+MAX_VOLTS = 1e6
+"""The largest voltage an option may ask for (an excitation's or a noise's RMS): ``run``'s
+numeric bound on every signal; beyond it a record's squares and spectra overflow."""
+
 MAX_SEED = 2**64 - 1
 """The largest seed of ``measure`` and ``run``: numpy's ``SeedSequence`` takes any whole number
 >= 0, a seed here one 64-bit word of it, so that every seed is stored (JSON, HDF5 as uint64) and
@@ -154,3 +158,18 @@ def require_delay(delay: float) -> None:
     """Refuse a computational delay above :data:`MAX_DELAY_SAMPLES` (``discretize --delay``,
     ``run --delay``)."""
     require_at_most("delay", delay, MAX_DELAY_SAMPLES, "samples of computational delay")
+
+
+def require_volts(parameter: str, volts: float) -> None:
+    """Refuse a voltage above :data:`MAX_VOLTS` (``--excitation-rms``, ``--noise``).
+
+    Examples
+    --------
+    >>> require_volts("noise", 1e-3)
+    >>> require_volts("noise", 1e308)
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.ParameterError: noise: 1e+308 V asked for; the limit is 1e+06 V
+    """
+    if not volts <= MAX_VOLTS:
+        raise ParameterError(parameter, f"{volts:.4g} V asked for; the limit is {MAX_VOLTS:.4g} V")

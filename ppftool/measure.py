@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppftool.errors import DataError, Hint, ParameterError, require_instance
-from ppftool.limits import require_memory, require_seed
+from ppftool.limits import require_memory, require_seed, require_volts
 from ppftool.measure_chain import ANTI_ALIAS_PASSBAND, EXCITATIONS, analyzer_chain, analyzer_records
 from ppftool.numerics.converters import ADC_GAIN, ADC_RANGE_V, adc_step
 from ppftool.numerics.modal import modal_fractions
@@ -188,6 +188,7 @@ class MeasureSettings:
         """
         for name in ("fs", "duration", "excitation_rms", "adc_range_v", "adc_gain"):
             _require_positive(getattr(self, name), name)
+        require_volts("excitation_rms", self.excitation_rms)
         if self.fmax is not None:
             _require_positive(self.fmax, "fmax")
             if self.fmax > MAX_FMAX_FRACTION * self.fs * (1 + 1e-12):
@@ -211,6 +212,7 @@ class MeasureSettings:
             raise ParameterError("overlap", f"must lie in [0, 1) (got {_plain(self.overlap)})")
         if not (is_finite_number(self.noise) and self.noise >= 0):
             raise ParameterError("noise", f"must be >= 0 V RMS (got {_plain(self.noise)})")
+        require_volts("noise", self.noise)
         if not (_is_int(self.adc_bits) and (self.adc_bits == 0 or 2 <= self.adc_bits <= 32)):
             raise ParameterError(
                 "adc_bits", f"must be 0 (ideal) or a whole number 2..32 (got {self.adc_bits!r})"

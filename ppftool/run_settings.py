@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppftool.errors import Hint, ParameterError
-from ppftool.limits import require_delay, require_seed
+from ppftool.limits import require_delay, require_seed, require_volts
 from ppftool.numerics.converters import ADC_GAIN, DAC_RANGE_V, adc_step
 from ppftool.numerics.simulation import Converters
 
@@ -160,6 +160,7 @@ class RunSettings:
             raise ParameterError("adc_gain", f"must be a positive gain (got {self.adc_gain})")
         if not (math.isfinite(self.noise) and self.noise >= 0):
             raise ParameterError("noise", f"must be an RMS voltage >= 0 (got {self.noise})")
+        require_volts("noise", self.noise)
         if not (math.isfinite(self.delay) and self.delay >= 0):
             raise ParameterError("delay", f"must be >= 0 samples (got {self.delay})")
         require_delay(self.delay)

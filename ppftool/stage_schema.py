@@ -78,6 +78,12 @@ def _at_least_zero(value):
     return None if np.all(np.asarray(value) >= 0) else f"must be >= 0 (got {_shown(value)})"
 
 
+def _unit_interval(values):
+    if np.all((values >= 0) & (values <= 1 + 1e-9)):
+        return None
+    return f"must lie in [0, 1] (got {_shown(values[(values < 0) | (values > 1 + 1e-9)])})"
+
+
 def _unit_sign(value):
     return None if value in (1, -1) else f"must be +1 or -1 (got {value!r})"
 
@@ -199,7 +205,7 @@ SCHEMAS = {
     "measure": {
         "freq_hz": Data("real", ("F",), check=_increasing_positive),
         "H": Data("complex", ("F",)),
-        "coherence": Data("real", ("F",)),
+        "coherence": Data("real", ("F",), check=_unit_interval),
         "time": Sub(),
         **_together(Data, ("time/x", "time/y"), kind="real", shape=("T",)),
         **_together(Attr, ("fs", "nperseg"), kind="float", finite=True, check=_positive),

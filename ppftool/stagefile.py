@@ -254,7 +254,7 @@ def _read_file(h5: h5py.File, name: str, defer=None) -> tuple[dict, dict]:
     version = attrs.get("schema_version")
     if not isinstance(version, int) or version > SCHEMA_VERSION:
         raise StageFileError(
-            f"{name} has schema_version {version}; this ppftool ({__version__}) reads "
+            f"{name} has schema_version {version!r}; this ppftool ({__version__}) reads "
             f"up to {SCHEMA_VERSION}: upgrade ppftool"
         )
     groups = {}

@@ -188,18 +188,20 @@ def open_stage_file(path: str) -> StageFile:
             raise StageFileError(
                 "no input: give a stage file, or pipe one in (stdin is a terminal)"
             )
-        handle = tempfile.TemporaryFile()  # a pipe cannot seek: a copy HDF5 can read
-        for block in iter(lambda: sys.stdin.buffer.read(1 << 20), b""):
-            digest.update(block)
-            handle.write(block)
-        if handle.tell() == 0:
-            raise StageFileError("no input on stdin: the previous command wrote nothing")
-        handle.seek(0)
+        source = sys.stdin.buffer
     else:
-        handle = _open_input(path, "a ppftool stage file", StageFileError)
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-        handle.seek(0)
+        source = _open_input(path, "a ppftool stage file", StageFileError)
+    # a pipe or FIFO cannot seek: a copy HDF5 can read
+    handle = source if source.seekable() else tempfile.TemporaryFile()
+    size = 0
+    for block in iter(lambda: source.read(1 << 20), b""):
+        digest.update(block)
+        size += len(block)
+        if handle is not source:
+            handle.write(block)
+    if size == 0 and path == "-":
+        raise StageFileError("no input on stdin: the previous command wrote nothing")
+    handle.seek(0)
     if handle.read(len(HDF5_SIGNATURE)) != HDF5_SIGNATURE:
         raise StageFileError(f"{name} is not an HDF5 file (expected a ppftool stage file)")
     handle.seek(0)

@@ -456,3 +456,11 @@ def test_design_hands_its_progress_to_the_bar(ppftool, files, monkeypatch):
     result = ppftool("design", files["model"], "--plant", "model", "--target", "33", "-o", "-")
     assert result.returncode == 0, result.stderr
     assert fractions and fractions[-1] == 1.0 and fractions == sorted(fractions)
+
+
+def test_a_config_without_tables_gives_its_keys_to_the_command(ppftool, tmp_path):
+    config, out = tmp_path / "flat.toml", tmp_path / "m.h5"
+    config.write_text("modes = 3\nsupport-stiffness = 50\n")
+    assert ppftool("model", "--config", config, "-o", out).returncode == 0
+    assert parameters(out, "model")["modes"] == 3
+    assert parameters(out, "model")["support_stiffness"] == 50

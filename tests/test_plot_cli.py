@@ -106,12 +106,13 @@ def test_options_reach_the_figure_as_plot_options(folder, drawn):
 
 
 @pytest.mark.parametrize(
-    "value, limits",
-    [("1kHz:2kHz", (1000.0, 2000.0)), ("500ms:2s", (0.5, 2.0)), ("-1.5:-1", (-1.5, -1.0)),
-     ("10:2.5e3", (10.0, 2500.0))],
+    "file, value, limits",
+    [("m.h5", "1kHz:2kHz", (1000.0, 2000.0)), ("r1.h5", "500ms:2s", (0.5, 2.0)),
+     ("m.h5", "-1.5:-1", (-1.5, -1.0)), ("m.h5", "10:2.5e3", (10.0, 2500.0)),
+     ("m.h5", "10:2kHz", (10.0, 2000.0))],
 )  # fmt: skip
-def test_xlim_takes_numbers_and_frequency_or_time_units(folder, drawn, value, limits):
-    result = plot(folder, "m.h5", f"--xlim={value}", "-o", "o.svg")
+def test_xlim_takes_numbers_and_the_units_of_the_figures_axis(folder, drawn, file, value, limits):
+    result = plot(folder, file, f"--xlim={value}", "-o", "o.svg")
     assert result.returncode == 0, result.stderr.decode()
     assert drawn[0][3].xlim == limits
 
@@ -123,12 +124,30 @@ def test_xlim_takes_numbers_and_frequency_or_time_units(folder, drawn, value, li
         (["--xlim", "2:2"], 2, "--xlim: expected A:B with A < B"),
         (["--xlim", "1"], 2, "--xlim: expected A:B, two numbers (got '1')"),
         (["--xlim", "1:2:3"], 2, "--xlim: expected A:B"),
-        (["--ylim", "a:b"], 2, "--ylim: expected A:B, two finite numbers (got 'a:b')"),
+        (
+            ["--ylim", "a:b"],
+            2,
+            "--ylim: expected A:B, two finite numbers, plain or with a "
+            "frequency or time unit (got 'a:b')",
+        ),
+        (
+            ["--xlim", "500ms:2s"],
+            2,
+            "--xlim: a time unit, but the /model frf figure's axis is "
+            "frequency: give plain numbers or frequency units",
+        ),
+        (
+            ["--ylim", "1kHz:2kHz"],
+            2,
+            "--ylim: a frequency unit, but the /model frf figure's axis "
+            "has no frequency or time unit: give plain numbers",
+        ),
+        (["--dpi", "5"], 2, "--dpi: expected dots per inch from 10 to 1200 (got 5)"),
         (["--ylim", "0:inf"], 2, "--ylim: expected A:B, two finite numbers"),
         (["--ylim", "nan:1"], 2, "--ylim: expected A:B, two finite numbers"),
         (["--xlim", "1V:2V"], 2, "--xlim: expected A:B, two finite numbers"),
-        (["--dpi", "0"], 2, "--dpi: expected dots per inch from 1 to 1200 (got 0)"),
-        (["--dpi", "5000"], 2, "--dpi: expected dots per inch from 1 to 1200"),
+        (["--dpi", "0"], 2, "--dpi: expected dots per inch from 10 to 1200 (got 0)"),
+        (["--dpi", "5000"], 2, "--dpi: expected dots per inch from 10 to 1200"),
         (["--dpi", "1.5"], 2, "--dpi: expected an integer"),
         (["--window", "0"], 2, "--window: expected a duration above 0 s"),
         (["--window", "-1ms"], 2, "--window: expected a duration above 0 s"),

@@ -122,8 +122,26 @@ def _bad_value(exc) -> str:
 
 
 def _fail(message: str, status: int) -> None:
-    sys.stderr.write(f"Error: {message}\n")
+    one_line = message.replace("\r", "\\r").replace("\n", "\\n")  # a path may hold a newline
+    sys.stderr.write(f"Error: {one_line}\n")
     sys.exit(status)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A library's warning as one line on stderr, without the source line (``--debug`` shows
+    Python's own form)."""
+    text = str(message).replace("\n", " ")
+    sys.stderr.write(f"ppftool: warning: {category.__name__}: {text}\n")
+
+
+def _system_error(exc: OSError) -> str:
+    """One line for an operating-system error: the file it names and what the system said
+    (``out.h5: File name too long``), or, for a standard stream, which one (``No space left on
+    device`` writing stdout)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    if exc.filename is not None:
+        return f"{exc.filename}: {reason}"
+    return f"cannot read the input or write the output ({reason})"
 
 
 STOPPING_SIGNALS = tuple(
@@ -204,6 +222,8 @@ def main(argv: list[str] | None = None) -> None:
     command = typer.main.get_command(app)
     try:
         with warnings.catch_warnings():  # --quiet silences them for this command line only
+            if not _debug:
+                warnings.showwarning = _one_line_warning
             status = command.main(args=argv, prog_name="ppftool", standalone_mode=False)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
@@ -228,6 +248,10 @@ def main(argv: list[str] | None = None) -> None:
         if _debug:
             raise
         _fail(exc.worded(_spelling(command)), 1)
+    except OSError as exc:  # the system refused a read or write the checks could not foresee
+        if _debug:
+            raise
+        _fail(_system_error(exc), 1)
     except Exception as exc:  # a bug: still one line, with the way to see more
         if _debug:
             raise

@@ -79,6 +79,24 @@ def check_output(output: str) -> None:
     check_file_option(output, "output")
 
 
+def check_distinct_outputs(paths: dict) -> None:
+    """Refuse, before any work, two options that name one output file (``--emit-c`` as
+    ``-o``): the second write would replace the first. ``paths``: parameter name -> path
+    (``None`` or ``-``: not a file)."""
+    import os
+
+    from ppftool.cli.command import flag_for
+
+    seen = {}
+    for option, path in paths.items():
+        if path is None or path == "-":
+            continue
+        real = os.path.realpath(path)  # links followed, as the writes follow them
+        if real in seen:
+            raise ParameterError(option, f"{path} is also the file of {flag_for(seen[real])}")
+        seen[real] = option
+
+
 def check_file_option(path: str | None, option: str) -> None:
     """Refuse, before any work is done, a file to write that no write could make: an empty
     name (a bad value, exit 2), a folder, in a folder that does not exist or is a file (a file
@@ -180,13 +198,21 @@ def config_options(path: str, ctx) -> dict:
         raise ParameterError("config", f"{path}: cannot read ({exc.strerror or exc})") from None
     names = ctx.command_path.split()[1:]  # "ppftool import frf" -> import, frf
     table = ".".join(names)
+    tables = [key for key, value in data.items() if isinstance(value, dict)]
+    commands = ctx.find_root().command.commands  # a table must name one (no typo passes)
+    for key in tables:
+        if key not in commands:
+            raise ParameterError(
+                "config", f"{path}: [{key}] is no ppftool command (tables: {', '.join(commands)})"
+            )
     section = data
-    for name in names:
-        section = section.get(name, {}) if isinstance(section, dict) else None
+    if tables:  # one table per command; without any, the file's keys are this command's
+        for name in names:
+            section = section.get(name, {}) if isinstance(section, dict) else None
     if not isinstance(section, dict):
         raise ParameterError("config", f"{path}: [{table}] must be a table")
-    if section is data and any(isinstance(v, dict) for v in data.values()):
-        return {}  # tables for other commands only
+    if tables and section is data:
+        return {}
     params = {}
     for param in ctx.command.params:
         if param.name in ("config", "help") or param.param_type_name != "option":
@@ -200,6 +226,8 @@ def config_options(path: str, ctx) -> dict:
             raise ParameterError(
                 "config", f"{path}: [{table}] {key}: no such option of ppftool {' '.join(names)}"
             )
+        if param.name in options:  # actuator-at and actuator_at: which one is meant?
+            raise ParameterError("config", f"{path}: [{table}] {key}: that option is set twice")
         if param.multiple and not isinstance(value, list):
             value = [value]
         try:  # checked here, to name the file and key; click converts it again as a default

@@ -15,6 +15,7 @@ from ppftool.cli.common import (
     Progress,
     QuietOpt,
     VerboseOpt,
+    check_distinct_outputs,
     check_file_option,
     check_output,
     command_line,
@@ -287,6 +288,7 @@ def discretize(
     sweep_spec = dz.parse_sweep(sweep_fs) if sweep_fs is not None else None
     for path, option in ((emit_c, "emit_c"), (emit_mat, "emit_mat")):
         check_file_option(path, option)  # before any work: empty, a folder, no such folder
+    check_distinct_outputs({"output": output, "emit_c": emit_c, "emit_mat": emit_mat})
     source = read_input(file)
     d = source.require("design", "discretize")
     identified, truth = (

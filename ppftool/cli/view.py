@@ -1,5 +1,6 @@
 """The commands that look at a stage file: ``show`` its tables, ``plot`` its figure."""
 
+import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -43,27 +44,54 @@ def show(
     sys.stdout.write(to_json(summarize(stage_file)) + "\n" if json else render_text(stage_file))
 
 
-def _limits(value) -> tuple[float, float]:
+def _limits(value) -> tuple[tuple[float, str | None], tuple[float, str | None]]:
     """``--xlim`` / ``--ylim`` ``A:B``: two finite numbers, A < B, each plain (in the axis's
-    unit) or with a frequency or time unit suffix (``1kHz:2kHz``, ``500ms:1.5s``)."""
-    from ppftool.units import parse_quantity
+    unit) or with a frequency or time unit suffix (``1kHz:2kHz``, ``500ms:1.5s``); each bound
+    comes with the quantity its unit names (``None``: plain), checked against the figure's axis
+    by :func:`_axis_limits` once the figure is known."""
+    from ppftool.units import parse_number, parse_quantity
 
     parts = str(value).split(":")
     if len(parts) != 2:
         raise ValueError(f"expected A:B, two numbers (got {value!r})")
     bounds = []
     for part in parts:
+        try:
+            bounds.append((parse_number(part, "limits"), None))
+            continue
+        except (ParameterError, ValueError):
+            pass
         for unit_of in ("frequency", "time"):
             try:
-                bounds.append(parse_quantity(part, "limits", unit_of))
+                bounds.append((parse_quantity(part, "limits", unit_of), unit_of))
                 break
             except ParameterError:
                 continue
         else:
-            raise ValueError(f"expected A:B, two finite numbers (got {value!r})")
-    if not bounds[0] < bounds[1]:
+            raise ValueError(
+                f"expected A:B, two finite numbers, plain or with a frequency or time unit "
+                f"(got {value!r})"
+            )
+    if not all(map(math.isfinite, (bounds[0][0], bounds[1][0]))):
+        raise ValueError(f"expected A:B, two finite numbers (got {value!r})")
+    if not bounds[0][0] < bounds[1][0]:
         raise ValueError(f"expected A:B with A < B (got {value!r})")
     return bounds[0], bounds[1]
+
+
+def _axis_limits(option: str, limits, quantity: str | None, figure: str):
+    """``(A, B)`` of a parsed ``--xlim``/``--ylim`` whose units must be of ``quantity`` (the
+    figure's axis: ``frequency``, ``time``, or ``None`` for an axis without such a unit)."""
+    if limits is None:
+        return None
+    for _, unit_of in limits:
+        if unit_of is not None and unit_of != quantity:
+            axis = f"is {quantity}" if quantity else "has no frequency or time unit"
+            fix = f"plain numbers or {quantity} units" if quantity else "plain numbers"
+            raise ParameterError(
+                option, f"a {unit_of} unit, but the {figure} figure's axis {axis}: give {fix}"
+            )
+    return limits[0][0], limits[1][0]
 
 
 def _complete_kind(incomplete: str) -> list[str]:
@@ -124,7 +152,7 @@ def plot(
         typer.Option(
             rich_help_panel="Figure",
             help="Resolution of a .png (and of the images in a .pdf or .svg), dots per inch, "
-            "1 to 1200.",
+            "10 to 1200.",
         ),
     ] = 120,
     unwrap: Annotated[
@@ -139,8 +167,8 @@ def plot(
         float | None,
         quantity(
             "time",
-            "--kind time of /run: the length of the zoomed views just before and after the "
-            "switch-on (default: a few periods).",
+            "--kind time of /run: the length of the zoomed views just before the switch-on "
+            "and at the end of the run, where it has settled (default: a few periods).",
             rich_help_panel="Figure",
         ),
     ] = None,
@@ -167,14 +195,16 @@ def plot(
     """
     from ppftool import plotting
     from ppftool.atomic_files import write_atomically
-    from ppftool.plotting.common import FORMATS, MAX_DPI, figure_bytes
+    from ppftool.plotting.common import FORMATS, MAX_DPI, MIN_DPI, figure_bytes
 
     check_file_option(output, "output")  # first: a folder is a folder, whatever its name
     fmt = Path(output).suffix.lower().lstrip(".")
     if fmt not in FORMATS:
         raise ParameterError("output", f"expected a .png, .pdf or .svg file name (got {output!r})")
-    if not 1 <= dpi <= MAX_DPI:
-        raise ParameterError("dpi", f"expected dots per inch from 1 to {MAX_DPI} (got {dpi})")
+    if not MIN_DPI <= dpi <= MAX_DPI:
+        raise ParameterError(
+            "dpi", f"expected dots per inch from {MIN_DPI} to {MAX_DPI} (got {dpi})"
+        )
     if window is not None and not window > 0:
         raise ParameterError("window", f"expected a duration above 0 s (got {window:g})")
     stage_file = read_input(file)
@@ -197,6 +227,9 @@ def plot(
     if with_model:
         for source in sources:
             source.file.require("model", "plot --with-model")
+    figure_name = f"/{stage} {kind}"
+    xlim = _axis_limits("xlim", xlim, plotting.X_QUANTITY.get(kind, "frequency"), figure_name)
+    ylim = _axis_limits("ylim", ylim, None, figure_name)  # dB, V, ratios: no unit suffix
     options = plotting.PlotOptions(xlim, ylim, title, unwrap, window, with_model)
     figure = plotting.draw(sources, stage, kind, options)
     write_atomically(output, figure_bytes(figure, fmt, dpi))

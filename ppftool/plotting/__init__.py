@@ -38,8 +38,8 @@ class PlotOptions:
     unwrap : bool
         Phase unwrapped (default: wrapped to +-180 degrees).
     window : float or None
-        ``run --kind time``: the length, s, of the zoomed views a few periods before and after
-        the switch-on; ``None``: the figure's choice.
+        ``run --kind time``: the length, s, of the zoomed views just before the switch-on and
+        at the end of the run (settled); ``None``: the figure's choice (a few periods).
     with_model : bool
         ``measure``: overlay ``/model``'s FRF.
     """
@@ -73,6 +73,10 @@ KINDS = {
     },
 }
 """Stage -> kind -> what the figure shows; the first kind of each stage is its default."""
+
+X_QUANTITY = {"time": "time", "zplane": None}
+"""The quantity of a kind's main x axis where it is not a frequency in Hz (``--xlim``'s units
+are checked against it): time in s; ``None``, the z-plane's Re z."""
 
 
 def kinds_help() -> str:
@@ -115,5 +119,9 @@ def resolve(stages: list[str], kind: str | None) -> tuple[str, str]:
 
 def draw(sources: list[Source], stage: str, kind: str, options: PlotOptions):
     """The figure ``kind`` of ``stage``, for ``sources`` (the first the file asked for)."""
+    import warnings
+
     module = importlib.import_module(f"ppftool.plotting.{stage}")
-    return getattr(module, f"draw_{kind}")(sources, options)
+    with warnings.catch_warnings():  # as in common.figure_bytes: narrow limits, no room
+        warnings.filterwarnings("ignore", message="constrained_layout not applied")
+        return getattr(module, f"draw_{kind}")(sources, options)

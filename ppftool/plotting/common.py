@@ -3,6 +3,7 @@ fewest data points, phase wrapped or unwrapped, each source's style and label, t
 limits."""
 
 import io
+import warnings
 
 import numpy as np
 
@@ -13,6 +14,10 @@ FORMATS = ("png", "pdf", "svg")
 
 DEFAULT_DPI = 120
 """The resolution of raster figures unless ``--dpi`` says otherwise."""
+
+MIN_DPI = 10
+"""The coarsest ``--dpi`` taken: below about 6 dpi a label's font has no pixel size left
+(FreeType refuses it)."""
 
 MAX_DPI = 1200
 """The finest ``--dpi`` taken: a page-wide figure at 1200 dpi is already some 100 megapixels."""
@@ -32,7 +37,11 @@ def figure_bytes(fig, fmt: str, dpi: int = DEFAULT_DPI) -> bytes:
     b'\\x89PNG'
     """
     buffer = io.BytesIO()
-    fig.savefig(buffer, format=fmt, dpi=dpi)
+    with warnings.catch_warnings():
+        # narrow --xlim/--ylim can leave constrained layout no room; the figure is still drawn,
+        # and matplotlib's warning (with its source line) is no message for a user
+        warnings.filterwarnings("ignore", message="constrained_layout not applied")
+        fig.savefig(buffer, format=fmt, dpi=dpi)
     return buffer.getvalue()
 
 
