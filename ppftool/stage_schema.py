@@ -322,7 +322,7 @@ SCHEMAS = {
         },
     },
     "run": {
-        "t": Data("real", ("R",), finite=False, needs=("y", "u")),  # plot draws the three
+        "t": Data("real", ("R",), needs=("y", "u")),  # plot draws the three; times are finite
         **{k: Data("real", ("R",), finite=False) for k in ("y", "u", "d")},
         **_together(Data, ("t_fine", "y_fine"), kind="real", shape=("Rf",), finite=False),
         "sines": Sub(),

@@ -464,3 +464,14 @@ def test_a_config_without_tables_gives_its_keys_to_the_command(ppftool, tmp_path
     assert ppftool("model", "--config", config, "-o", out).returncode == 0
     assert parameters(out, "model")["modes"] == 3
     assert parameters(out, "model")["support_stiffness"] == 50
+
+
+def test_a_byte_order_mark_is_no_error_in_a_config_or_a_disturbance_file(ppftool, files, tmp_path):
+    config, out = tmp_path / "bom.toml", tmp_path / "m.h5"
+    config.write_text("[model]\nmodes = 3\n", encoding="utf-8-sig")
+    assert ppftool("model", "--config", config, "-o", out).returncode == 0
+    assert parameters(out, "model")["modes"] == 3
+    samples = tmp_path / "d.csv"  # 1 s at 2500 Hz x 8, as Excel saves a column
+    samples.write_text("\n".join(["0.1"] * 20000) + "\n", encoding="utf-8-sig")
+    args = ("--disturbance", f"file:{samples}", "--duration", "1", "--t-on", "0.5", "-q")
+    assert ppftool("run", files["discretize"], *args, "-o", tmp_path / "r.h5").returncode == 0

@@ -400,6 +400,8 @@ ROWS = [
     row("plot-unwritable-folder", "plot {m} -o /proc/x.png", 1, "/proc/x.png"),
     row("plot-dpi-too-low", "plot {m} --dpi 5 -o out.png", 2, "--dpi", "5"),
     row("plot-xlim-wrong-unit", "plot {m} --xlim 10s:20s -o out.png", 2, "--xlim", "time unit"),
+    row("plot-run-time-nan", "plot bad.h5 -o out.png", 1, "bad.h5", "/run/t",
+        setup=with_nan("r", "run/t")),
     row("plot-junk-groups", "plot bad.h5 -o out.png", 1, "bad.h5", setup=junk_groups),
     row("export-what-unknown", "export {z} --what everything -o out.txt", 2, "--what",
         "everything"),

@@ -186,8 +186,8 @@ def config_options(path: str, ctx) -> dict:
         table, a key that is no option of the command, or a value the option refuses.
     """
     try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
+        with open(path, "rb") as handle:  # utf-8-sig: a byte-order mark (Windows editors) is fine
+            data = tomllib.loads(handle.read().decode("utf-8-sig"))
     except FileNotFoundError:
         raise ParameterError("config", f"{path}: no such file") from None
     except IsADirectoryError:

@@ -566,7 +566,7 @@ def _load_signal(item):
             if item.path.endswith(".npy"):
                 samples = np.load(item.path, allow_pickle=False)
             else:
-                samples = np.loadtxt(item.path, delimiter=",", ndmin=1)
+                samples = np.loadtxt(item.path, delimiter=",", ndmin=1, encoding="utf-8-sig")
     except (OSError, ValueError, EOFError, UserWarning) as exc:
         said = {UserWarning: "it holds no data", EOFError: "it holds no data"}
         said.update({IsADirectoryError: "it is a folder", FileNotFoundError: "no such file"})
