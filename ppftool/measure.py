@@ -57,7 +57,7 @@ from ppftool.measure_chain import ANTI_ALIAS_PASSBAND, EXCITATIONS, analyzer_cha
 from ppftool.numerics.converters import ADC_GAIN, ADC_RANGE_V, adc_step
 from ppftool.numerics.modal import modal_fractions
 from ppftool.numerics.system import as_system
-from ppftool.units import is_finite_number
+from ppftool.units import is_finite_number, shown
 
 ESTIMATORS = ("H1", "H2")
 #: Highest fmax as a fraction of fs: above it the anti-aliasing filter could not protect the band.
@@ -209,9 +209,9 @@ class MeasureSettings:
         if not (_is_int(self.nperseg) and self.nperseg >= 8):
             raise ParameterError("nperseg", f"must be a whole number >= 8 (got {self.nperseg!r})")
         if not (is_finite_number(self.overlap) and 0 <= self.overlap < 1):
-            raise ParameterError("overlap", f"must lie in [0, 1) (got {_plain(self.overlap)})")
+            raise ParameterError("overlap", f"must lie in [0, 1) (got {shown(self.overlap)})")
         if not (is_finite_number(self.noise) and self.noise >= 0):
-            raise ParameterError("noise", f"must be >= 0 V RMS (got {_plain(self.noise)})")
+            raise ParameterError("noise", f"must be >= 0 V RMS (got {shown(self.noise)})")
         require_volts("noise", self.noise)
         if not (_is_int(self.adc_bits) and (self.adc_bits == 0 or 2 <= self.adc_bits <= 32)):
             raise ParameterError(
@@ -259,7 +259,7 @@ class MeasureSettings:
             )
             raise ParameterError(
                 blamed,
-                f"{_plain(getattr(self, blamed))} puts the ADC's range at +-{full_scale:g} V "
+                f"{shown(getattr(self, blamed))} puts the ADC's range at +-{full_scale:g} V "
                 f"at the sensor (adc_range / adc_gain), outside {low:g} to {high:g} V",
             )
         top, what = (
@@ -267,7 +267,7 @@ class MeasureSettings:
         )
         if self.noise > top:
             raise ParameterError(
-                "noise", f"{_plain(self.noise)} V RMS exceeds {what} +-{top:g} V alone"
+                "noise", f"{shown(self.noise)} V RMS exceeds {what} +-{top:g} V alone"
             )
 
 
@@ -447,16 +447,7 @@ def _is_int(value) -> bool:
 
 def _require_positive(value, name: str) -> None:
     if not (is_finite_number(value) and value > 0):
-        raise ParameterError(name, f"must be a positive number (got {_plain(value)})")
-
-
-def _plain(value) -> str:
-    """A value as a message repeats it: a number in %g (1e-300, never rounded), else repr."""
-    return (
-        f"{value:g}"
-        if isinstance(value, int | float) and not isinstance(value, bool)
-        else repr(value)
-    )
+        raise ParameterError(name, f"must be a positive number (got {shown(value)})")
 
 
 def _plant_fractions(plant):

@@ -10,7 +10,7 @@ import numpy as np
 
 from ppftool.errors import Hint, ParameterError
 from ppftool.limits import require_at_most
-from ppftool.units import is_finite_number
+from ppftool.units import is_finite_number, shown
 
 MAX_MODES = 400
 """The most modes ``model`` keeps. The frequency equation is not what limits it: its roots match
@@ -58,15 +58,6 @@ _DERIVED_FROM = {
 }
 
 
-def plain(value) -> str:
-    """A value as a message repeats it: a number in %g (1e-300, never rounded to 0), else repr."""
-    return (
-        f"{value:g}"
-        if isinstance(value, int | float) and not isinstance(value, bool)
-        else repr(value)
-    )
-
-
 def check_parameters(p, derived=frozenset(), defaults=None) -> None:
     """Raise :class:`ParameterError` naming the first bad field of ``p`` (a ``BeamParameters``).
 
@@ -92,13 +83,13 @@ def check_parameters(p, derived=frozenset(), defaults=None) -> None:
     ):
         value = getattr(p, name)
         if value is not None and not (is_finite_number(value) and value > 0):
-            raise ParameterError(name, f"must be a positive number (got {plain(value)})")
+            raise ParameterError(name, f"must be a positive number (got {shown(value)})")
     for name, (low, high, unit) in PLAUSIBLE_RANGES.items():
         value = getattr(p, name)
         if is_finite_number(value) and not low <= value <= high:  # other types: below
             raise ParameterError(
                 name,
-                f"{plain(value)}{unit and ' ' + unit} lies outside the range the beam "
+                f"{shown(value)}{unit and ' ' + unit} lies outside the range the beam "
                 f"model supports, {low:g} to {high:g}{unit and ' ' + unit}",
             )
     if not (isinstance(p.modes, int) and not isinstance(p.modes, bool) and p.modes >= 1):
@@ -114,17 +105,17 @@ def check_parameters(p, derived=frozenset(), defaults=None) -> None:
         raise ParameterError("zeta", f"each damping ratio must lie in (0, 1) (got {list(p.zeta)})")
     if not (np.isfinite(p.support_stiffness) and p.support_stiffness >= 0):
         raise ParameterError(
-            "support_stiffness", f"must be >= 0 N m/rad (got {plain(p.support_stiffness)})"
+            "support_stiffness", f"must be >= 0 N m/rad (got {shown(p.support_stiffness)})"
         )
     if p.smoothing_hz is not None and not (np.isfinite(p.smoothing_hz) and p.smoothing_hz > 0):
         raise ParameterError(
-            "smoothing_hz", f"must be a positive frequency (got {plain(p.smoothing_hz)})"
+            "smoothing_hz", f"must be a positive frequency (got {shown(p.smoothing_hz)})"
         )
     if not np.isfinite(p.d31) or p.d31 == 0:
-        raise ParameterError("d31", f"must be a non-zero number in m/V (got {plain(p.d31)})")
+        raise ParameterError("d31", f"must be a non-zero number in m/V (got {shown(p.d31)})")
     if p.gauge_length is not None and p.gauge_length < 0:
         raise ParameterError(
-            "gauge_length", f"must be >= 0 (0 = a point gauge) (got {plain(p.gauge_length)})"
+            "gauge_length", f"must be >= 0 (0 = a point gauge) (got {shown(p.gauge_length)})"
         )
     for name in ("patch_length", "gauge_length"):
         span = getattr(p, name)
@@ -189,6 +180,6 @@ def _check_gain_chains(p, defaults) -> None:
             )
             raise ParameterError(
                 culprit,
-                f"{plain(getattr(p, culprit))} makes the {what} {gain:g}, outside "
+                f"{shown(getattr(p, culprit))} makes the {what} {gain:g}, outside "
                 f"{low:g} to {high:g}",
             )

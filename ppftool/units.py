@@ -158,6 +158,21 @@ def db(value):
     return 20 * np.log10(np.abs(value))
 
 
+def shown(value) -> str:
+    """A value as a message repeats it: a number in %g (1e-300, never rounded to 0), else repr.
+
+    Examples
+    --------
+    >>> shown(1e-300), shown(2.5), shown(True), shown("abc")
+    ('1e-300', '2.5', 'True', "'abc'")
+    """
+    return (
+        f"{value:g}"
+        if isinstance(value, int | float) and not isinstance(value, bool)
+        else repr(value)
+    )
+
+
 def is_finite_number(value) -> bool:
     """True for a finite int or float (numpy's too), False for bools, strings, NaN and inf.
 

@@ -9,7 +9,7 @@ import json
 import math
 import os
 
-import pytest
+import hypothesis
 import typer
 from helpers import run_cli
 from typer import _click
@@ -19,7 +19,6 @@ from ppftool.cli.options import number_or_word, numbers, quantity_or_word, word
 from ppftool.errors import ParameterError
 from ppftool.units import UNITS, parse_number, parse_quantity
 
-hypothesis = pytest.importorskip("hypothesis")
 st = hypothesis.strategies
 
 FUZZ = hypothesis.settings(max_examples=150, deadline=None, derandomize=True)

@@ -19,9 +19,6 @@ Each figure is drawn from small stage files made once, in-process, and must:
   ``Line2D`` or a bar container) naming the first file a twin, in the same axes, naming the
   overlay file instead (one line per file); and draw more data artists than with one file
   (a legend of proxy artists names the files without labelling the data).
-
-A kind whose draw function does not exist yet is an expected failure (not strict), its reason
-naming the missing function.
 """
 
 import importlib
@@ -69,27 +66,8 @@ UNIT = re.compile(
 """A label with its unit, or a dimensionless quantity's (the rule above), on any of its lines."""
 
 
-def _missing(stage: str, kind: str) -> str | None:
-    """Why ``draw_<kind>`` of ``stage`` cannot be called yet, or None."""
-    name = f"ppftool.plotting.{stage}"
-    try:
-        module = importlib.import_module(name)
-    except ModuleNotFoundError:
-        return f"{name} does not exist yet"
-    if not hasattr(module, f"draw_{kind}"):
-        return f"{name}.draw_{kind} does not exist yet"
-    return None
-
-
 CASES = [
-    pytest.param(
-        stage,
-        kind,
-        id=f"{stage}-{kind}",
-        marks=pytest.mark.xfail(
-            _missing(stage, kind) is not None, reason=str(_missing(stage, kind)), strict=False
-        ),
-    )
+    pytest.param(stage, kind, id=f"{stage}-{kind}")
     for stage, kinds in KINDS.items()
     for kind in kinds
 ]

@@ -6,6 +6,7 @@ import copy
 import shutil
 
 import h5py
+import hypothesis
 import numpy as np
 import pytest
 from helpers import run_cli
@@ -211,7 +212,6 @@ def test_an_import_is_checked_before_it_is_written(tmp_path):
 # --------------------------------------------------------------------------------------------
 # the fuzz: random damage to a valid file never ends in anything but success or a PpfError
 
-hypothesis = pytest.importorskip("hypothesis")
 st = hypothesis.strategies
 
 

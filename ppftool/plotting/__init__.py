@@ -119,9 +119,8 @@ def resolve(stages: list[str], kind: str | None) -> tuple[str, str]:
 
 def draw(sources: list[Source], stage: str, kind: str, options: PlotOptions):
     """The figure ``kind`` of ``stage``, for ``sources`` (the first the file asked for)."""
-    import warnings
+    from ppftool.plotting.common import layout_warnings_ignored
 
     module = importlib.import_module(f"ppftool.plotting.{stage}")
-    with warnings.catch_warnings():  # as in common.figure_bytes: narrow limits, no room
-        warnings.filterwarnings("ignore", message="constrained_layout not applied")
+    with layout_warnings_ignored():
         return getattr(module, f"draw_{kind}")(sources, options)

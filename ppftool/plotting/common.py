@@ -2,6 +2,7 @@
 fewest data points, phase wrapped or unwrapped, each source's style and label, the options'
 limits."""
 
+import contextlib
 import io
 import warnings
 
@@ -37,12 +38,20 @@ def figure_bytes(fig, fmt: str, dpi: int = DEFAULT_DPI) -> bytes:
     b'\\x89PNG'
     """
     buffer = io.BytesIO()
-    with warnings.catch_warnings():
-        # narrow --xlim/--ylim can leave constrained layout no room; the figure is still drawn,
-        # and matplotlib's warning (with its source line) is no message for a user
-        warnings.filterwarnings("ignore", message="constrained_layout not applied")
+    with layout_warnings_ignored():
         fig.savefig(buffer, format=fmt, dpi=dpi)
     return buffer.getvalue()
+
+
+@contextlib.contextmanager
+def layout_warnings_ignored():
+    """Drawing without matplotlib's "constrained_layout not applied": narrow --xlim/--ylim can
+    leave the layout no room; the figure is still drawn, and the warning (with its source line)
+    is no message for a user. Every layout pass (a draw, a legend's placement, the render)
+    runs inside it."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="constrained_layout not applied")
+        yield
 
 
 def phase_deg(h, unwrap: bool = False, reference=None) -> np.ndarray:

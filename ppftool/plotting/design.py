@@ -326,17 +326,29 @@ def _bar_edges(freq, index: int, count: int, width: float):
     return left, left * (10**share - 1)
 
 
+REPORT_KEYS = ("freq_hz", "targeted", "zeta_open", "zeta_closed", "peak_change_db")
+"""The columns of a whole-band report (``spillover/...``) its figure draws."""
+
+
 def draw_spillover(sources, options) -> Figure:
-    """The whole-band report (``/design/spillover``): per mode, its peak change in dB (bars
-    at its frequency: targeted green, amplified red with their value, others grey) over its
-    damping ratio open (hollow) and closed (filled). ``options.xlim/ylim``: the bars' axes
-    (Hz, dB); overlays are bars beside the first file's, hatched."""
-    tables = []
-    for source in sources:
-        keys = ("freq_hz", "targeted", "zeta_open", "zeta_closed", "peak_change_db")
-        tables.append(
-            dict(zip(keys, source.file.items("design", [f"spillover/{k}" for k in keys], NEEDED)))
-        )
+    """The whole-band report (``/design/spillover``) as :func:`draw_report` draws it."""
+    paths = [f"spillover/{k}" for k in REPORT_KEYS]
+    tables = [dict(zip(REPORT_KEYS, s.file.items("design", paths, NEEDED))) for s in sources]
+    record = _record(sources[0])
+    title = (
+        f"Whole band, mode by mode: largest rise {float(record['max_amplification_db']):+.1f}"
+        f" dB at {float(record['max_amplification_hz']):.3g} Hz ({sources[0].label})"
+    )
+    return draw_report(tables, sources, options, title)
+
+
+def draw_report(tables, sources, options, title: str) -> Figure:
+    """A whole-band report per source (``tables``: :data:`REPORT_KEYS` -> column), the
+    continuous loop's or the sampled one's: per mode, its peak change in dB (bars at its
+    frequency: targeted green, amplified red with their value, others grey) over its damping
+    ratio open (hollow) and closed (filled); ``title`` unless ``options.title``.
+    ``options.xlim/ylim``: the bars' axes (Hz, dB); overlays are bars beside the first
+    file's, hatched."""
     fig = Figure(figsize=(11, 7.5), layout="constrained")
     bars, damping = fig.subplots(2, 1, sharex=True, height_ratios=[1.3, 1])
     every = np.sort(np.concatenate([t["freq_hz"] for t in tables]))
@@ -420,11 +432,5 @@ def draw_spillover(sources, options) -> Figure:
     ] + _source_handles(sources)
     place_legend(damping, handles=damping_handles, fontsize=8)
     apply_limits(bars, options)
-    record = _record(sources[0])
-    _title(
-        fig,
-        options,
-        f"Whole band, mode by mode: largest rise {float(record['max_amplification_db']):+.1f}"
-        f" dB at {float(record['max_amplification_hz']):.3g} Hz ({sources[0].label})",
-    )
+    _title(fig, options, title)
     return fig

@@ -313,31 +313,26 @@ def draw_zplane(sources, options) -> Figure:
 
 
 def draw_spillover(sources, options) -> Figure:
-    """The sampled loop's whole-band report (``/discretize/<plant>/spillover``), drawn as
-    ``design --kind spillover`` draws the continuous loop's: per mode its peak change (bars,
-    targeted green, amplified red with their value) over its damping open against closed."""
-    from dataclasses import replace
-
-    from ppftool.plotting import Source
-    from ppftool.plotting.design import draw_spillover as design_spillover
-    from ppftool.stagefile import StageFile
+    """The sampled loop's whole-band report (``/discretize/<plant>/spillover``), drawn as the
+    continuous loop's (:func:`ppftool.plotting.design.draw_report`): per mode its peak change
+    (bars, targeted green, amplified red with their value) over its damping open against
+    closed."""
+    from ppftool.plotting.design import REPORT_KEYS, draw_report
 
     needed = "plot --kind spillover"
-    reports = []
+    tables = []
     for source in sources:
         plant = source.file.item("discretize", "plant", needed)
-        source.file.item("discretize", f"{plant}/spillover", needed)
-        # the prediction group holds the report under the names /design's does
-        report = StageFile(source.file.name, {"design": _prediction(source.file, needed)}, {}, "")
-        reports.append(Source(source.label, report))
+        paths = [f"{plant}/spillover/{k}" for k in REPORT_KEYS]
+        tables.append(dict(zip(REPORT_KEYS, source.file.items("discretize", paths, needed))))
     record = _prediction(sources[0].file, needed)
     fs = float(sources[0].file.item("discretize", "fs", needed))
-    title = options.title or (
+    title = (
         f"Sampled loop at {fs:g} Hz, whole band mode by mode: largest rise "
         f"{float(record['max_amplification_db']):+.1f} dB at "
         f"{float(record['max_amplification_hz']):.3g} Hz ({sources[0].label})"
     )
-    return design_spillover(reports, replace(options, title=title))
+    return draw_report(tables, sources, options, title)
 
 
 # --------------------------------------------------------------------------------------------
