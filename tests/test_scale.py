@@ -126,7 +126,19 @@ def test_the_rule_design_on_the_structured_path_equals_the_dense_design(beam, mo
 
     dense = design()
     monkeypatch.setattr(secular, "STRUCTURED_FROM_STATES", 0)  # the 20-mode beam takes it too
+    solve = secular.RankOneLoop.eigenvalues
+    fallbacks = []
+
+    def counted(loop, weights, guess=None):
+        found = solve(loop, weights, guess)
+        fallbacks.append(found is None)
+        return found
+
+    monkeypatch.setattr(secular.RankOneLoop, "eigenvalues", counted)
     fast = design()
+    # every solve along the design converges: an iterate that rounding puts exactly on a root
+    # (chi = 0) is a root, not a failure that falls back to the dense eigvals
+    assert len(fallbacks) > 100 and not any(fallbacks)
     for a, b in zip(fast.filters, dense.filters):
         assert a.gain == pytest.approx(b.gain, rel=1e-9)
     assert fast.gain_margin == pytest.approx(dense.gain_margin, rel=1e-9)

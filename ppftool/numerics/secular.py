@@ -30,6 +30,7 @@ from functools import cached_property
 import numpy as np
 
 from ppftool.errors import DataError
+from ppftool.numerics.jit import lazy_njit
 from ppftool.numerics.modal import modal_fractions
 
 #: A root is converged when its last step is below this fraction of its modulus plus
@@ -110,43 +111,119 @@ class PoleChannel:
 
     def evaluate(self, s):
         """``(H(s), H'(s), sum_k 1 / (s - p_k))`` at the points ``s``."""
-        s = np.asarray(s, dtype=complex)
-        H = np.empty(s.size, dtype=complex)
-        dH, S = np.empty_like(H), np.empty_like(H)
-        exact = np.ones(s.size, dtype=bool)
+        s = np.asarray(s, dtype=complex).ravel()
         if self.poles.size > 1 and s.size >= _SERIES_FROM_POINTS:
             tree, g_coef, s_coef, g_rem, s_rem, nearest = self._series
             _, home = tree.query(np.column_stack([s.real, s.imag]))
-            delta = s - self.poles[home]
-            size = np.abs(delta)
-            near = (size > 0) & (size <= _SERIES_REACH * nearest[home])
-            if np.any(near):
-                j, d = home[near], delta[near]
-                powers = d[:, None] ** np.arange(_ORDER)
-                slopes = np.arange(1, _ORDER) * powers[:, :-1]
-                rj = self.residues[j]
-                h = self.feedthrough + rj / d + np.sum(g_coef[j] * powers, axis=1)
-                dh = -rj / d**2 + np.sum(g_coef[j, 1:] * slopes, axis=1)
-                ss = 1.0 / d + np.sum(s_coef[j] * powers, axis=1)
-                # the remainders, geometric series: |d|^4 sum |r_k| / dist^5 / (1 - reach)^2 for
-                # the value, (4 - 3 reach) <= 5 times |d|^3 ... for the slope
-                grow = 1.0 / (1.0 - _SERIES_REACH) ** 2
-                bound = size[near] ** _ORDER * grow
-                slope_bound = (_ORDER + 1) * size[near] ** (_ORDER - 1) * grow
-                ok = (
-                    (bound * g_rem[j] <= _SERIES_RTOL * np.abs(h))
-                    & (slope_bound * g_rem[j] <= _SERIES_RTOL * np.abs(dh))
-                    & (bound * s_rem[j] <= _SERIES_RTOL * np.abs(ss))
-                )
-                index = np.flatnonzero(near)[ok]
-                H[index], dH[index], S[index] = h[ok], dh[ok], ss[ok]
-                exact[index] = False
-        if np.any(exact):
-            t = 1.0 / (s[exact, None] - self.poles[None, :])
-            H[exact] = self.feedthrough + t @ self.residues
-            dH[exact] = -(t * t) @ self.residues
-            S[exact] = t.sum(axis=1)
-        return H, dH, S
+            return _channel_values(
+                s, home, self.poles, self.residues, self.feedthrough,
+                g_coef, s_coef, g_rem, s_rem, nearest,
+            )  # fmt: skip
+        empty = np.zeros((0, _ORDER), dtype=complex)
+        return _channel_values(
+            s, np.zeros(s.size, dtype=np.intp), self.poles, self.residues, self.feedthrough,
+            empty, empty, np.zeros(0), np.zeros(0), np.zeros(0),
+        )  # fmt: skip
+
+
+@lazy_njit(error_model="numpy")
+def _channel_values(s, home, poles, residues, feedthrough, g_coef, s_coef, g_rem, s_rem, nearest):
+    """:meth:`PoleChannel.evaluate` at each point: the Taylor series about its nearest pole
+    ``home`` where the series' remainder bound is below rounding (``g_coef`` empty: never),
+    else the plain sum over every pole. Compiled: the O(n) sums and the per-point bookkeeping
+    are every Aberth-Ehrlich sweep's cost on a large plant."""
+    H = np.empty(s.size, dtype=np.complex128)
+    dH = np.empty_like(H)
+    S = np.empty_like(H)
+    grow = 1.0 / (1.0 - _SERIES_REACH) ** 2
+    for i in range(s.size):
+        if g_coef.shape[0] > 0:
+            j = home[i]
+            d = s[i] - poles[j]
+            size = abs(d)
+            if size > 0.0 and size <= _SERIES_REACH * nearest[j]:
+                h = residues[j] / d
+                dh = -residues[j] / (d * d)
+                ss = 1.0 / d
+                power = 1.0 + 0j
+                for m in range(_ORDER):
+                    h += g_coef[j, m] * power
+                    ss += s_coef[j, m] * power
+                    if m + 1 < _ORDER:
+                        dh += (m + 1) * g_coef[j, m + 1] * power
+                    power *= d
+                h += feedthrough
+                # the remainders, geometric series: |d|^4 sum |r_k| / dist^5 / (1 - reach)^2
+                # for the value, (order + 1) |d|^3 ... for the slope
+                bound = size**_ORDER * grow
+                slope_bound = (_ORDER + 1) * size ** (_ORDER - 1) * grow
+                if (
+                    bound * g_rem[j] <= _SERIES_RTOL * abs(h)
+                    and slope_bound * g_rem[j] <= _SERIES_RTOL * abs(dh)
+                    and bound * s_rem[j] <= _SERIES_RTOL * abs(ss)
+                ):
+                    H[i], dH[i], S[i] = h, dh, ss
+                    continue
+        h = 0j
+        dh = 0j
+        ss = 0j
+        for k in range(poles.size):
+            d = s[i] - poles[k]
+            size2 = d.real * d.real + d.imag * d.imag  # numba's complex 1 / 0 raises: not inf
+            t = complex(d.real / size2, -d.imag / size2)
+            rt = residues[k] * t
+            h += rt
+            dh -= rt * t
+            ss += t
+        H[i], dH[i], S[i] = feedthrough + h, dh, ss
+    return H, dH, S
+
+
+@lazy_njit(error_model="numpy")
+def _repulsion(lam, active):
+    """``sum_{j != a} 1 / (lam_a - lam_j)`` for each index ``a`` in ``active``."""
+    out = np.zeros(active.size, dtype=np.complex128)
+    for i in range(active.size):
+        a = active[i]
+        for j in range(lam.size):
+            if j != a:
+                d = lam[a] - lam[j]
+                size = d.real * d.real + d.imag * d.imag
+                out[i] += complex(d.real / size, -d.imag / size)
+    return out
+
+
+@lazy_njit(error_model="numpy")
+def _log_derivative(s, H, dH, pole_sum, alpha, beta, tau, delta, feedthrough, weights, others):
+    """:meth:`RankOneLoop.log_derivative` from the channel's values: the filter blocks'
+    ``d_i'/d_i``, the other eigenvalues' terms and ``chi'/chi`` with ``chi = 1 - H sum c_i K_i``
+    (compiled: a few blocks per point, called for every Aberth-Ehrlich sweep)."""
+
+    def over(a, b):  # a / b, not finite for b = 0 (numba's complex division raises there)
+        size = b.real * b.real + b.imag * b.imag
+        return a * complex(b.real / size, -b.imag / size)
+
+    out = np.empty(s.size, dtype=np.complex128)
+    for i in range(s.size):
+        x = s[i]
+        total = pole_sum[i]
+        K = 0j
+        dK = 0j
+        for b in range(tau.size):
+            d = x * x - tau[b] * x + delta[b]
+            dd = 2 * x - tau[b]
+            num = alpha[b] * x + beta[b]
+            total += over(dd, d)
+            K += weights[b] * (feedthrough[b] + over(num, d))
+            dK += weights[b] * over(alpha[b] * d - num * dd, d * d)
+        for e in range(others.size):
+            total += over(1.0 + 0j, x - others[e])
+        chi = 1.0 - H[i] * K
+        if chi == 0:  # an exact root (rounding can land there): P'/P is infinite, the step 0
+            out[i] = np.inf
+        else:
+            out[i] = total - over(dH[i] * K + H[i] * dK, chi)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,17 +276,11 @@ class RankOneLoop:
     def log_derivative(self, s, weights) -> np.ndarray:
         """``P'(s) / P(s)`` at the points ``s`` with coupling ``weights`` (one per block)."""
         s = np.asarray(s, dtype=complex)
-        c = np.asarray(weights, dtype=float)
         H, dH, pole_sum = self.channel.evaluate(s)
-        d = s[:, None] ** 2 - self.tau * s[:, None] + self.delta
-        dd = 2 * s[:, None] - self.tau
-        num = self.alpha * s[:, None] + self.beta
-        K = (self.block_feedthrough + num / d) @ c
-        dK = ((self.alpha * d - num * dd) / (d * d)) @ c
-        chi = 1.0 - H * K
-        dchi = -(dH * K + H * dK)
-        others = (1.0 / (s[:, None] - self.others[None, :])).sum(axis=1)
-        return pole_sum + (dd / d).sum(axis=1) + others + dchi / chi
+        return _log_derivative(
+            s, H, dH, pole_sum, self.alpha, self.beta, self.tau, self.delta,
+            self.block_feedthrough, np.asarray(weights, dtype=float), self.others,
+        )  # fmt: skip
 
     def eigenvalues(self, weights, guess=None):
         """Every root of ``P`` with coupling ``weights``, entry j found from ``guess[j]``.
@@ -239,9 +310,7 @@ class RankOneLoop:
                 if active.size == 0:
                     break
                 w = 1.0 / self.log_derivative(lam[active], weights)
-                diff = lam[active][:, None] - lam[None, :]
-                diff[np.arange(active.size), active] = np.inf
-                step = w / (1.0 - w * (1.0 / diff).sum(axis=1))
+                step = w / (1.0 - w * _repulsion(lam, active))
                 landed = ~np.isfinite(step)
                 if np.any(landed):
                     # a step that lands exactly on an open-loop pole: the root is there to
