@@ -58,7 +58,8 @@ chapters-smoke:
 	  CH_RANDOM="--t-on 10 --duration 20" CH_SWEEP="1000:17000:9" \
 	  CH_SWEEP_LOW="250:1000:3" CH_BUILD=--fast \
 	  CH6_MODES_one=2 CH6_MODES_two=2 CH6_MODES_three=2 CH6_LITERAL= \
-	  CH6_DESIGNS="one_rule one_optimize one_compensated two_rule three_rule"
+	  CH6_DESIGNS="one_rule one_optimize one_compensated two_rule three_rule" \
+	  CH5_MEASURED_RECORDS= CH5_MEASURED_FIGURE= CH6M_DESIGNS= CH6_CAUSES=
 	@echo "chapters-smoke: OK (build/chapters-smoke)"
 
 # ---------------------------------------------------------------------------------------------
@@ -116,7 +117,11 @@ $(CH4)/README.md: $(CH4)/beam.h5 $(CH4)/beam.png ppftool/chapters/chapter4.py $(
 # ---------------------------------------------------------------------------------------------
 # chapter 5: measurement, identification, the model against an imperfectly clamped beam
 
-CH5_FILES := $(addprefix $(CH5)/,beam.h5 frf.h5 id.h5 clamp.h5 clamp_frf.h5 frf.png id.png)
+# the measured beam's FRF test, identification and figure (chapters-smoke: the model alone)
+CH5_MEASURED_RECORDS ?= measured_frf.h5 measured_id.h5
+CH5_MEASURED_FIGURE ?= measured_id.png
+CH5_FILES := $(addprefix $(CH5)/,beam.h5 frf.h5 id.h5 clamp.h5 clamp_frf.h5 frf.png id.png \
+  measured.h5 $(CH5_MEASURED_RECORDS) $(CH5_MEASURED_FIGURE))
 
 chapter5: $(CH5)/README.md
 
@@ -131,13 +136,25 @@ $(CH5)/clamp_frf.h5: $(CH5)/clamp.h5
 	$(PPF) measure $< --quiet $(CH_MEASURE) -o $@
 $(CH5)/id.h5: $(CH5)/frf.h5
 	$(PPF) identify $< -o $@
+# the thesis's measured beam, as `ppftool update` fitted it (chapter 6 runs it too)
+$(CH5)/measured.h5: $(STAMP) examples/thesis_measured.toml
+	mkdir -p $(@D)
+	$(PPF) model --config examples/thesis_measured.toml -o $@
+$(CH5)/measured_frf.h5: $(CH5)/measured.h5
+	$(PPF) measure $< --quiet $(CH_MEASURE) -o $@
+$(CH5)/measured_id.h5: $(CH5)/measured_frf.h5
+	$(PPF) identify $< -o $@
 $(CH5)/%.png: $(CH5)/%.h5
 	$(PPF) plot $< -o $@
 $(CH5)/README.md: $(CH5_FILES) ppftool/chapters/chapter5.py $(CH_CODE)
 	$(CHX) build 5 $(CH5) $(CH_BUILD)
 
 # ---------------------------------------------------------------------------------------------
-# chapter 6: the one-, two- and three-filter controllers
+# chapter 6: the one-, two- and three-filter controllers, on the analytic beam ($(CH6)) and on the
+# thesis's measured beam ($(CH6M), examples/thesis_measured.toml), and the causes tried for the
+# findings that come out reversed (issue 18), each a folder of the measured beam's rule designs
+# run another way: in-place (PPF_T8.C's state update), delay1 (one sample of computational
+# delay), smooth (a smoothing low-pass between DAC and patch: its own beam and identification)
 
 CH6_DESIGNS ?= one_rule one_optimize one_compensated two_rule two_optimize two_compensated \
   three_rule three_optimize three_compensated three_ppftool
@@ -146,51 +163,104 @@ CH6_MODES_two ?= 2 3 4
 CH6_MODES_three ?= 2 3 4
 # the rule designs' tests again at the thesis's literal frequencies (empty: not)
 CH6_LITERAL ?= yes
+# the measured beam's designs, the causes tried (empty: none) and the smoothing corner tried
+# (the thesis states none)
+CH6M_DESIGNS ?= $(CH6_DESIGNS)
+CH6_CAUSES ?= in-place delay1 smooth
+CH6_SMOOTH_HZ ?= 1000
+CH6M := $(CH6)/measured
+CH6_MEASURED_MODEL := --config examples/thesis_measured.toml
 ch6_case = $(firstword $(subst _, ,$(1)))
 
 chapter6: $(CH6)/README.md
 
-$(CH6)/beam.h5: $(STAMP)
-	mkdir -p $(@D)
-	$(PPF) model -o $@
-$(CH6)/frf.h5: $(CH6)/beam.h5
-	$(PPF) measure $< --quiet $(CH_MEASURE) -o $@
-$(CH6)/id.h5: $(CH6)/frf.h5
-	$(PPF) identify $< -o $@
-$(CH6)/%_rule.h5: $(CH6)/id.h5 $(CH_OPTS)
-	$(PPF) design $< $$($(CHX) options design $* $<) --min-gain-margin $(CH_THESIS_MARGIN) -o $@
-$(CH6)/%_optimize.h5: $(CH6)/id.h5 $(CH_OPTS)
-	$(PPF) design $< $$($(CHX) options design $* $<) --method optimize \
-	  --min-gain-margin $(CH_THESIS_MARGIN) -o $@
-$(CH6)/%_compensated.h5: $(CH6)/id.h5 $(CH_OPTS)
-	$(PPF) design $< $$($(CHX) options design $* $<) --feedthrough-compensation plant \
-	  --min-gain-margin $(CH_THESIS_MARGIN) -o $@
-$(CH6)/three_ppftool.h5: $(CH6)/id.h5 $(CH_OPTS)
-	$(PPF) design $< $$($(CHX) options targets three $<) $(CH_RECOMMENDED) -o $@
-$(CH6)/%_z.h5: $(CH6)/%.h5
-	$(PPF) discretize $< --fs 2500 -o $@
+# one beam in folder $(1): `ppftool model $(2)`, measured and identified
+define CH6_CHAIN
+$(1)/beam.h5: $(STAMP) $(if $(2),examples/thesis_measured.toml)
+	mkdir -p $$(@D)
+	$$(PPF) model $(2) -o $$@
+$(1)/frf.h5: $(1)/beam.h5
+	$$(PPF) measure $$< --quiet $$(CH_MEASURE) -o $$@
+$(1)/id.h5: $(1)/frf.h5
+	$$(PPF) identify $$< -o $$@
+endef
+
+# the designs on folder $(1)'s id.h5 (extra design options $(2)), each sampled at the thesis's
+# 2500 Hz, and the three-filter random run
+define CH6_BEAM
+$(1)/%_rule.h5: $(1)/id.h5 $$(CH_OPTS)
+	$$(PPF) design $$< $$$$($$(CHX) options design $$* $$<) --min-gain-margin $$(CH_THESIS_MARGIN) \
+	  $(2) -o $$@
+$(1)/%_optimize.h5: $(1)/id.h5 $$(CH_OPTS)
+	$$(PPF) design $$< $$$$($$(CHX) options design $$* $$<) --method optimize \
+	  --min-gain-margin $$(CH_THESIS_MARGIN) $(2) -o $$@
+$(1)/%_compensated.h5: $(1)/id.h5 $$(CH_OPTS)
+	$$(PPF) design $$< $$$$($$(CHX) options design $$* $$<) --feedthrough-compensation plant \
+	  --min-gain-margin $$(CH_THESIS_MARGIN) $(2) -o $$@
+$(1)/three_ppftool.h5: $(1)/id.h5 $$(CH_OPTS)
+	$$(PPF) design $$< $$$$($$(CHX) options targets three $$<) $$(CH_RECOMMENDED) $(2) -o $$@
+$(1)/%_z.h5: $(1)/%.h5
+	$$(PPF) discretize $$< --fs 2500 -o $$@
+$(1)/three_rule_random.h5: $(1)/three_rule_z.h5
+	$$(PPF) run $$< --disturbance $$(CH_RANDOM_DIST) $$(CH_RANDOM) -o $$@ $$(CH_RUN_OK)
+endef
+
+# one sine test in folder $(1) of design $(2) and thesis mode $(3) (at the beam's mode frequency,
+# or at the thesis's literal frequency when $(4) is thesis), added to the folder's runs
+define CH6_SINE
+$(1)/$(2)_$(4)$(3).h5: $(1)/$(2)_z.h5 $$(CH_OPTS)
+	$$(PPF) run $$< $$(CH_RUN) \
+	  $$$$($$(CHX) options sine $(call ch6_case,$(2)) $(3) $$< $(if $(filter thesis,$(4)),--thesis-frequency)) \
+	  -o $$@ $$(CH_RUN_OK)
+CH6_RUNS_$(1) += $(1)/$(2)_$(4)$(3).h5
+endef
+
+# every design's sine test of each thesis mode in folder $(1), designs $(2); with $(3) the rule
+# designs' tests again at the thesis's literal frequencies
+ch6_sines = $(foreach d,$(2),$(foreach m,$(CH6_MODES_$(call ch6_case,$(d))),\
+  $(eval $(call CH6_SINE,$(1),$(d),$(m),mode))))\
+  $(if $(3),$(foreach d,$(filter %_rule,$(2)),\
+  $(foreach m,$(CH6_MODES_$(call ch6_case,$(d))),$(eval $(call CH6_SINE,$(1),$(d),$(m),thesis)))))
+# a folder's stage files: designs $(2), their sampled loops and runs, the random run with three_rule
+ch6_files = $(addprefix $(1)/,beam.h5 frf.h5 id.h5) $(foreach d,$(2),$(1)/$(d).h5 $(1)/$(d)_z.h5) \
+  $(CH6_RUNS_$(1)) $(if $(filter three_rule,$(2)),$(1)/three_rule_random.h5)
+
+$(eval $(call CH6_CHAIN,$(CH6),))
+$(eval $(call CH6_BEAM,$(CH6),))
+# the measured beam's model, FRF and identification are chapter 5's (the same commands)
+$(CH6M)/beam.h5: $(CH5)/measured.h5
+	mkdir -p $(@D) && cp $< $@
+$(CH6M)/frf.h5: $(CH5)/measured_frf.h5 | $(CH6M)/beam.h5
+	cp $< $@
+$(CH6M)/id.h5: $(CH5)/measured_id.h5 | $(CH6M)/beam.h5
+	cp $< $@
+$(eval $(call CH6_BEAM,$(CH6M),))
+$(call ch6_sines,$(CH6),$(CH6_DESIGNS),$(CH6_LITERAL))
+$(call ch6_sines,$(CH6M),$(CH6M_DESIGNS),$(CH6_LITERAL))
 $(CH6)/%.png: $(CH6)/%.h5
 	$(PPF) plot $< -o $@
-$(CH6)/three_rule_random.h5: $(CH6)/three_rule_z.h5
+
+# the causes: the measured beam's rule designs sampled another way, or (smooth) its own chain
+CH6_CAUSE_DESIGNS := one_rule two_rule three_rule
+CH6C := $(CH6M)/causes
+$(CH6C)/in-place/%_z.h5: $(CH6M)/%.h5
+	mkdir -p $(@D)
+	$(PPF) discretize $< --fs 2500 --state-update in-place --allow-unstable -o $@
+$(CH6C)/delay1/%_z.h5: $(CH6M)/%.h5
+	mkdir -p $(@D)
+	$(PPF) discretize $< --fs 2500 --delay 1 --allow-unstable -o $@
+# the smoothing filter makes the identified plant non-negative-imaginary near 1 kHz
+$(eval $(call CH6_CHAIN,$(CH6C)/smooth,$(CH6_MEASURED_MODEL) --smoothing-hz $(CH6_SMOOTH_HZ)))
+$(eval $(call CH6_BEAM,$(CH6C)/smooth,--allow-non-ni))
+$(foreach c,$(CH6_CAUSES),$(call ch6_sines,$(CH6C)/$(c),$(CH6_CAUSE_DESIGNS),))
+$(CH6C)/%/three_rule_random.h5: $(CH6C)/%/three_rule_z.h5
 	$(PPF) run $< --disturbance $(CH_RANDOM_DIST) $(CH_RANDOM) -o $@ $(CH_RUN_OK)
+CH6_CAUSE_FILES := $(foreach c,$(CH6_CAUSES),$(CH6_RUNS_$(CH6C)/$(c)) \
+  $(CH6C)/$(c)/three_rule_random.h5 $(CH6C)/$(c)/two_rule_z.h5)
 
-# one sine test per design and thesis mode (at ppftool's mode frequency), and the rule designs'
-# tests again at the thesis's literal frequency
-define CH6_SINE
-$(CH6)/$(1)_$(3)$(2).h5: $(CH6)/$(1)_z.h5 $$(CH_OPTS)
-	$$(PPF) run $$< $$(CH_RUN) \
-	  $$$$($$(CHX) options sine $(call ch6_case,$(1)) $(2) $$< $(if $(filter thesis,$(3)),--thesis-frequency)) \
-	  -o $$@ $$(CH_RUN_OK)
-CH6_RUNS += $(CH6)/$(1)_$(3)$(2).h5
-endef
-$(foreach d,$(CH6_DESIGNS),$(foreach m,$(CH6_MODES_$(call ch6_case,$(d))),\
-  $(eval $(call CH6_SINE,$(d),$(m),mode))))
-$(if $(CH6_LITERAL),$(foreach d,$(filter %_rule,$(CH6_DESIGNS)),\
-  $(foreach m,$(CH6_MODES_$(call ch6_case,$(d))),$(eval $(call CH6_SINE,$(d),$(m),thesis)))))
-
-CH6_FILES := $(addprefix $(CH6)/,beam.h5 frf.h5 id.h5 three_rule_random.h5 one_rule.png \
-  two_rule.png three_rule.png) $(foreach d,$(CH6_DESIGNS),$(CH6)/$(d).h5 $(CH6)/$(d)_z.h5) \
-  $(CH6_RUNS)
+CH6_FILES := $(call ch6_files,$(CH6),$(CH6_DESIGNS)) \
+  $(if $(CH6M_DESIGNS),$(call ch6_files,$(CH6M),$(CH6M_DESIGNS))) \
+  $(addprefix $(CH6)/,one_rule.png two_rule.png three_rule.png) $(CH6_CAUSE_FILES)
 
 $(CH6)/README.md: $(CH6_FILES) $(wildcard ppftool/chapters/chapter6*.py) $(CH_CODE)
 	$(CHX) build 6 $(CH6) $(CH_BUILD)

@@ -15,6 +15,8 @@ design      :func:`plant_from_state_space` -> :class:`Plant`; :func:`design_filt
             :class:`PpfDesign` (its :class:`PpfFilter` s, its certificate: :func:`certify`)
 discretize  :class:`DiscretizeSettings`, :func:`discretize_filters` -> :class:`Discretization`
 run         :func:`parse_disturbance`, :class:`RunSettings`, :func:`simulate` -> :class:`RunResult`
+update      :func:`frequency_measurement` or :func:`identified_measurement`,
+            :class:`UpdateSettings`, :func:`update_model` -> :class:`UpdateResult`
 files       :func:`read_stage_file`, :func:`new_stage_file`, :func:`with_stage`,
             :func:`write_stage_file`
 exchange    :func:`read_frf`, :func:`read_records`, :func:`read_plant` (another tool's file as a
@@ -71,6 +73,11 @@ _API = {
     "RunSettings": "ppftool.run",
     "RunResult": "ppftool.run",
     "simulate": "ppftool.run",
+    "frequency_measurement": "ppftool.update_pairing",
+    "identified_measurement": "ppftool.update_pairing",
+    "UpdateSettings": "ppftool.update",
+    "UpdateResult": "ppftool.update",
+    "update_model": "ppftool.update",
     "read_stage_file": "ppftool.stagefile",
     "write_stage_file": "ppftool.stagefile",
     "new_stage_file": "ppftool.stagefile",

@@ -18,7 +18,11 @@ input held since step k - 1. A computational delay of ``m + f`` samples (``m`` w
 ``0 <= f < 1``) holds ``u_{k-m-1}`` over ``[kT, kT + fT)`` and ``u_{k-m}`` over
 ``[kT + fT, (k+1)T)``, the convention of ``ppftool run``
 (:func:`ppftool.numerics.sampling.zoh_with_delay`). The design's sign is applied outside the
-controller: ``u = sign * (Cd x + Dd y)``.
+controller: ``u = sign * (Cd x + Dd y)``. PPF_T8.C updated each filter's ``x1`` before computing
+``x2`` from it; ``state_update="in-place"`` runs that order (``--state-update in-place``: the
+controller stored, predicted and run is the linear filter it makes,
+:func:`ppftool.discretize_settings.in_place_block`, and :meth:`Discretization.coefficients` the
+C loop's own coefficients).
 """
 
 from dataclasses import dataclass
@@ -28,7 +32,13 @@ import numpy as np
 from ppftool.design import filters_from_record
 from ppftool.design_checks import check_harm, spillover_record
 from ppftool.discretize_prediction import LoopPrediction, SampledPole, predict_loop
-from ppftool.discretize_settings import DEFAULT_FS, METHODS, DiscretizeSettings
+from ppftool.discretize_settings import (
+    DEFAULT_FS,
+    METHODS,
+    STATE_UPDATES,
+    DiscretizeSettings,
+    in_place_block,
+)
 from ppftool.discretize_sweep import (
     MAP_FS,
     SWEEP_GRAMMAR,
@@ -49,6 +59,7 @@ __all__ = [
     "DEFAULT_FS",
     "MAP_FS",
     "METHODS",
+    "STATE_UPDATES",
     "SWEEP_GRAMMAR",
     "DiscretizeSettings",
     "Discretization",
@@ -59,6 +70,7 @@ __all__ = [
     "discretization_from_record",
     "discretize_filters",
     "discretize_record",
+    "in_place_block",
     "parse_sweep",
     "pole_map",
     "predict_loop",
@@ -78,9 +90,11 @@ class Discretization:
     sign : int
         The design's sign, applied outside the controller: ``u = sign * (Cd x + Dd y)``.
     blocks : tuple of System
-        Each filter in the z-plane (2 states each, sampled).
+        Each filter in the z-plane (2 states each, sampled), as the loop's update order makes it
+        (:meth:`~ppftool.discretize_settings.DiscretizeSettings.filter_bank`).
     controller : System
-        The bank in parallel (``Ad`` block diagonal), sensor in, the filters' sum out.
+        The bank in parallel (``Ad`` block diagonal), sensor in, the filters' sum out: what the
+        prediction and ``run`` use.
     identified, truth : LoopPrediction or None
         The sampled loop on the identified plant and on the ``/model`` truth plant, each
         compensated by ``feedthrough_compensation``, with its whole-band report.
@@ -106,6 +120,25 @@ class Discretization:
     def primary(self) -> LoopPrediction:
         """The identified plant's prediction, or the truth's when there is no identified plant."""
         return self.identified if self.identified is not None else self.truth
+
+    def coefficients(self) -> System:
+        """The bank's coefficients as the C loop holds them (``ppf_fltl.h``'s ``Afd11 ...``):
+        :attr:`controller` for the simultaneous update; for the in-place one the filters' own
+        mapping, which PPF_T8.C's update order turns into :attr:`controller`.
+
+        Examples
+        --------
+        >>> w = 2 * np.pi * 10.0
+        >>> mode = ([[0, 1], [-(w**2), -0.2 * w]], [[0], [w**2]], [[1, 0]], [[0]])
+        >>> s = DiscretizeSettings(state_update="in-place")
+        >>> z = discretize_filters([PpfFilter(10.0, 14.5, 0.15, 0.3)], 1, mode, settings=s)
+        >>> bool(np.allclose(in_place_block(z.coefficients()).A, z.controller.A))
+        True
+        """
+        if self.settings.state_update == "simultaneous":
+            return self.controller
+        s = self.settings
+        return filter_bank(self.filters, s.fs, s.method, s.prewarp)[1]
 
 
 def discretize_filters(
@@ -195,7 +228,7 @@ def discretize_filters(
         ).compensated(dc)
     if truth_plant is not None:
         truth_plant = plant_from_state_space(truth_plant, parameter="truth_plant").compensated(dc)
-    blocks, controller = filter_bank(filters, settings.fs, settings.method, settings.prewarp)
+    blocks, controller = settings.filter_bank(filters)
     identified = truth = None
     if identified_plant is not None:
         identified = predict_loop(
@@ -300,10 +333,12 @@ def discretize_record(result: Discretization, sweep: FsSweep | None = None) -> d
     """The ``/discretize`` group's content (nested dict for :mod:`ppftool.stagefile`).
 
     Attributes ``fs, method, prewarp, delay, sign, n_filters``, ``plant`` (``identified`` or
-    ``truth``: which prediction the top-level summary reports); subgroups ``controller/{A,B,C,D}``
-    (the bank, sign not applied), ``filters/{target_hz, freq_hz, zeta, gain}``, ``identified/``
-    and ``truth/`` (each: ``plant/{A,B,C,D}`` the ZOH plant, ``closed_loop/`` the pole table,
-    ``eigenvalues``, ``stable``, ``max_abs_z``, ``gain_margin``) and ``sweep/`` when given.
+    ``truth``: which prediction the top-level summary reports), ``state_update`` when it is
+    ``in-place`` (absent: simultaneous, as every file before the option); subgroups
+    ``controller/{A,B,C,D}`` (the bank as it runs, sign not applied),
+    ``filters/{target_hz, freq_hz, zeta, gain}``, ``identified/`` and ``truth/`` (each:
+    ``plant/{A,B,C,D}`` the ZOH plant, ``closed_loop/`` the pole table, ``eigenvalues``,
+    ``stable``, ``max_abs_z``, ``gain_margin``) and ``sweep/`` when given.
     """
     s = result.settings
     c = result.controller
@@ -322,6 +357,8 @@ def discretize_record(result: Discretization, sweep: FsSweep | None = None) -> d
             for key in ("target_hz", "freq_hz", "zeta", "gain")
         },
     }
+    if s.state_update != "simultaneous":  # the default's record stays what it always was
+        record["state_update"] = s.state_update
     if result.identified is not None:
         record["identified"] = _prediction_record(result.identified)
     if result.truth is not None:
@@ -348,10 +385,14 @@ def discretization_from_record(record: dict) -> Discretization:
     (True, True)
     """
     settings = DiscretizeSettings(
-        fs=record["fs"], method=record["method"], prewarp=record["prewarp"], delay=record["delay"]
+        fs=record["fs"],
+        method=record["method"],
+        prewarp=record["prewarp"],
+        delay=record["delay"],
+        state_update=str(record.get("state_update", "simultaneous")),
     )
     filters = filters_from_record(record)
-    blocks, _ = filter_bank(filters, settings.fs, settings.method, settings.prewarp)
+    blocks, _ = settings.filter_bank(filters)
     c = record["controller"]
     controller = System(c["A"], c["B"], c["C"], c["D"], dt=settings.ts)
     sign = int(record["sign"])

@@ -18,7 +18,7 @@ from ppftool.numerics.continuous_loop import certify
 from ppftool.numerics.discrete_loop import CausalLoop, causal_loop, with_structure
 from ppftool.numerics.plant import plant_from_state_space
 from ppftool.numerics.rootlocus import root_locus
-from ppftool.numerics.sampling import filter_bank, zoh_with_delay
+from ppftool.numerics.sampling import zoh_with_delay
 from ppftool.numerics.spillover import Spillover, sampled_spillover
 from ppftool.numerics.statespace import pole_frequency_damping
 from ppftool.numerics.system import System
@@ -252,7 +252,7 @@ def predict_loop(
     ts = 1.0 / fs
     p = plant_from_state_space(plant, parameter="plant")
     filters = list(filters)
-    blocks, controller = filter_bank(filters, fs, settings.method, settings.prewarp)
+    blocks, controller = settings.filter_bank(filters, fs)
     plant_d = zoh_with_delay(p, fs, settings.delay)
     loop = causal_loop(plant_d, controller, sign, control_input=0, disturbance_input=1)
     loop = with_structure(loop, plant_d, blocks, sign)

@@ -17,7 +17,7 @@ from ppftool.errors import ParameterError
 from ppftool.limits import require_at_most
 from ppftool.numerics.discrete_loop import causal_loop, with_structure
 from ppftool.numerics.plant import plant_from_state_space
-from ppftool.numerics.sampling import filter_bank, sampled_zeros, zoh, zoh_with_delay
+from ppftool.numerics.sampling import sampled_zeros, zoh, zoh_with_delay
 
 #: The rates of the thesis's z-plane pole maps (Figures 3.7 and 3.8).
 MAP_FS = (3000.0, 17000.0)
@@ -103,7 +103,7 @@ def pole_map(plant, filters, sign: float, settings: DiscretizeSettings, fs: floa
     (2, 1, 2, True)
     """
     p = plant_from_state_space(plant, parameter="plant")
-    blocks, controller = filter_bank(filters, fs, settings.method, settings.prewarp)
+    blocks, controller = settings.filter_bank(filters, fs)
     plant_d = zoh_with_delay(p, fs, settings.delay)
     loop = causal_loop(plant_d, controller, sign, control_input=0, disturbance_input=1)
     loop = with_structure(loop, plant_d, blocks, sign)

@@ -51,6 +51,19 @@ def _c_float(value: float) -> str:
     return f"{v:.9e}f"
 
 
+# the header comment's description of ppf_step, for each state update
+_SIMULTANEOUS_STEP = (
+    " * ppf_step returns Cd x + Dd yc and then sets x = Ad x + Bd yc; the design's sign is NOT",
+    " * inside it. x holds PPF_N_STATES floats, zero at start. With Dc = 0 (no compensation)",
+)
+_IN_PLACE_STEP = (
+    " * ppf_step returns Cd x + Dd yc and then updates x = Ad x + Bd yc IN PLACE, in",
+    " * PPF_T8.C's order: each filter's first state, then its second from the NEW first",
+    " * (the coefficients below are for that order). The design's sign is NOT inside it.",
+    " * x holds PPF_N_STATES floats, zero at start. With Dc = 0 (no compensation)",
+)
+
+
 def emit_c_header(discretization: Discretization, provenance: str) -> str:
     """The controller as a C header for the real-time loop (the thesis's ``ppf_fltl.h``).
 
@@ -59,8 +72,12 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
     are defined too, and ``PPF_FEEDTHROUGH_COMPENSATION``, the feedthrough compensation Dc (V/V,
     ``0.0f`` when the design has none; always defined, so the loop has one form).
     ``ppf_step(x, y)`` is the reference per-sample step: it returns ``Cd x + Dd y`` and then
-    updates ``x = Ad x + Bd y`` from the *old* state (PPF_T8.C updated ``x1`` before computing
-    ``x2`` from it, a Gauss-Seidel slip this step does not copy). The sign is NOT inside.
+    updates ``x = Ad x + Bd y`` from the *old* state; with ``state_update="in-place"`` it updates
+    each filter's first state and then its second from the *new* first, PPF_T8.C's order, and
+    the coefficients are the filters' own mapping
+    (:meth:`~ppftool.discretize.Discretization.coefficients`), which that order turns into the
+    controller the prediction and ``run`` use. ``PPF_STATE_UPDATE_IN_PLACE`` is defined (1) then.
+    The sign is NOT inside.
     ``ppf_compensate(y, u_prev)`` is the one extra line of the compensated loop,
     ``y - PPF_FEEDTHROUGH_COMPENSATION * u_prev``, with ``u_prev`` the control the DAC holds while
     the ADC samples (the previous sample's output); ``ppf_control(x, y, u_prev)`` is the whole
@@ -90,8 +107,9 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
     >>> "#define PPF_FEEDTHROUGH_COMPENSATION (0.0f)" in header
     True
     """
-    c = discretization.controller
+    c = discretization.coefficients()
     s = discretization.settings
+    in_place = s.state_update == "in-place"
     n = c.n_states
     dc = float(discretization.feedthrough_compensation)
     names = coefficient_names(n)
@@ -119,8 +137,7 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
         " *     u = PPF_SIGN * ppf_step(x, yc);",
         " *     then the DAC write of u, and u_prev = u.",
         " * ppf_control(x, y, u_prev) is these lines in one call (u = ppf_control(x, y, u);).",
-        " * ppf_step returns Cd x + Dd yc and then sets x = Ad x + Bd yc; the design's sign is NOT",
-        " * inside it. x holds PPF_N_STATES floats, zero at start. With Dc = 0 (no compensation)",
+        *(_IN_PLACE_STEP if in_place else _SIMULTANEOUS_STEP),
         " * yc is y and the loop is the uncompensated one.",
         *(
             [
@@ -142,6 +159,14 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
         f"#define PPF_SIGN ({'+' if discretization.sign > 0 else '-'}1.0f)",
         "/* Dc, V/V: times the control the DAC holds, subtracted from each ADC reading */",
         f"#define PPF_FEEDTHROUGH_COMPENSATION ({_c_float(dc)})",
+        *(
+            [
+                "/* ppf_step updates each filter's states in place (PPF_T8.C's order) */",
+                "#define PPF_STATE_UPDATE_IN_PLACE 1",
+            ]
+            if in_place
+            else []
+        ),
         "",
     ]
     for b in range(0, n, 2):
@@ -162,7 +187,9 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
         "    return y - PPF_FEEDTHROUGH_COMPENSATION * u_prev;",
         "}",
         "",
-        "/* u = Cd x + Dd y; x = Ad x + Bd y (sign not applied: see above). */",
+        "/* u = Cd x + Dd y; x = Ad x + Bd y (sign not applied: see above). */"
+        if not in_place
+        else "/* u = Cd x + Dd y; x = Ad x + Bd y in place, x[2i + 1] from the new x[2i]. */",
         "static inline float ppf_step(float x[PPF_N_STATES], float y)",
         "{",
         *[f"    const float x{b + 1} = x[{b}], x{b + 2} = x[{b + 1}];" for b in range(0, n, 2)],
@@ -171,8 +198,10 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
     for b in range(0, n, 2):
         i, k = b, b + 1
         for r in (i, k):
+            # in place, the second state reads the first state just written (x[i], not x{i+1})
+            first = f"x[{i}]" if in_place and r == k else f"x{i + 1}"
             lines.append(
-                f"    x[{r}] = {names['A'][(r, i)]} * x{i + 1} + {names['A'][(r, k)]} * x{k + 1}"
+                f"    x[{r}] = {names['A'][(r, i)]} * {first} + {names['A'][(r, k)]} * x{k + 1}"
                 f" + {names['B'][r]} * y;"
             )
     lines += [
@@ -195,7 +224,8 @@ def emit_c_header(discretization: Discretization, provenance: str) -> str:
 def mat_dict(discretization: Discretization) -> dict:
     """The controller and the sampled plant(s) for ``scipy.io.savemat`` (MATLAB/Octave names).
 
-    ``Ad, Bd, Cd, Dd`` (the bank, sign not applied), ``sign``, ``feedthrough_compensation``
+    ``Ad, Bd, Cd, Dd`` (the bank as it runs, sign not applied: with the in-place update the
+    linear filter it makes), ``sign``, ``feedthrough_compensation``
     (Dc, V/V, 0 = none; the controller is ``u = sign * (Cd x + Dd yc)`` on ``yc = y - Dc u_prev``,
     ``u_prev`` the control the DAC holds), ``fs``, ``Ts``, ``method``, ``prewarp``, ``delay``,
     the filters' ``filter_freq_hz, filter_zeta, filter_gain``, and per

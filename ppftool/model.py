@@ -2,7 +2,8 @@
 
 Chapter 4 of the thesis, by modal expansion. A patch pair (opposite poling on the two faces)
 driven with V volts adds the bending moment M = E_p d31 b_p (h + t_p) V over its length
-(uniform-strain model, Crawley & de Luis 1987, patch stiffness neglected as in the thesis), so
+(uniform-strain model, Crawley & de Luis 1987; the patches massless and stiffless as in the
+thesis, or stepping the beam under them: :mod:`ppftool.model_beam`), so
 mode n receives the modal force -M (psi_n'(x2) - psi_n'(x1)). The full bending bridge measures the
 surface strain -(h/2) w'' averaged over its gauge length: y = V_bridge GF G_amp (-(h/2)) (w'(g2) -
 w'(g1)) / l_g. With the default gauge length equal to the patch length and the same centre the
@@ -10,7 +11,7 @@ sensor is exactly collocated with the control pair, so every control->sensor res
 and poles and zeros interlace.
 
 Modes left out by truncation still respond quasi-statically. Their contribution is the exact static
-gain (``beam.static_slope_change``, the closed-form static solution) minus the static gain of the
+gain (the beam's ``static_slope_change``, the exact static solution) minus the static gain of the
 retained modes, and it enters as the feedthrough ``D`` (static correction), so the DC gain is exact
 whatever ``modes`` is.
 
@@ -28,13 +29,16 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from ppftool.errors import ParameterError, require_instance
-from ppftool.model_checks import check_parameters
-from ppftool.numerics.beam import Beam, ModeSet, modes_of, static_slope_change
+from ppftool.model_beam import beam_of
+from ppftool.model_checks import check_parameters, read_zeta_file
+from ppftool.model_options import parse_field
+from ppftool.numerics.beam import ModeSet
+from ppftool.numerics.beam_sections import SectionModes
 from ppftool.numerics.converters import ADC_GAIN
 from ppftool.numerics.modal import modal_blocks
 from ppftool.numerics.statespace import frequency_response, transmission_zeros, upper_half
 from ppftool.numerics.system import System
-from ppftool.units import LENGTH_UNITS_M, parse_length, parse_number
+from ppftool.units import LENGTH_UNITS_M
 
 INCH = LENGTH_UNITS_M["in"]
 
@@ -47,20 +51,6 @@ INPUT_NAMES = ("control_volts", "disturbance_volts")
 OUTPUT_NAMES = ("sensor_volts",)
 #: The same ports as named on :attr:`BeamModel.system`.
 _PORTS = {"inputs": ("control", "disturbance"), "outputs": ("sensor",)}
-
-# Fields given as lengths (accept unit suffixes on the command line and in TOML).
-LENGTH_FIELDS = (
-    "length",
-    "width",
-    "thickness",
-    "actuator_at",
-    "disturbance_at",
-    "sensor_at",
-    "patch_length",
-    "patch_width",
-    "patch_thickness",
-    "gauge_length",
-)
 
 
 @dataclass(frozen=True)
@@ -94,6 +84,22 @@ class BeamParameters:
         The length the bridge averages strain over, m, and the gauge factor.
     support_stiffness : float
         Rotational spring at each support, N m/rad (0: pinned; large: clamped).
+    support_stiffness_left, support_stiffness_right : float or None
+        The rotational spring at x = 0 and at x = L, N m/rad (``None``: ``support_stiffness``).
+    translational_stiffness_left, translational_stiffness_right : float or None
+        A translational spring at each support, N/m (``None``: rigid, the thesis's supports).
+    support_coupling : float
+        End coupling Kc, N m/rad: the strain energy gains Kc (w'(L) - w'(0))^2 / 2, a clamp
+        gripping the beam axially off its neutral axis (docs/MODEL.md); it stiffens the
+        symmetric modes alone.
+    stepped_patches : bool
+        Give both patch pairs their mass and stiffness (the beam is stepped under each pair);
+        ``False`` (the thesis's model): the patches are massless and stiffless.
+    patch_density : float
+        The PZT's density, kg/m^3 (PZT-5A: 7800), when ``stepped_patches``.
+    added_mass, added_mass_at : float, float or None
+        A point mass, kg (glue, wires, a clamp; translational inertia only), and its position,
+        m (``None``: mid-span).
     bridge_volts, strain_gain : float
         The bridge excitation, V, and the strain amplifier's gain.
     adc_gain, amp_gain : float
@@ -135,6 +141,15 @@ class BeamParameters:
     amp_gain: float = 30.0  # power amplifier and transformer, PZT volts per DAC volt
     smoothing_hz: float | None = None  # 2nd-order low-pass after the DAC; None = off
     smoothing_zeta: float = 0.7071
+    support_stiffness_left: float | None = None
+    support_stiffness_right: float | None = None
+    translational_stiffness_left: float | None = None
+    translational_stiffness_right: float | None = None
+    stepped_patches: bool = False
+    patch_density: float = 7800.0  # PZT-5A
+    added_mass: float = 0.0
+    added_mass_at: float | None = None
+    support_coupling: float = 0.0
 
     @classmethod
     def from_options(cls, options: dict) -> "BeamParameters":
@@ -145,7 +160,8 @@ class BeamParameters:
         options : dict
             Keys are field names (``patch_length``) or option spellings (``patch-length``, as in
             a TOML ``[model]`` table); values are numbers or text (``"37in"``, ``"0.01,0.02"``);
-            ``None`` values are skipped.
+            ``None`` values are skipped. ``zeta_file`` names a file of damping ratios
+            (:func:`~ppftool.model_checks.read_zeta_file`), read into ``zeta`` here.
 
         Returns
         -------
@@ -155,7 +171,9 @@ class BeamParameters:
         Raises
         ------
         ParameterError
-            Naming the field of an unknown key or a bad value.
+            Naming the field of an unknown key or a bad value (``zeta_file`` with ``zeta``).
+        DataError
+            Naming the zeta file (and its line): unreadable, or not damping ratios.
 
         Examples
         --------
@@ -163,7 +181,7 @@ class BeamParameters:
         >>> p.length, p.patch_length, p.modes
         (0.94, 0.0254, 8)
         """
-        known = {f.name for f in fields(cls)}
+        known = {f.name for f in fields(cls)} | {"zeta_file"}
         values = {}
         for key, value in options.items():
             name = key.lstrip("-").replace("-", "_")
@@ -173,15 +191,14 @@ class BeamParameters:
                 )
             if value is None:
                 continue
-            if name in LENGTH_FIELDS:
-                value = parse_length(value, name)
-            elif name == "zeta":
-                value = _parse_float_list(value, name)
-            elif name == "modes":
-                value = _parse_int(value, name)
-            else:
-                value = parse_number(value, name)
-            values[name] = value
+            values[name] = str(value) if name == "zeta_file" else parse_field(name, value, name)
+        if "zeta_file" in values:
+            if "zeta" in values:
+                raise ParameterError(
+                    "zeta_file", "give the damping as --zeta or as a file, not both"
+                )
+            modes = values.get("modes", cls.modes)
+            values["zeta"] = read_zeta_file(values.pop("zeta_file"), modes, DEFAULT_ZETA)
         return cls(**values).resolved()
 
     def resolved(self) -> "BeamParameters":
@@ -194,6 +211,13 @@ class BeamParameters:
                 sensor_at=self.actuator_at if self.sensor_at is None else self.sensor_at,
                 gauge_length=self.patch_length if self.gauge_length is None else self.gauge_length,
                 patch_width=self.width if self.patch_width is None else self.patch_width,
+                support_stiffness_left=_given(self.support_stiffness_left, self.support_stiffness),
+                support_stiffness_right=_given(
+                    self.support_stiffness_right, self.support_stiffness
+                ),
+                added_mass_at=self.length / 2
+                if self.added_mass_at is None and self.added_mass > 0
+                else self.added_mass_at,
             )
         except TypeError:  # a field that is not a number: validate names it
             self.validate()
@@ -230,20 +254,8 @@ class BeamParameters:
         return z
 
 
-def _parse_int(value, parameter: str) -> int:
-    if isinstance(value, float) and value.is_integer():
-        return int(value)
-    if not isinstance(value, bool | float):
-        try:
-            return int(value)
-        except (TypeError, ValueError):
-            pass
-    raise ParameterError(parameter, f"expected a whole number (got {value!r})")
-
-
-def _parse_float_list(value, parameter: str) -> tuple[float, ...]:
-    items = value.split(",") if isinstance(value, str) else list(np.atleast_1d(value))
-    return tuple(parse_number(v, parameter) for v in items)
+def _given(value, default):
+    return default if value is None else value
 
 
 @dataclass(frozen=True)
@@ -319,13 +331,6 @@ class BeamModel:
         return (self.C @ np.linalg.solve(-self.A, self.B) + self.D).ravel()
 
 
-def beam_of(params: BeamParameters) -> Beam:
-    """The mechanical beam (EI, rho A, supports) the parameters describe."""
-    area = params.width * params.thickness
-    ei = params.youngs * params.width * params.thickness**3 / 12
-    return Beam(params.length, ei, params.density * area, params.support_stiffness)
-
-
 def build_model(params: BeamParameters | None = None) -> BeamModel:
     """Build the analytic model (the ``model`` stage).
 
@@ -341,8 +346,8 @@ def build_model(params: BeamParameters | None = None) -> BeamModel:
     3320
     """
     p = require_instance(params or BeamParameters(), BeamParameters, "params").resolved()
-    beam = beam_of(p)
-    modes = modes_of(beam, p.modes)
+    beam = beam_of(p)  # uniform (analytic) or sectioned: one interface
+    modes = beam.modes(p.modes)
     h, tp = p.thickness, p.patch_thickness
     moment_per_volt = p.patch_youngs * p.d31 * p.patch_width * (h + tp) * p.amp_gain
     sensor_per_slope = -p.bridge_volts * p.gauge_factor * p.strain_gain * h / 2
@@ -364,7 +369,7 @@ def build_model(params: BeamParameters | None = None) -> BeamModel:
         [
             sensor_per_slope
             * moment_per_volt
-            * static_slope_change(beam, patch(x), gauge)
+            * beam.static_slope_change(patch(x), gauge)
             / _gauge_scale(gauge)
             for x in (p.actuator_at, p.disturbance_at)
         ]
@@ -388,7 +393,7 @@ def build_model(params: BeamParameters | None = None) -> BeamModel:
     )
 
 
-def _slope_difference(modes: ModeSet, span) -> np.ndarray:
+def _slope_difference(modes: ModeSet | SectionModes, span) -> np.ndarray:
     slopes = modes.shape(list(span), derivative=1)
     return slopes[:, 1] - slopes[:, 0]
 
@@ -398,7 +403,7 @@ def _gauge_scale(gauge) -> float:
     return gauge[1] - gauge[0] if gauge[1] > gauge[0] else 1.0
 
 
-def _sensed_curvature(modes: ModeSet, gauge) -> np.ndarray:
+def _sensed_curvature(modes: ModeSet | SectionModes, gauge) -> np.ndarray:
     """Mean curvature of each mode over the gauge (point curvature for a zero-length gauge)."""
     if gauge[1] > gauge[0]:
         return _slope_difference(modes, gauge) / _gauge_scale(gauge)
@@ -462,6 +467,8 @@ def model_from_record(record: dict) -> BeamModel:
     """Rebuild a :class:`BeamModel` from a ``/model`` group as read by ``stagefile``."""
     stored = json.loads(record["parameters"])
     stored["zeta"] = tuple(np.atleast_1d(stored["zeta"]).tolist())
+    for end in ("left", "right"):  # a uniform beam's record leaves them out (parameters_record)
+        stored.setdefault(f"support_stiffness_{end}", stored.get("support_stiffness"))
     params = BeamParameters(**stored)
     return BeamModel(
         parameters=params,

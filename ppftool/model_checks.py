@@ -1,5 +1,7 @@
 """What the ``model`` stage refuses in its parameters, before any work: each field's sign and
-range, the patch and gauge positions, the gain chains' magnitudes and the mode cap.
+range, the patch and gauge positions, the gain chains' magnitudes, the mode cap, the general
+beam's supports (none may leave a rigid-body motion free), end coupling, patch pairs and point
+mass; and the ``--zeta-file`` it reads (:func:`read_zeta_file`).
 
 :func:`check_parameters` is :meth:`ppftool.model.BeamParameters.validate`; a bad value is a
 :class:`~ppftool.errors.ParameterError` naming the field the user gave (a derived position is
@@ -8,8 +10,9 @@ blamed on the option it derives from), numbers repeated in %g.
 
 import numpy as np
 
-from ppftool.errors import Hint, ParameterError
+from ppftool.errors import DataError, Hint, ParameterError
 from ppftool.limits import require_at_most
+from ppftool.numerics.beam_sections import Support, free_motions
 from ppftool.units import is_finite_number, shown
 
 MAX_MODES = 400
@@ -38,6 +41,7 @@ PLAUSIBLE_RANGES = {
     "youngs": (1e3, 1e13, "Pa"),
     "patch_youngs": (1e3, 1e13, "Pa"),
     "density": (0.1, 1e5, "kg/m^3"),
+    "patch_density": (0.1, 1e5, "kg/m^3"),
     "smoothing_hz": (1e-3, 1e9, "Hz"),
     "smoothing_zeta": (1e-3, 1e3, ""),
 }
@@ -103,10 +107,10 @@ def check_parameters(p, derived=frozenset(), defaults=None) -> None:
         )
     if any(not (0 < z < 1) for z in p.zeta):
         raise ParameterError("zeta", f"each damping ratio must lie in (0, 1) (got {list(p.zeta)})")
-    if not (np.isfinite(p.support_stiffness) and p.support_stiffness >= 0):
-        raise ParameterError(
-            "support_stiffness", f"must be >= 0 N m/rad (got {shown(p.support_stiffness)})"
-        )
+    for name, unit in _SPRINGS.items():
+        value = getattr(p, name)
+        if value is not None and not (is_finite_number(value) and value >= 0):
+            raise ParameterError(name, f"must be >= 0 {unit} (got {shown(value)})")
     if p.smoothing_hz is not None and not (np.isfinite(p.smoothing_hz) and p.smoothing_hz > 0):
         raise ParameterError(
             "smoothing_hz", f"must be a positive frequency (got {shown(p.smoothing_hz)})"
@@ -148,6 +152,165 @@ def check_parameters(p, derived=frozenset(), defaults=None) -> None:
                 f"{where}: {{position}} is not given and defaults to {rule}; give it",
                 position=Hint(name),
             )
+    _check_general_beam(p, derived)
+
+
+_SPRINGS = {
+    "support_stiffness": "N m/rad",
+    "support_stiffness_left": "N m/rad",
+    "support_stiffness_right": "N m/rad",
+    "translational_stiffness_left": "N/m",
+    "translational_stiffness_right": "N/m",
+}
+
+
+def _check_general_beam(p, derived) -> None:
+    """The point mass, the stepped patch pairs (apart, on the beam), the end coupling and the
+    supports (no rigid-body motion left free: its zero frequency has no static response)."""
+    _check_coupling(p)
+    if not isinstance(p.stepped_patches, bool):
+        raise ParameterError(
+            "stepped_patches", f"must be true or false (got {p.stepped_patches!r})"
+        )
+    if not (is_finite_number(p.added_mass) and p.added_mass >= 0):
+        raise ParameterError("added_mass", f"must be >= 0 kg (got {shown(p.added_mass)})")
+    at = p.added_mass_at
+    if at is not None and p.added_mass == 0 and "added_mass_at" not in derived:
+        raise ParameterError(
+            "added_mass_at", "places no mass: give {mass} too", mass=Hint("added_mass")
+        )
+    if at is not None and not (is_finite_number(at) and 0 <= at <= p.length):
+        raise ParameterError(
+            "added_mass_at", f"{shown(at)} m is not on the {p.length:g} m beam (0 to the length)"
+        )
+    apart = abs(p.actuator_at - p.disturbance_at) >= p.patch_length
+    if p.stepped_patches and not apart:
+        raise ParameterError(
+            "disturbance_at",
+            f"the patch pairs at {p.actuator_at:g} m and {p.disturbance_at:g} m overlap "
+            f"({p.patch_length:g} m long); stepped patches need them apart",
+        )
+    ends = {
+        end: Support(
+            getattr(p, f"translational_stiffness_{end}"), getattr(p, f"support_stiffness_{end}")
+        )
+        for end in ("left", "right")
+    }
+    free = free_motions(ends["left"], ends["right"])
+    if not free:
+        return
+    loose = next(end for end, support in ends.items() if support.translational == 0)
+    remedy = {
+        "translation": "free to translate: give a translational spring > 0 at one end at least",
+        "rotation": "free to turn about one end: give a translational spring > 0 there, or a "
+        "rotational one",
+    }[free[0]]
+    raise ParameterError(
+        f"translational_stiffness_{loose}",
+        f"with these supports the beam is {remedy} (a rigid-body motion: zero frequency, no "
+        "static response)",
+    )
+
+
+def coupling_limit(p) -> float:
+    """The largest ``support_coupling`` :func:`check_parameters` takes, E b h^3 / L, N m/rad."""
+    return p.youngs * p.width * p.thickness**3 / p.length
+
+
+def _check_coupling(p) -> None:
+    """``support_coupling`` >= 0 and at most E b h^3 / L.
+
+    The coupling is a clamp's axial grip at an offset e from the neutral axis, Kc = e^2 / (L / EA
+    + 2 / k_clamp) <= e^2 E b h / L; the bound is that of a rigid grip a whole thickness off the
+    axis (four times a rigid grip on the face, e = h/2), beyond which it is not this mechanism.
+    """
+    value = p.support_coupling
+    if not (is_finite_number(value) and value >= 0):
+        raise ParameterError("support_coupling", f"must be >= 0 N m/rad (got {shown(value)})")
+    bound = coupling_limit(p)
+    if value > bound:
+        raise ParameterError(
+            "support_coupling",
+            f"{shown(value)} N m/rad exceeds E b h^3 / L = {bound:.4g} N m/rad, what a rigid "
+            "axial grip a whole thickness off the neutral axis gives (Kc = e^2 / (L/EA + "
+            "2/k_clamp) <= e^2 E b h / L; a grip on the face, e = h/2, gives a quarter of it)",
+        )
+
+
+def read_zeta_file(path: str, modes: int, default: float) -> tuple[float, ...]:
+    """Damping ratios, one per mode from mode 1, from a text file (``--zeta-file``).
+
+    Either one number a line, or a CSV table (:func:`ppftool.exchange.csv_table.read_csv_table`)
+    with a ``zeta`` column and optionally ``mode_n`` (the rows then in any order, modes 1..k
+    each once); ``#`` starts a comment. Rows beyond ``modes`` are left out; a single ratio is
+    mode 1's, the others taking ``default`` as with a short ``--zeta`` list.
+
+    Raises
+    ------
+    DataError
+        Naming the file (and the line): unreadable, empty, not numbers, a ratio outside (0, 1),
+        no ``zeta`` column, modes missing or repeated.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "zeta.csv")
+    >>> with open(path, "w") as out:
+    ...     _ = out.write("mode_n,zeta\\n2,0.02\\n1,0.01\\n")
+    >>> read_zeta_file(path, 20, 0.01)
+    (0.01, 0.02)
+    """
+    from ppftool.exchange.csv_table import read_csv_table  # the file layer, for this file alone
+
+    try:  # the messages of stagefile.read_file_bytes, which a stage module may not import
+        with open(path, "rb") as handle:
+            raw = handle.read()
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a folder, expected a file of damping ratios") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: not a text file (expected damping ratios)") from None
+    lines = [(k, ln.strip()) for k, ln in enumerate(text.splitlines(), 1) if ln.strip()]
+    lines = [(k, ln) for k, ln in lines if not ln.startswith("#")]
+    if not lines:
+        raise DataError(f"{path}: no damping ratios (one a line, or a CSV with a zeta column)")
+    if _is_number(lines[0][1]):  # one number a line
+        for k, line in lines:
+            if not _is_number(line):
+                raise DataError(f"{path} line {k}: expected one damping ratio (got {line!r})")
+        rows = [(k, float(line)) for k, line in lines]
+    else:
+        table = read_csv_table(path, raw)
+        names = {name.casefold(): name for name in table.names}
+        if "zeta" not in names:
+            raise DataError(f"{path}: no zeta column (its columns: {', '.join(table.names)})")
+        zeta = table.column(names["zeta"])
+        order = np.arange(zeta.size)
+        if "mode_n" in names:
+            order = np.argsort(table.column(names["mode_n"]), kind="stable")
+            if not np.array_equal(
+                table.column(names["mode_n"])[order], np.arange(1, zeta.size + 1)
+            ):
+                raise DataError(f"{path}: mode_n must number the modes 1 to {zeta.size}, each once")
+        rows = [(table.line_of(int(i)), float(zeta[i])) for i in order]
+    for k, value in rows:
+        if not 0 < value < 1:
+            raise DataError(f"{path} line {k}: damping ratio {value:g} is not in (0, 1)")
+    values = tuple(value for _, value in rows[:modes])
+    return values + (default,) if len(values) == 1 and modes > 1 else values
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _check_gain_chains(p, defaults) -> None:

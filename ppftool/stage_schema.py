@@ -19,55 +19,15 @@ elements, or left in the file by a lazy read) are checked for dtype and shape on
 
 import json
 from collections import ChainMap
-from dataclasses import dataclass
 
 import numpy as np
 
 from ppftool.errors import StageFileError
+from ppftool.stage_schema_specs import Attr, Data, Sub
 
 LARGE = 1_000_000
 """Datasets of more elements than this are not read for their values (a run's or a
 measurement's time records): reading them would cost more than the command that uses them."""
-
-
-@dataclass(frozen=True)
-class Data:
-    """A dataset: ``kind`` one of ``real`` (any integer or float dtype), ``int``, ``bool``,
-    ``complex``, ``str``; ``shape`` a tuple of sizes (an int, a letter bound on first use, a
-    ``group.letter`` shared with another group, or ``None`` for any), or ``None`` for any shape;
-    ``finite`` whether NaN and infinity are refused; ``check(values)`` returns a complaint or
-    ``None``; ``required`` whether the item must be present when its parent group is;
-    ``needs`` the other items (paths in the stage group) that must be present with it."""
-
-    kind: str
-    shape: tuple | None = None
-    finite: bool = True
-    check: object = None
-    required: bool = False
-    needs: tuple = ()
-
-
-@dataclass(frozen=True)
-class Attr:
-    """An attribute: ``kind`` one of ``str``, ``strs`` (a list of strings), ``text`` (either),
-    ``int``, ``float`` (an int is fine), ``bool``, ``json`` (a string holding a JSON object);
-    ``empty`` whether an empty attribute (``None``, "does not apply") is fine: by default for
-    the text kinds only; the rest as for :class:`Data`."""
-
-    kind: str
-    finite: bool = False
-    check: object = None
-    required: bool = False
-    needs: tuple = ()
-    empty: bool | None = None
-
-
-@dataclass(frozen=True)
-class Sub:
-    """A subgroup; ``*`` in a path stands for each of its subgroups (``steps/*/poles``)."""
-
-    required: bool = False
-    needs: tuple = ()
 
 
 def _positive(value):
@@ -186,6 +146,39 @@ PROVENANCE = {
 
 _FILTERS = dict.fromkeys(("target_hz", "freq_hz", "zeta", "gain"), "real")
 
+_PAIRED = {"measured_hz": "real", "measured_std_hz": "real", "model_mode": "int"}
+_PAIRED_MODEL = dict.fromkeys(("nominal_hz", "updated_hz"), "real")  # NaN where unpaired
+_UPDATE = {
+    # what ``update`` adds to the model it writes (docs/FORMAT.md): only it writes the subgroup
+    "update": Sub(),
+    **_columns("update/", "U", {"names": "str", "before": "real", "value": "real"}, finite=True),
+    "update/std": Data("real", ("U",), finite=False, required=True),  # NaN: not identifiable
+    "update/identifiable": Data("bool", ("U",), required=True),
+    "update/correlation": Data("real", ("U", "U"), finite=False, required=True),
+    "update/modes": Sub(required=True),
+    **_columns("update/modes/", "Um", _PAIRED, finite=True),
+    **_columns("update/modes/", "Um", _PAIRED_MODEL),
+    "update/zeros": Sub(),
+    **_columns("update/zeros/", "Uz", _PAIRED, finite=True),
+    **_columns("update/zeros/", "Uz", _PAIRED_MODEL),
+    "update/use": Attr("strs", required=True, empty=False),
+    "update/source": Attr("str", required=True, check=_one_of("identify", "frequencies")),
+    **{f"update/{k}": Attr("float", required=True) for k in ("chi_square", "reduced_chi_square")},
+    **{
+        f"update/{k}": Attr("int", check=_at_least_zero)
+        for k in ("degrees_of_freedom", "evaluations")
+    },
+    "update/pairings": Attr("int", check=_at_least_zero),
+    "update/covariance_scaled": Attr("bool"),
+    "update/notes": Attr("str"),
+    **{
+        f"update/{stage}_{key}": Attr("float", finite=True)
+        for stage in ("measured", "nominal", "updated")
+        for key in ("dc", "feedthrough")
+    },
+}
+"""``/model/update``: the fitted parameters (``U``), the paired modes and zeros, the fit."""
+
 SCHEMAS = {
     "model": {
         # a hand-built /model may lack any of these: the command that needs one names it
@@ -201,6 +194,7 @@ SCHEMAS = {
         "output_names": Attr("strs"),
         "state_layout": Attr("str"),
         "adc_gain": Attr("float", finite=True, check=_positive, empty=True),
+        **_UPDATE,
     },
     "measure": {
         "freq_hz": Data("real", ("F",), check=_increasing_positive),
@@ -301,6 +295,7 @@ SCHEMAS = {
         "plant": Attr("str", required=True, empty=False, check=_one_of("identified", "truth")),
         "n_filters": Attr("int", check=_at_least_zero),
         "feedthrough_compensation": Attr("float", finite=True, empty=False),
+        "state_update": Attr("str", check=_one_of("simultaneous", "in-place")),
         "controller": Sub(required=True),
         **_state_space("controller/", "c", 1, required=True),
         "filters": Sub(),

@@ -46,8 +46,10 @@ WRITTEN_BY = {
     "model": "'ppftool model' or 'ppftool import plant'",
     "measure": "'ppftool measure' or 'ppftool import frf'",
     **{stage: f"'ppftool {stage}'" for stage in ("identify", "design", "discretize", "run")},
+    "model/update": "'ppftool update'",
 }
-"""The commands that write each stage group, as messages about a missing item name them."""
+"""The commands that write each stage group (and a part another command adds), as messages
+about a missing item name them."""
 
 
 @dataclass
@@ -118,7 +120,8 @@ class StageFile:
         value = self.require(stage, needed_by)
         for part in key.split("/"):
             if not isinstance(value, dict) or part not in value:
-                how = WRITTEN_BY.get(stage, f"'ppftool {stage}'")
+                part_of = f"{stage}/{key.split('/')[0]}"
+                how = WRITTEN_BY.get(part_of, WRITTEN_BY.get(stage, f"'ppftool {stage}'"))
                 raise StageFileError(
                     f"{needed_by} needs /{stage}/{key}, which {self.name} lacks (written by {how})"
                 )

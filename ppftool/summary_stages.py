@@ -72,8 +72,9 @@ def source_summary(group: dict) -> dict:
 
 def model_summary(group: dict) -> dict:
     """``show --json`` keys of ``/model``: ``modes, zeros, parameters, dc_gain,
-    disturbance_dc_gain, static_correction`` and, for an imported plant, ``inputs, adc_gain,
-    feedthrough`` and :data:`SOURCE_KEYS`.
+    disturbance_dc_gain, static_correction``, ``update`` for a model ``update`` fitted
+    (:func:`update_summary`) and, for an imported plant, ``inputs, adc_gain, feedthrough`` and
+    :data:`SOURCE_KEYS`.
 
     An imported plant has no beam: ``parameters`` are the import's options,
     ``disturbance_dc_gain`` is ``None`` without a disturbance input, ``static_correction``
@@ -99,11 +100,83 @@ def model_summary(group: dict) -> dict:
         "disturbance_dc_gain": dc_gain[1] if len(dc_gain) > 1 else None,
         "static_correction": None if correction is None else [float(v) for v in correction],
     }
+    if "update" in group:
+        out["update"] = update_summary(group["update"], len(group["freq_hz"]))
     if is_imported_model(group):
         out["inputs"] = _plain(group.get("input_names"))
         out["adc_gain"] = model_adc_gain(group)
         out["feedthrough"] = [float(v) for v in group["D"][0]] if "D" in group else None
     return {**out, **source_summary(group)}
+
+
+def _paired_rows(table: dict) -> list[dict]:
+    """``/model/update/modes`` (or ``zeros``) as rows; ``model_mode`` null where unpaired."""
+    rows = []
+    for i, mode in enumerate(table["model_mode"]):
+        paired = int(mode) > 0
+        measured, updated = float(table["measured_hz"][i]), float(table["updated_hz"][i])
+        rows.append(
+            {
+                "measured_hz": measured,
+                "measured_std_hz": float(table["measured_std_hz"][i]),
+                "model_mode": int(mode) if paired else None,
+                "nominal_hz": float(table["nominal_hz"][i]) if paired else None,
+                "updated_hz": updated if paired else None,
+                "residual_hz": updated - measured if paired else None,
+            }
+        )
+    return rows
+
+
+def update_summary(group: dict, model_modes: int) -> dict:
+    """``show --json`` keys of ``/model/update`` (of a ``/model`` of ``model_modes`` modes):
+    ``parameters`` (``{name, before, value, std, identifiable}`` each, ``std`` null when not
+    identifiable), ``residual_hz`` (updated minus measured, per paired mode), ``modes`` and
+    ``zeros`` (the paired tables; ``zeros`` null unless fitted), ``unpaired_model_modes`` (the
+    model's modes no measured one pairs with, from 1), ``correlation``, ``gains`` (``{dc,
+    feedthrough}``: ``{measured, nominal, updated}`` for those fitted), ``use, source,
+    chi_square, reduced_chi_square, degrees_of_freedom, covariance_scaled, evaluations,
+    pairings, notes``."""
+    identifiable = [bool(v) for v in group["identifiable"]]
+    parameters = [
+        {
+            "name": str(name),
+            "before": float(before),
+            "value": float(value),
+            "std": _finite(std) if ok else None,
+            "identifiable": ok,
+        }
+        for name, before, value, std, ok in zip(
+            group["names"], group["before"], group["value"], group["std"], identifiable
+        )
+    ]
+    modes = _paired_rows(group["modes"])
+    gains = {
+        key: {stage: float(group[f"{stage}_{key}"]) for stage in ("measured", "nominal", "updated")}
+        for key in ("dc", "feedthrough")
+        if f"measured_{key}" in group
+    }
+    return {
+        "parameters": parameters,
+        "residual_hz": [row["residual_hz"] for row in modes if row["model_mode"] is not None],
+        "modes": modes,
+        "zeros": _paired_rows(group["zeros"]) if "zeros" in group else None,
+        "unpaired_model_modes": sorted(
+            set(range(1, model_modes + 1)) - {row["model_mode"] for row in modes}
+        ),
+        "correlation": [[_finite(c) for c in row] for row in np.asarray(group["correlation"])],
+        "gains": gains,
+        "use": _plain(group.get("use")),
+        "source": group.get("source"),
+        **{
+            key: _plain(group.get(key))
+            for key in ("chi_square", "reduced_chi_square", "degrees_of_freedom")
+        },
+        "covariance_scaled": bool(group.get("covariance_scaled")),
+        "evaluations": _plain(group.get("evaluations")),
+        "pairings": _plain(group.get("pairings")),
+        "notes": [n for n in str(group.get("notes") or "").split("\n") if n],
+    }
 
 
 def measure_summary(group: dict) -> dict:
@@ -336,6 +409,7 @@ def discretize_summary(record: dict) -> dict:
         "prewarp": bool(record["prewarp"]),
         "delay": float(record["delay"]),
         "feedthrough_compensation": float(record.get("feedthrough_compensation", 0.0)),
+        "state_update": str(record.get("state_update", "simultaneous")),
         **_prediction_summary(primary),
     }
     if "identified" in record and "truth" in record:

@@ -47,6 +47,8 @@ def discretize_text(summary: dict) -> str:
         f"{' prewarped' if summary.get('prewarp') else ''}, "
         f"computational delay {summary.get('delay', 0.0):g} samples" + _compensation_text(summary)
     )
+    if summary.get("state_update") == "in-place":
+        head += ", filter states updated in place (PPF_T8.C's order)"
     identified = summary.get("plant", "identified") == "identified"
     first = "identified plant" if identified else "truth plant (/model)"
     parts = [head, _pole_table_text(first, summary), spillover_text(summary, "  ")]
@@ -102,7 +104,74 @@ def model_text(summary: dict) -> str:
             ]
         )
     head = _beam_text(summary) if _is_beam(summary) else _plant_text(summary)
-    return head + "\n" + _table(["mode", "freq Hz", "zeta", "zero Hz", "zero zeta"], rows)
+    table = _table(["mode", "freq Hz", "zeta", "zero Hz", "zero zeta"], rows)
+    return head + "\n" + table + (update_text(summary["update"]) if "update" in summary else "")
+
+
+def update_text(update: dict) -> str:
+    """``/model/update`` as text (after the model's table): how the model was fitted, each
+    parameter before and after with its standard deviation, then each measured mode (and zero)
+    against the nominal and updated model, the unpaired ones and the notes."""
+    reduced = update.get("reduced_chi_square")
+    source = "/identify" if update["source"] == "identify" else "--frequencies"
+    head = (
+        f"\n\nupdate: fitted to {source}"
+        f" ({', '.join(update['use'] or ['poles'])}), chi-square {update['chi_square']:.4g} on "
+        f"{update['degrees_of_freedom']} degrees of freedom"
+        + ("" if reduced is None else f" (reduced {reduced:.3g})")
+        + (
+            ", covariance scaled by it"
+            if update["covariance_scaled"]
+            else ", covariance not scaled (reduced chi-square at most 1)"
+        )
+        + f", {update['evaluations']} model evaluations"
+    )
+    parameters = _table(
+        ["parameter", "before", "after", "+- std", "identifiable"],
+        [
+            [
+                p["name"],
+                f"{p['before']:.6g}",
+                f"{p['value']:.6g}",
+                f"{p['std']:.3g}" if p["std"] is not None else "",
+                "yes" if p["identifiable"] else "not identifiable from this data",
+            ]
+            for p in update["parameters"]
+        ],
+    )
+    parts = [head, parameters]
+    for what, rows in (("mode", update["modes"]), ("zero", update.get("zeros") or [])):
+        if not rows:
+            continue
+        parts.append(
+            _table(
+                [what, "measured Hz", "+- std", "model", "nominal Hz", "updated Hz", "residual Hz"],
+                [
+                    [
+                        str(i + 1),
+                        f"{r['measured_hz']:.3f}",
+                        f"{r['measured_std_hz']:.2g}",
+                        *(
+                            [str(r["model_mode"]), f"{r['nominal_hz']:.3f}"]
+                            + [f"{r['updated_hz']:.3f}", f"{r['residual_hz']:+.4f}"]
+                            if r["model_mode"] is not None
+                            else ["unpaired", "", "", ""]
+                        ),
+                    ]
+                    for i, r in enumerate(rows)
+                ],
+            )
+        )
+    if update.get("unpaired_model_modes"):
+        listed = ", ".join(map(str, update["unpaired_model_modes"]))
+        parts.append(f"  model modes no measured mode pairs with: {listed}")
+    for key, g in update.get("gains", {}).items():
+        parts.append(
+            f"  {'DC gain' if key == 'dc' else 'feedthrough'}: measured {g['measured']:.6g}, "
+            f"nominal {g['nominal']:.6g}, updated {g['updated']:.6g} V/V"
+        )
+    parts += [f"  note: {n}" for n in update.get("notes", ())]
+    return "\n".join(parts)
 
 
 _BEAM_KEYS = ("modes", "length", "width", "thickness", "youngs", "density")
@@ -118,12 +187,35 @@ def _is_beam(summary: dict) -> bool:
     return numbers and gains
 
 
+def _supports_text(p: dict) -> str:
+    """The supports and masses, as the parameters give them (a record of a uniform beam on
+    equal springs holds only ``support_stiffness``)."""
+    left = p.get("support_stiffness_left", p["support_stiffness"])
+    right = p.get("support_stiffness_right", p["support_stiffness"])
+    parts = [
+        f"support stiffness {left:.4g} N m/rad"
+        if left == right
+        else f"support stiffness {left:.4g} (left), {right:.4g} (right) N m/rad"
+    ]
+    for end in ("left", "right"):
+        spring = p.get(f"translational_stiffness_{end}")
+        if spring is not None:
+            parts.append(f"{end} end on {spring:.4g} N/m")
+    if p.get("support_coupling"):
+        parts.append(f"end coupling {p['support_coupling']:.4g} N m/rad")
+    if p.get("stepped_patches"):
+        parts.append(f"stepped patches ({p.get('patch_density', 0):.0f} kg/m^3)")
+    if p.get("added_mass"):
+        parts.append(f"{p['added_mass'] * 1e3:.4g} g at {p['added_mass_at'] * 1e3:.1f} mm")
+    return ", ".join(parts)
+
+
 def _beam_text(summary: dict) -> str:
     p = summary["parameters"]
     return (
         f"model: {p['modes']}-mode beam, {p['length'] * 1e3:.1f} x {p['width'] * 1e3:.1f} x "
         f"{p['thickness'] * 1e3:.3f} mm, E = {p['youngs'] / 1e9:.3g} GPa, "
-        f"rho = {p['density']:.0f} kg/m^3, support stiffness {p['support_stiffness']:.4g} N m/rad\n"
+        f"rho = {p['density']:.0f} kg/m^3, {_supports_text(p)}\n"
         f"  control patch at {p['actuator_at'] * 1e3:.1f} mm, disturbance patch at "
         f"{p['disturbance_at'] * 1e3:.1f} mm, sensor at {p['sensor_at'] * 1e3:.1f} mm\n"
         f"  DC gain control->sensor {summary['dc_gain']:.6g} V/V "

@@ -1,5 +1,5 @@
-"""Units: physical quantities with unit suffixes (``37in``, ``200GPa``, ``2.5kHz``, ``500ms``; a
-bare number is in SI units), plain numbers given as text, and decibels."""
+"""Units: physical quantities with unit suffixes (``37in``, ``200GPa``, ``2.5kHz``, ``500ms``,
+``20kN/m``, ``5g``; a bare number is in SI units), plain numbers given as text, and decibels."""
 
 import math
 import re
@@ -18,6 +18,8 @@ UNITS = {
     "frequency": {"Hz": 1.0, "kHz": 1e3},
     "voltage": {"V": 1.0, "mV": 1e-3},
     "time": {"s": 1.0, "ms": 1e-3},
+    "stiffness": {"N/m": 1.0, "kN/m": 1e3, "N/mm": 1e3},
+    "mass": {"kg": 1.0, "g": 1e-3},
 }
 """Quantity -> unit -> factor to the SI unit (the first of each table)."""
 
@@ -31,6 +33,8 @@ EXAMPLES = {
     "frequency": "2500, 2500Hz or 2.5kHz",
     "voltage": "0.3, 0.3V or 300mV",
     "time": "0.5, 0.5s or 500ms",
+    "stiffness": "2e4, 2e4N/m or 20kN/m",
+    "mass": "0.005, 0.005kg or 5g",
 }
 """Quantity -> the examples its error messages give."""
 
@@ -50,7 +54,7 @@ def parse_quantity(value, parameter: str, quantity: str, *, finite: bool = True)
         The parameter's name for the error message, e.g. ``"youngs"``.
     quantity : str
         A key of :data:`UNITS`: ``"length"``, ``"pressure"``, ``"density"``, ``"frequency"``,
-        ``"voltage"`` or ``"time"``.
+        ``"voltage"``, ``"time"``, ``"stiffness"`` (translational, N/m) or ``"mass"``.
     finite : bool
         ``False`` also accepts ``inf`` and ``-inf``.
 

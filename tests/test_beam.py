@@ -34,9 +34,9 @@ def test_frequencies_rise_monotonically_with_support_stiffness():
     assert np.all(roots[-1] < np.array([4.7301, 7.8533, 10.9957, 14.1372, 17.2788, 20.4204]))
 
 
-@pytest.mark.parametrize("stiffness", [0.0, 3.0, 1e4])
-def test_modes_are_mass_orthonormal_and_satisfy_the_spring_boundary_condition(stiffness):
-    beam = Beam(1.3, 2.0, 0.7, stiffness)
+@pytest.mark.parametrize("stiffness, coupling", [(0.0, 0.0), (3.0, 0.0), (1e4, 0.0), (3.0, 7.0)])
+def test_modes_are_mass_orthonormal_and_satisfy_the_spring_boundary_condition(stiffness, coupling):
+    beam = Beam(1.3, 2.0, 0.7, stiffness, coupling)
     modes = modes_of(beam, 12)
     nodes, weights = np.polynomial.legendre.leggauss(400)
     x = (nodes + 1) * beam.length / 2
@@ -46,12 +46,14 @@ def test_modes_are_mass_orthonormal_and_satisfy_the_spring_boundary_condition(st
     ends = [0.0, beam.length]
     np.testing.assert_allclose(modes.shape(ends), 0.0, atol=1e-9)
     curvature, slope = modes.shape(ends, 2), modes.shape(ends, 1)
-    # EI w''(0) = K w'(0) and EI w''(L) = -K w'(L)
+    # the end moments are the gradients of K w'(0)^2 / 2 + K w'(L)^2 / 2 + Kc (w'(L) - w'(0))^2 / 2:
+    # EI w''(0) = K w'(0) - Kc (w'(L) - w'(0)) and EI w''(L) = -K w'(L) - Kc (w'(L) - w'(0))
+    turn = coupling * (slope[:, 1] - slope[:, 0])
     np.testing.assert_allclose(
-        beam.ei * curvature[:, 0], stiffness * slope[:, 0], rtol=1e-8, atol=1e-8
+        beam.ei * curvature[:, 0], stiffness * slope[:, 0] - turn, rtol=1e-8, atol=1e-8
     )
     np.testing.assert_allclose(
-        beam.ei * curvature[:, 1], -stiffness * slope[:, 1], rtol=1e-8, atol=1e-8
+        beam.ei * curvature[:, 1], -stiffness * slope[:, 1] - turn, rtol=1e-8, atol=1e-8
     )
 
 
@@ -74,10 +76,10 @@ def test_pinned_static_response_is_the_statically_determinate_closed_form():
     assert static_slope_change(beam, (0.15, 0.2), (0.5, 0.6)) == pytest.approx(0.0, abs=1e-15)
 
 
-@pytest.mark.parametrize("stiffness", [0.0, 5.0, 500.0])
-def test_modal_sum_converges_to_the_exact_static_solution(stiffness):
+@pytest.mark.parametrize("stiffness, coupling", [(0.0, 0.0), (500.0, 0.0), (5.0, 20.0)])
+def test_modal_sum_converges_to_the_exact_static_solution(stiffness, coupling):
     """-sum psi'(sensor) psi'(patch) / omega^2 tends to the closed-form static slope change."""
-    beam = Beam(1.0, 2.0, 1.5, stiffness)
+    beam = Beam(1.0, 2.0, 1.5, stiffness, coupling)
     patch, gauge = (0.15, 0.2), (0.6, 0.7)
 
     def partial_sum(count):

@@ -23,10 +23,12 @@ def show(path):
     return json.loads(ppf("show", path, "--json").stdout)
 
 
-def table_rows(page: str, first_header: str) -> list[list[str]]:
-    """The body rows of the Markdown table whose first header cell is ``first_header``."""
+def table_rows(page: str, first_header: str, which: int = 0) -> list[list[str]]:
+    """The body rows of the Markdown table whose first header cell is ``first_header`` (the
+    ``which``-th such table, from 0)."""
     lines = page.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first_header} |"))
+    starts = [i for i, line in enumerate(lines) if line.startswith(f"| {first_header} |")]
+    start = starts[which]
     rows = []
     for line in lines[start + 2 :]:
         if not line.startswith("|"):
@@ -244,6 +246,21 @@ def test_chapter6_page_reductions_and_margins_are_the_run_files_numbers(tmp_path
         ),
         ("sine_tests", lambda: figures.sine_tests(fd.sine_panels(3), "sines"), 3),
         ("open_closed_frf", lambda: figures.open_closed_frf(fd.F, fd.H, 0.5 * fd.H), 1),
+        (
+            "findings_by_cause",
+            lambda: figures.findings_by_cause([("a", 15.0, {"m": 6.0}), ("b", None, {"m": 3.0})]),
+            1,
+        ),
+        (
+            "reduction_sweeps",
+            lambda: figures.reduction_sweeps(
+                ["a", "b"],
+                [15.0, None],
+                ("delay", [0.0, 1.0], [[6, 7], [3, 2]]),
+                ("corner", ["none", "1 kHz"], [[6, 6], [3, 3]]),
+            ),  # fmt: skip
+            2,
+        ),
     ],
 )
 def test_each_chapter_figure_is_a_figure_that_saves_as_png(tmp_path, name, make, n_axes):
@@ -290,3 +307,191 @@ def test_summary_has_one_line_per_chapter_with_its_files_and_span(tmp_path):
         "42 s from the oldest to the page"
     )
     assert lines[1] == f"chapter4: not built (no {tmp_path / 'chapter4' / 'README.md'})"
+
+
+# --------------------------------------------------------------------------------------------
+# chapter 6 on both beams: the findings, the causes, the same-sample loop
+
+
+def _sampled_two_filter_stage(feedthrough):
+    """A ``two_rule_z``-like stage (only its ``/discretize`` group): two filters on the two-mode
+    plant with control feedthrough ``feedthrough``, sampled at 2500 Hz."""
+    from types import SimpleNamespace
+
+    from helpers import two_mode_plant
+
+    from ppftool import discretize as dz
+    from ppftool.numerics.continuous_loop import PpfFilter
+
+    filters = (PpfFilter(73.4, 95.4, 0.18, 0.2), PpfFilter(31.7, 46.0, 0.15, 0.2))
+    settings = dz.DiscretizeSettings(fs=2500.0)
+    plant = two_mode_plant(feedthrough)
+    truth = dz.predict_loop(plant, filters, 1, settings, design_poles=(), margin=False)
+    blocks, bank = settings.filter_bank(filters)
+    z = dz.Discretization(settings, filters, 1, blocks, bank, None, truth)
+    return SimpleNamespace(groups={"discretize": dz.discretize_record(z)}), z
+
+
+def test_same_sample_feedthrough_is_python_control_s_algebraic_loop_and_none_without_d():
+    import control
+
+    from ppftool.chapters.chapter6_causes import same_sample_poles
+    from ppftool.numerics.statespace import pole_frequency_damping
+
+    stage, z = _sampled_two_filter_stage(0.05)
+    poles = same_sample_poles(stage)
+    # the oracle: python-control's feedback of the sampled plant's control channel and the bank,
+    # positive feedback (sign +1), which solves y = C x + D u in the same sample
+    p, k = z.truth.plant, z.controller
+    plant = control.ss(p.A, p.B[:, :1], p.C, p.D[:, :1], 1 / 2500.0)
+    bank = control.ss(k.A, k.B, k.C, k.D, 1 / 2500.0)
+    closed = control.feedback(plant, bank, sign=+1)
+    lam = np.linalg.eigvals(closed.A).astype(complex)
+    freq, zeta = pole_frequency_damping(np.log(lam[lam.imag > 0]) * 2500.0)
+    for row in z.truth.poles:
+        if row.kind != "structure":
+            continue
+        causal, same = poles[row.open_loop_freq_hz]
+        assert causal == pytest.approx(row.zeta / row.open_loop_zeta, rel=1e-12)
+        j = np.argmin(np.abs(freq - row.freq_hz))
+        assert same == pytest.approx(zeta[j] / row.open_loop_zeta, rel=1e-6)
+        assert abs(same - causal) > 1e-4  # the feedthrough is seen: the two loops differ
+    # without a feedthrough the two loops are one
+    for causal, same in same_sample_poles(_sampled_two_filter_stage(0.0)[0]).values():
+        assert same == pytest.approx(causal, rel=1e-7)
+
+
+def _fake_files(runs=None, random_changes=None):
+    """A Chapter6Files holding only sine runs ``{(case, mode): reduction_db}`` and a random run's
+    peak changes ``[(freq_hz, change_db)]``."""
+    from types import SimpleNamespace
+
+    from ppftool.chapters.chapter6_files import Chapter6Files
+
+    def stage(run):
+        return SimpleNamespace(show={"run": run})
+
+    sines = {
+        (f"{case}_rule", m, "mode"): stage({"reduction_db": value, "stable": True})
+        for (case, m), value in (runs or {}).items()
+    }
+    random = None
+    if random_changes is not None:
+        changes = [{"freq_hz": f, "change_db": c} for f, c in random_changes]
+        random = stage({"mode_peak_change_db": changes})
+    return Chapter6Files(None, None, None, {}, {}, sines, random)
+
+
+def test_a_finding_is_reproduced_within_3_db_or_by_its_sign_and_the_cause_names_the_run():
+    from ppftool.chapters.chapter6_causes import Beams, cause_text, findings
+
+    by_label = {f.label.split(" (")[0]: f for f in findings()}
+    sine = by_label["one-filter sine at mode 2"]  # the thesis's 15 dB
+    grows = by_label["one-filter sine at mode 3"]  # the thesis saw it grow
+    assert (sine.kind, sine.target, grows.kind) == ("sine", 15.0, "grows")
+    assert [sine.holds(v) for v in (11.9, 12.0, 18.0, 18.1, None)] == [
+        False, True, True, False, None
+    ]  # fmt: skip
+    assert [grows.holds(v) for v in (0.5, -0.5)] == [False, True]
+    modes = [{"n": n, "freq_hz": f} for n, f in enumerate((9.5, 31.8, 73.4, 127.4, 201.0), 1)]
+    rise = next(f for f in findings() if f.kind == "rise")  # Fig. 6.7's mode 6 at +3 dB
+    unaffected = next(f for f in findings() if f.kind == "unaffected")  # mode 1
+    files = _fake_files({("one", 2): 6.7, ("one", 3): 3.2}, [(9.5, 19.8), (73.4, -3.0)])
+    assert sine.value(files, modes) == 6.7 and unaffected.value(files, modes) == 19.8
+    assert rise.value(files, modes) is None  # the run has no mode 6
+    # a cause that shows the growth is named with its number; else the closest tried
+    beams = Beams(
+        files, files,
+        {"delay1": _fake_files({("one", 3): -0.4}), "in-place": _fake_files({("one", 3): 1.0})},
+        modes, modes,
+    )  # fmt: skip
+    assert cause_text(grows, beams) == "shown by delay1 (-0.4 dB)"
+    assert cause_text(sine, beams) == "none tried: closest measured (6.7 dB)"
+
+
+@pytest.mark.slow  # the page built from two beams' and a cause's stage files
+def test_chapter6_summary_numbers_are_the_stage_files_of_both_beams_and_the_cause(tmp_path):
+    measured = tmp_path / "measured"
+    delay1 = measured / "causes" / "delay1"
+    delay1.mkdir(parents=True)
+    for folder, extra in ((tmp_path, ()), (measured, ("--support-stiffness", "20"))):
+        ppf("model", "--modes", "8", *extra, "-o", folder / "beam.h5")
+        beam = load(folder, "beam.h5")
+        design = options.design_options("one", beam)
+        ppf("design", folder / "beam.h5", "--plant", "model", *design, "-o", folder / "one_rule.h5")
+        ppf("discretize", folder / "one_rule.h5", "-o", folder / "one_rule_z.h5")
+    ppf("discretize", measured / "one_rule.h5", "--delay", "1", "-o", delay1 / "one_rule_z.h5")
+    runs = [(tmp_path, 2), (measured, 2), (measured, 3), (delay1, 3)]
+    for folder, mode in runs:
+        beam = load(folder, "one_rule_z.h5")
+        ppf("run", folder / "one_rule_z.h5", *options.sine_options("one", mode, beam),
+            "--duration", "3", "-o", folder / f"one_rule_mode{mode}.h5")  # fmt: skip
+    page = build(6, tmp_path).read_text()
+    assert_tables_well_formed(page)
+    rows = {r[0].split(" (")[0]: r for r in table_rows(page, "finding")}
+
+    def reduction(folder, mode):
+        return show(folder / f"one_rule_mode{mode}.h5")["run"]["reduction_db"]
+
+    row = rows["one-filter sine at mode 2"]
+    assert row[1] == "15.0 dB"
+    assert row[2].startswith(f"{fixed(reduction(tmp_path, 2), 1)} dB ")
+    assert row[3].startswith(f"{fixed(reduction(measured, 2), 1)} dB ")
+    spill = rows["one-filter sine at mode 3"]
+    assert spill[2] == "–" and spill[3].startswith(f"{fixed(reduction(measured, 3), 1)} dB ")
+    delayed = f"delay1 ({fixed(reduction(delay1, 3), 1)} dB)"
+    assert delayed in spill[4]
+    # the causes' table holds the same run beside the thesis's loop
+    cause_row = next(r for r in table_rows(page, "finding", 1) if "mode 3" in r[0])
+    assert cause_row[2].startswith(fixed(reduction(measured, 3), 1))
+    assert cause_row[3].startswith(fixed(reduction(delay1, 3), 1))
+    assert (tmp_path / "fig6_causes.png").stat().st_size > 0
+    # the predicted sweep at no delay is the run on the measured beam, at one sample the delay1
+    # run (the loop is linear: the runs' reductions are its response to within their estimate)
+    sweep = {r[0].split(" (")[0]: r for r in table_rows(page, "sine test")}
+    assert float(sweep["one-filter sine at mode 3"][2]) == pytest.approx(
+        reduction(measured, 3), abs=0.11
+    )
+    assert float(sweep["one-filter sine at mode 3"][4]) == pytest.approx(
+        reduction(delay1, 3), abs=0.11
+    )
+
+
+def test_chapter5_measured_beam_rows_are_the_model_file_s_modes_beside_table_6_1(tmp_path):
+    ppf("model", "--config", "examples/thesis_measured.toml", "--modes", "8", "-o",
+        tmp_path / "measured.h5")  # fmt: skip
+    page = build(5, tmp_path).read_text()
+    assert_tables_well_formed(page)
+    rows = table_rows(page, "mode")
+    modes = show(tmp_path / "measured.h5")["model"]["modes"]
+    assert [r[1] for r in rows] == [fixed(m["freq_hz"], 2) for m in modes[:6]]
+    assert [r[2] for r in rows] == ["9.45", "31.70", "73.40", "127.90", "200.70", "287.20"]
+    assert all(r[5] == "not identified" for r in rows)  # measured_id.h5 was not built
+
+
+def test_a_failed_options_call_prints_a_word_that_fails_the_stage_that_reads_it(capsys):
+    # make cannot see a failed $(...) in a recipe's arguments: the stage must fail on its output
+    from ppftool.chapters.__main__ import FAILED, main
+
+    with pytest.raises(SystemExit):
+        main(["options", "design", "one", "/no/such/folder/id.h5"])
+    assert capsys.readouterr().out.split() == [FAILED]
+    result = run_cli("design", "--chapters-options-failed")
+    assert result.returncode == 2 and FAILED in result.stderr.decode()
+
+
+def test_a_fast_build_s_figures_are_drawn_at_the_draft_resolution(tmp_path):
+    from matplotlib.figure import Figure
+
+    from ppftool.chapters import figures
+
+    def width(path):  # a PNG's IHDR width
+        return int.from_bytes(path.read_bytes()[16:20], "big")
+
+    fig = Figure(figsize=(4, 2))
+    figures.save(fig, tmp_path / "full.png")
+    with figures.resolution(figures.DRAFT_DPI):
+        figures.save(fig, tmp_path / "draft.png")
+    figures.save(fig, tmp_path / "after.png")
+    assert width(tmp_path / "draft.png") == 4 * figures.DRAFT_DPI
+    assert width(tmp_path / "full.png") == width(tmp_path / "after.png") == 4 * figures.DEFAULT_DPI

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from helpers import assert_one_line_error
 
-COMMANDS = ["model", "measure", "identify", "design", "discretize", "run", "show", "plot"]
+COMMANDS = ["model", "measure", "identify", "design", "discretize", "run", "update", "show", "plot"]
 
 
 @pytest.mark.parametrize("command", [None, *COMMANDS])
@@ -189,7 +189,9 @@ def test_model_output_matches_the_library(ppftool, tmp_path):
     np.testing.assert_array_equal(stored["D"], expected.D)
 
 
-@pytest.mark.parametrize("name", ["thesis_beam", "imperfect_clamp", "steel_strip"])
+@pytest.mark.parametrize(
+    "name", ["thesis_beam", "imperfect_clamp", "steel_strip", "thesis_measured"]
+)
 def test_example_configs_build_models(ppftool, name):
     config = Path(__file__).parent.parent / "examples" / f"{name}.toml"
     result = ppftool("model", "--config", config)

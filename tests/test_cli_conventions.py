@@ -349,7 +349,7 @@ def test_physical_options_take_unit_suffixes(ppftool, files, tmp_path):
     "args, fragment",
     [
         (["model", "--youngs", "200Hz"], "--youngs: 'Hz' is a unit of frequency, not of pressure"),
-        (["model", "--density", "2.7kg"], "--density: unknown unit 'kg'"),
+        (["model", "--density", "2.7kg"], "--density: 'kg' is a unit of mass, not of density"),
         (["measure", "--fs", "2.5ms"], "--fs: 'ms' is a unit of time, not of frequency"),
         (["measure", "--noise", "1mm"], "(takes V, mV)"),
         (["run", "--duration", "8Hz"], "--duration: 'Hz' is a unit of frequency"),

@@ -298,6 +298,7 @@ def test_record_survives_the_stage_file_and_gives_the_published_summary(model, r
         ({"fs": -5.0}, "fs"),
         ({"fs": "fast"}, "fs"),
         ({"method": "zoh", "prewarp": True}, "prewarp"),
+        ({"state_update": "gauss-seidel"}, "state_update"),
     ],
 )
 def test_bad_settings_are_parameter_errors_naming_the_parameter(kwargs, parameter):
@@ -495,3 +496,91 @@ def test_the_record_and_summary_carry_both_plants_whole_band_reports(small_model
     text = discretize_text(summary)
     assert text.count("whole band: largest amplification") == 2
     assert "feedthrough compensation" in text
+
+
+# ---- PPF_T8.C's in-place state update --------------------------------------------------------
+
+
+def c_order_free_response(prediction, coefficients, sign, row, samples):
+    """The loop of PPF_T8.C step by step in its own order, from the real part of the row's
+    eigenvector: ``u`` from the states, then each filter's ``x1`` updated and its ``x2`` computed
+    from the NEW ``x1`` (the C code's lines, written here with the coefficients it holds)."""
+    P, K = prediction.plant, coefficients
+    loop = prediction.loop
+    lam, V = np.linalg.eig(loop.matrix(1.0))
+    v = V[:, int(np.argmin(np.abs(lam - row.z)))]
+    n, nc = loop.n_plant, loop.n_controller
+    x, xc = v[:n].real.copy(), v[n : n + nc].real.copy()
+    held = v[n + nc].real if loop.A0.shape[0] > n + nc else 0.0
+    a, b = K.A, K.B[:, 0]
+    trace = np.empty((samples, n + nc))
+    for k in range(samples):
+        trace[k, :n], trace[k, n:] = x, xc
+        y = (P.C @ x)[0] + P.D[0, 0] * held
+        u = sign * ((K.C @ xc)[0] + K.D[0, 0] * y)
+        x = P.A @ x + P.B[:, 0] * u
+        for i in range(0, nc, 2):  # x1 = a11 x1 + a12 x2 + b1 y; x2 = a21 x1 + a22 x2 + b2 y
+            xc[i] = a[i, i] * xc[i] + a[i, i + 1] * xc[i + 1] + b[i] * y
+            xc[i + 1] = a[i + 1, i] * xc[i] + a[i + 1, i + 1] * xc[i + 1] + b[i + 1] * y
+        held = u
+    return trace[:, int(np.argmax(np.abs(v[: n + nc])))]
+
+
+@pytest.fixture(scope="module")
+def in_place(model, thesis_design):
+    truth = (model.A, model.B, model.C, model.D)
+    return dz.discretize_filters(
+        thesis_design.filters, thesis_design.sign, None, truth, thesis_design.pole_rows(),
+        dz.DiscretizeSettings(fs=FS, state_update="in-place"),
+    )  # fmt: skip
+
+
+def test_in_place_poles_are_the_free_decay_of_the_c_code_s_own_update_order(in_place, result):
+    """The targeted and the filter poles of the in-place prediction against the C order's free
+    decay; and the order matters: the poles move from the simultaneous update's."""
+    for open_hz in (33.2, 74.7):
+        row = structural(in_place.truth, open_hz)
+        periods = float(np.clip(3.0 / (2 * np.pi * row.zeta), 10, 60))
+        samples = int(periods * FS / row.freq_hz)
+        trace = c_order_free_response(
+            in_place.truth, in_place.coefficients(), in_place.sign, row, samples
+        )
+        freq, zeta = free_decay(trace, FS)
+        assert freq == pytest.approx(row.freq_hz, rel=0.01)
+        assert zeta == pytest.approx(row.zeta, rel=0.01)
+        simultaneous = structural(result.truth, open_hz)
+        assert abs(row.zeta / simultaneous.zeta - 1) > 0.02
+
+
+def test_in_place_coefficients_are_the_filters_mapping_and_the_controller_their_update(
+    in_place, result
+):
+    """The C loop keeps the simultaneous update's coefficients; the controller the prediction
+    and run use is what the C order makes of them, output for output on a random input."""
+    np.testing.assert_array_equal(in_place.coefficients().A, result.controller.A)
+    np.testing.assert_array_equal(in_place.coefficients().B, result.controller.B)
+    k, c = in_place.controller, in_place.coefficients()
+    y = np.random.default_rng(3).standard_normal(400)
+    x_lin, x_c = np.zeros(k.n_states), np.zeros(k.n_states)
+    for yk in y:
+        assert (k.C @ x_lin)[0] + k.D[0, 0] * yk == pytest.approx((c.C @ x_c)[0] + c.D[0, 0] * yk)
+        x_lin = k.A @ x_lin + k.B[:, 0] * yk
+        for i in (0, 2):
+            x_c[i] = c.A[i, i] * x_c[i] + c.A[i, i + 1] * x_c[i + 1] + c.B[i, 0] * yk
+            x_c[i + 1] = (
+                c.A[i + 1, i] * x_c[i] + c.A[i + 1, i + 1] * x_c[i + 1] + c.B[i + 1, 0] * yk
+            )
+    np.testing.assert_allclose(x_lin, x_c, rtol=1e-12, atol=1e-12 * np.abs(x_c).max())
+
+
+def test_the_state_update_is_recorded_only_when_in_place_and_read_back(in_place, result):
+    assert "state_update" not in dz.discretize_record(result)
+    record = dz.discretize_record(in_place)
+    assert record["state_update"] == "in-place"
+    back = dz.discretization_from_record(record)
+    assert back.settings.state_update == "in-place"
+    np.testing.assert_array_equal(back.controller.A, in_place.controller.A)
+    np.testing.assert_array_equal(back.blocks[1].A, in_place.blocks[1].A)
+    assert dz.discretization_from_record(dz.discretize_record(result)).settings.state_update == (
+        "simultaneous"
+    )

@@ -180,3 +180,29 @@ def test_mat_dict_round_trips_through_savemat(result, tmp_path):
     np.testing.assert_array_equal(back["Bp_identified"], result.identified.plant.B)
     np.testing.assert_array_equal(back["z_truth"].ravel(), result.truth.eigenvalues)
     np.testing.assert_array_equal(back["filter_gain"].ravel(), [f.gain for f in FILTERS])
+
+
+def test_in_place_header_runs_the_c_code_s_update_order_which_is_the_stored_controller(tmp_path):
+    """With ``state_update="in-place"`` the header holds the filters' own coefficients and its
+    ppf_step updates x2 from the new x1 (PPF_T8.C); compiled, it gives the outputs of the
+    controller the prediction and run use (the linear filter that order makes), and not those of
+    the same coefficients updated simultaneously."""
+    plant = two_mode_plant()
+    settings = DiscretizeSettings(fs=FS, allow_unstable=True, state_update="in-place")
+    z = discretize_filters(FILTERS, -1, None, plant, None, settings)
+    header = emit.emit_c_header(z, "test")
+    assert "#define PPF_STATE_UPDATE_IN_PLACE 1" in header
+    assert "x[1] = Afd21 * x[0] + Afd22 * x2 + Bfd2 * y;" in header
+    assert "PPF_STATE_UPDATE_IN_PLACE" not in emit.emit_c_header(result_of(z), "test")
+    y = _sensor()
+    u_c = _run_c(header, y, '        printf("%.9e\\n", (double)ppf_step(x, signal[k]));', tmp_path)
+    u = _reference_loop(z, y, 0.0) / z.sign
+    np.testing.assert_allclose(u_c[:, 0], u, rtol=0, atol=1e-5 * np.abs(u).max())
+    u_simultaneous = _reference_loop(result_of(z), y, 0.0) / z.sign
+    assert np.abs(u_simultaneous - u).max() > 100 * 1e-5 * np.abs(u).max()
+
+
+def result_of(z):
+    """``z`` discretized again with the simultaneous update."""
+    settings = dataclasses.replace(z.settings, state_update="simultaneous")
+    return discretize_filters(z.filters, z.sign, None, two_mode_plant(), None, settings)

@@ -40,12 +40,14 @@ PIPELINE = (
     *SMALL_LOOP,
     ("measure", "m.h5", "--duration", "20", "--nperseg", "8192", "-q", "-o", "frf.h5"),
     ("identify", "frf.h5", "-q", "-o", "id.h5"),
+    ("update", "id.h5", "--fit", "youngs/density", "-q", "-o", "up.h5"),
     ("discretize", "d.h5", "--fs", "2500", "--sweep-fs", "1000:5000:3", "-o", "zs.h5"),
     ("run", "zs.h5", "--disturbance", "random:0.3", "--duration", "4", "--seed", "3", "-q",
      "-o", "rr.h5"),
 )  # fmt: skip
 """Small stage files: a four-mode beam, its measurement and identification, a one-filter
-design, its loop at 2500 Hz with a sweep, and a random run (which has the FRF figure too)."""
+design, its loop at 2500 Hz with a sweep, and a random run (which has the FRF figure too); the
+model updated to the identification (up.h5)."""
 
 FILE_OF = {
     "model": "m.h5",
@@ -56,6 +58,9 @@ FILE_OF = {
     "run": "rr.h5",
 }
 """The stage file each stage's figures are drawn from."""
+
+KIND_FILE = {("model", "update"): "up.h5"}
+"""The stage file a figure is drawn from where it is not its stage's (:data:`FILE_OF`)."""
 
 MAX_COVERED = 0.05
 """The share of its axes' data points a legend's box may cover."""
@@ -75,10 +80,12 @@ CASES = [
 
 @pytest.fixture(scope="module")
 def stage_files(tmp_path_factory):
-    """Stage -> its small stage file, read."""
+    """Stage (or (stage, kind), :data:`KIND_FILE`) -> its small stage file, read."""
     folder = tmp_path_factory.mktemp("figures")
     run_commands(folder, *PIPELINE)
-    return {stage: read_stage_file(str(folder / name)) for stage, name in FILE_OF.items()}
+    return {
+        key: read_stage_file(str(folder / name)) for key, name in {**FILE_OF, **KIND_FILE}.items()
+    }
 
 
 _drawn = {}
@@ -88,7 +95,8 @@ def _figure(stage_files, stage, kind, labels=("first.h5",)):
     """The figure, drawn once per module (the checks only read it) and laid out as rendered."""
     key = (id(stage_files), stage, kind, labels)
     if key not in _drawn:
-        sources = [Source(label, stage_files[stage]) for label in labels]
+        file = stage_files.get((stage, kind), stage_files[stage])
+        sources = [Source(label, file) for label in labels]
         fig = draw(sources, stage, kind, PlotOptions())
         fig.draw_without_rendering()  # the layout and every legend's place as rendered
         _drawn[key] = fig

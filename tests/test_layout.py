@@ -68,13 +68,13 @@ def test_no_import_circle_even_through_imports_inside_functions():
         ("ppftool.numerics", ("ppftool.cli", "ppftool.stagefile", "ppftool.plotting",
                               "ppftool.summary", "ppftool.chapters", *[f"ppftool.{s}" for s in (
                                   "model", "measure", "identify", "design", "discretize",
-                                  "run")])),
+                                  "run", "update")])),
         ("stages", ("ppftool.cli", "ppftool.stagefile", "ppftool.plotting", "ppftool.summary",
                     "ppftool.chapters")),
     ],
 )  # fmt: skip
 def test_layers_import_only_downwards(layer, forbidden):
-    stage_names = ("model", "measure", "identify", "design", "discretize", "run")
+    stage_names = ("model", "measure", "identify", "design", "discretize", "run", "update")
     for name, imports in GRAPH.items():
         top = name.split(".")[1] if name.count(".") else ""
         in_layer = (

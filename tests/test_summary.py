@@ -173,6 +173,11 @@ def test_discretize_summary_reports_the_identified_plant_and_the_truth_beside():
     assert row["undersampled"] is True and row["s_plane_freq_hz"] is None  # NaN: no s-plane pole
     only_truth = summary.discretize_summary({k: v for k, v in record.items() if k != "identified"})
     assert only_truth["plant"] == "truth" and "truth" not in only_truth
+    # the filters' state update: the default unsaid in text, in-place said
+    assert s["state_update"] == "simultaneous" and "in place" not in summary.discretize_text(s)
+    in_place = summary.discretize_summary({**record, "state_update": "in-place"})
+    assert in_place["state_update"] == "in-place"
+    assert "updated in place (PPF_T8.C's order)" in summary.discretize_text(in_place)
 
 
 def test_run_summary_is_the_same_from_the_record_and_from_the_file_read_back():
@@ -323,3 +328,32 @@ def test_the_whole_band_report_through_a_stage_file_and_its_text():
     assert zs["spillover"][0]["peak_change_db"] == 1.9
     assert zs["truth"]["spillover"][0]["peak_change_db"] == 0.2
     assert summary.discretize_text(zs).count("AMPLIFIED") == 1
+
+
+def test_the_beam_line_names_every_support_and_mass_the_model_was_built_with():
+    from ppftool.model import BeamParameters, build_model, model_record
+    from ppftool.model_beam import parameters_record
+
+    params = BeamParameters(
+        modes=3,
+        support_stiffness_left=3.0,
+        support_stiffness_right=8.0,
+        translational_stiffness_right=2e5,
+        support_coupling=7.7,
+        stepped_patches=True,
+        added_mass=0.012,
+        added_mass_at=0.3,
+    )
+    model = build_model(params)
+    group = {**model_record(model), "parameters": json.dumps(parameters_record(model.parameters))}
+    line = summary.model_text(summary.model_summary(group)).splitlines()[0]
+    assert "support stiffness 3 (left), 8 (right) N m/rad" in line
+    assert "right end on 2e+05 N/m" in line and "end coupling 7.7 N m/rad" in line
+    assert "stepped patches (7800 kg/m^3)" in line and "12 g at 300.0 mm" in line
+    plain = BeamParameters(modes=3).resolved()
+    default = {
+        **model_record(build_model(plain)),
+        "parameters": json.dumps(parameters_record(plain)),
+    }
+    first = summary.model_text(summary.model_summary(default)).splitlines()[0]
+    assert first.endswith("rho = 2700 kg/m^3, support stiffness 0 N m/rad")

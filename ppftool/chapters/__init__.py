@@ -19,12 +19,17 @@ def build(number: int, directory, fast: bool = False):
     """Write chapter ``number``'s README.md and figures into ``directory``; returns its path.
 
     ``fast`` thins the chapter's own computations (the excess-zero paths, the pole path) for the
-    smoke run.
+    smoke run and draws its figures at :data:`~ppftool.chapters.figures.DRAFT_DPI`.
     """
     if int(number) not in CHAPTERS:
         raise ValueError(f"no chapter {number}: the chapters are {CHAPTERS}")
+    from ppftool.chapters import figures
+
     module = importlib.import_module(f"ppftool.chapters.chapter{int(number)}")
-    return module.build(directory, fast=fast)
+    if not fast:
+        return module.build(directory, fast=fast)
+    with figures.resolution(figures.DRAFT_DPI):
+        return module.build(directory, fast=fast)
 
 
 def summary_lines(out_dir) -> list[str]:

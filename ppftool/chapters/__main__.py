@@ -50,17 +50,31 @@ def main(argv=None) -> None:
     if a.command == "summary":
         print("\n".join(summary_lines(a.directory)))
         return
+    try:
+        words = _options(a)
+    except BaseException:
+        # make runs `ppftool design $(python -m ppftool.chapters options ...)`, and a failed
+        # $(...) inside a command's arguments does not stop it: the stage would run on its
+        # defaults. A word no command takes makes the stage fail too (its error names it).
+        sys.stdout.write(f"{FAILED}\n")
+        raise
+    sys.stdout.write(shlex.join(words) + "\n")
+
+
+FAILED = "--chapters-options-failed"
+"""What ``options`` prints when it fails (see :func:`main`)."""
+
+
+def _options(a) -> list[str]:
     if a.what in ("design", "targets"):
         case, path = a.args
-        words = options.design_options(case, _stage(path), targets_only=a.what == "targets")
-    elif a.what == "sine":
+        return options.design_options(case, _stage(path), targets_only=a.what == "targets")
+    if a.what == "sine":
         case, mode, path = a.args
-        words = options.sine_options(case, int(mode), _stage(path), a.thesis_frequency)
-    elif a.what == "six-mode-model":
-        words = options.six_mode_options(_stage(a.args[0]))
-    else:
-        words = options.clamp_options(_stage(a.args[0]))
-    sys.stdout.write(shlex.join(words) + "\n")
+        return options.sine_options(case, int(mode), _stage(path), a.thesis_frequency)
+    if a.what == "six-mode-model":
+        return options.six_mode_options(_stage(a.args[0]))
+    return options.clamp_options(_stage(a.args[0]))
 
 
 if __name__ == "__main__":

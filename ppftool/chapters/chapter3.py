@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ppftool.chapters import chapter3_sections as sections
 from ppftool.chapters import figures as chapter_figures
 from ppftool.chapters.chapter3_analysis import (
     ExcessZeros,
@@ -435,6 +436,7 @@ def _claims_section(page: Page, files: Chapter3Files) -> None:
         ],
         rows,
     )
+    page.bullets(f"{c['name']}: {c['note']}" for c in t3["stability_claims"] if c.get("note"))
     made = [s.command() for s in (files.z2000, files.beam6, files.two6, files.z825) if s]
     page.code(made)
 
@@ -525,20 +527,26 @@ def render(files: Chapter3Files, directory: Path, fast: bool = False) -> str:
     """The chapter 3 page (draws its figures into ``directory``; ``fast`` thins the paths)."""
     page = Page("Chapter 3: PPF, analog and digital")
     page.para(
-        "The thesis's chapter 3 on ppftool's beam: the scalar bound, the multi-mode root locus, "
-        "and what sampling does (pole maps, a pole's path, the excess zeros, stability at low "
-        "rates, damping against the rate). Every number comes from the stage files in this "
+        "The thesis's chapter 3 on ppftool's beam: velocity feedback against PPF with actuator "
+        "dynamics, the scalar bound, the multi-mode root locus, and what sampling does (the "
+        "sampled locus, pole maps, a pole's path, the excess zeros, stability at low rates, a "
+        "filter designed in the z-plane, undersampled poles, damping against the rate). Every"
+        " number comes from the stage files in this "
         "folder or is computed from them here; the thesis's are in `ppftool/data/thesis.json` "
         "with their sources."
     )
     made = [s.command() for s in (files.beam, files.two, files.sweep, files.smooth) if s]
     page.code(made)
+    sections.dvf_section(page, files, directory, fast)
     _scalar_section(page, files, directory)
     _locus_section(page, files)
+    sections.branch_check(page, files)
+    sections.digital_locus_section(page, files, directory, fast)
     _maps_section(page, files, directory)
     _pole_path_section(page, files, directory, fast)
     _excess_section(page, files, directory, fast)
     _claims_section(page, files)
+    sections.z_design_sections(page, files, directory, fast)
     _rate_section(page, files, directory)
     return page.markdown()
 

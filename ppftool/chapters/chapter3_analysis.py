@@ -23,6 +23,10 @@ from ppftool.numerics.statespace import transmission_zeros
 _LIMIT_STEPS = (0.2, 0.15, 0.1)
 #: The rate (as omega_max * Ts) where the excess-zero paths start.
 _PATH_START = 0.1
+#: A step of the excess-zero paths is accepted when each zero moved less than this fraction of
+#: its distance to the next nearest zero; otherwise it is halved, at most _MAX_HALVINGS times.
+_SAFE_FRACTION = 0.3
+_MAX_HALVINGS = 8
 
 
 # --------------------------------------------------------------------------------------------
@@ -111,6 +115,15 @@ def _excess(A, B, C, fs, continuous_zeros, count):
     return z, z[np.argsort(-distance)[:count]]
 
 
+def excess_at(A, B, C, fs: float) -> np.ndarray:
+    """The excess zeros of the ZOH-sampled ``(A, B, C)`` at ``fs``: the sampled zeros farthest
+    from the images ``exp(z_c / fs)`` of the continuous zeros, as many as the relative degree
+    less one."""
+    A, B, C = _balanced(np.asarray(A, float), np.asarray(B, float), np.asarray(C, float))
+    zc = transmission_zeros(A, B, C, np.zeros((1, 1)))
+    return _excess(A, B, C, fs, zc, A.shape[0] - zc.size - 1)[1]
+
+
 def excess_zeros(A, B, C, fs_low: float, points: int = 400) -> ExcessZeros:
     """Follow the excess zeros of the ZOH-sampled ``(A, B, C)`` from fast sampling down to
     ``fs_low`` and extrapolate their Ts -> 0 limits (the roots of the Euler-Frobenius polynomial,
@@ -124,16 +137,39 @@ def excess_zeros(A, B, C, fs_low: float, points: int = 400) -> ExcessZeros:
     samples = np.array([np.sort_complex(_excess(A, B, C, f, zc, count)[1]) for f in rates])
     ts = 1.0 / np.array(rates)
     limits = np.linalg.solve(np.vander(ts, 3), samples)[-1]
-    # paths: geometric steps down in fs, each zero continued by the optimal assignment
-    fs = np.geomspace(omega_max / _PATH_START, fs_low, points)
-    current = np.sort_complex(_excess(A, B, C, fs[0], zc, count)[1])
-    path = [current]
-    for f in fs[1:]:
-        z = sampled_plant_zeros(A, B, C, f)
-        rows, cols = linear_sum_assignment(np.abs(current[:, None] - z[None, :]))
-        current = z[cols[np.argsort(rows)]]
-        path.append(current)
-    return ExcessZeros(count + 1, fs, np.array(path), limits, rates)
+    # paths: geometric steps down in fs, each step halved where it is ambiguous
+    grid = np.geomspace(omega_max / _PATH_START, fs_low, points)
+    fs, path = [grid[0]], [np.sort_complex(_excess(A, B, C, grid[0], zc, count)[1])]
+    for f in grid[1:]:
+        _follow_zeros(A, B, C, fs, path, f, _MAX_HALVINGS)
+    return ExcessZeros(count + 1, np.array(fs), np.array(path), limits, rates)
+
+
+def _follow_zeros(A, B, C, fs: list, path: list, f1: float, halvings: int) -> None:
+    """Continue the tracked zeros ``path[-1]`` (at ``fs[-1]``) to ``f1``, appending to both.
+
+    The zeros at ``f1`` are assigned to the tracked ones' linear predictions (optimal
+    assignment); where a tracked zero's match is not within :data:`_SAFE_FRACTION` of the
+    distance to the next nearest zero (it passes close to a structural zero's image, where a
+    coarse step would swap the two) the
+    step is halved geometrically, up to ``halvings`` times, and the points in between are kept.
+    """
+    current = path[-1]
+    if len(path) > 1:  # predicted linearly in log fs from the last two points
+        step = np.log(f1 / fs[-1]) / np.log(fs[-1] / fs[-2])
+        current = current + step * (current - path[-2])
+    z = sampled_plant_zeros(A, B, C, f1)
+    distance = np.abs(current[:, None] - z[None, :])
+    rows, cols = linear_sum_assignment(distance)
+    moved = distance[rows, cols]
+    others = np.sort(distance, axis=1)[:, 1] if z.size > 1 else np.full(current.size, np.inf)
+    if halvings > 0 and np.any(moved > _SAFE_FRACTION * others[rows]):
+        middle = float(np.sqrt(fs[-1] * f1))
+        _follow_zeros(A, B, C, fs, path, middle, halvings - 1)
+        _follow_zeros(A, B, C, fs, path, f1, halvings - 1)
+        return
+    fs.append(f1)
+    path.append(z[cols[np.argsort(rows)]])
 
 
 # --------------------------------------------------------------------------------------------

@@ -16,7 +16,6 @@ from ppftool.chapters import figures as chapter_figures
 from ppftool.chapters.common import Page, Stage, cite, fixed, load, num, pct, thesis
 from ppftool.model import beam_of as _beam_of
 from ppftool.model import model_from_record
-from ppftool.numerics.beam import modes_of
 
 BEAM = "beam.h5"
 FRF_FIGURE = "beam.png"
@@ -48,7 +47,7 @@ def model_facts(stage: Stage, points: int = 801) -> ModelFacts:
     omega2 = (2 * np.pi * model.freq_hz) ** 2
     share = model.b_control * model.c_sensor / omega2
     zeros = np.array([z["freq_hz"] for z in stage.show["model"]["zeros"]])
-    modes = modes_of(_beam_of(p), min(6, p.modes))
+    modes = _beam_of(p).modes(min(6, p.modes))  # uniform or sectioned: one interface
     x = np.linspace(0.0, p.length, points)
     shapes = modes.shape(x)
     picked = [k for k in (0, 1, 5) if k < shapes.shape[0]]

@@ -5,10 +5,12 @@ random-excitation FRF and coherence, Fig. 5.5), ``id.h5`` (the peeled fit, Fig. 
 'measured' beam of Fig. 5.7: ``clamp.h5``, the same beam whose supports resist rotation
 (``--support-stiffness``, the imperfect knife-edge clamps of ch. 5.1) and ``clamp_frf.h5``, its
 measured FRF; its support stiffness comes from the thesis's one measured number about the real
-beam's first mode (9.45 Hz, :func:`ppftool.chapters.options.clamp_options`).
+beam's first mode (9.45 Hz, :func:`ppftool.chapters.options.clamp_options`). And the thesis's
+measured beam as ``ppftool update`` fitted it (``examples/thesis_measured.toml``, the beam chapter
+6 runs too): ``measured.h5``, its FRF ``measured_frf.h5`` and identification ``measured_id.h5``.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,15 +18,29 @@ from scipy.optimize import brentq
 
 from ppftool.chapters import figures as chapter_figures
 from ppftool.chapters.common import Page, Stage, cite, fixed, load, num, pct, thesis
-from ppftool.chapters.options import STIFFNESS_BRACKET, mode1_hz, model_parameters
+from ppftool.chapters.options import (
+    STIFFNESS_BRACKET,
+    mode1_hz,
+    model_parameters,
+    with_support_stiffness,
+)
 from ppftool.model import BeamParameters, build_model, model_from_record
 
-FILES = ("beam.h5", "frf.h5", "id.h5", "clamp.h5", "clamp_frf.h5")
+FILES = (
+    "beam.h5",
+    "frf.h5",
+    "id.h5",
+    "clamp.h5",
+    "clamp_frf.h5",
+    "measured.h5",
+    "measured_frf.h5",
+    "measured_id.h5",
+)
 FIGURE_5_7 = "fig5_7_model_vs_measured.png"
 
 
 def _mode1_control_force(params: BeamParameters, stiffness: float) -> float:
-    return float(build_model(replace(params, support_stiffness=stiffness)).b_control[0])
+    return float(build_model(with_support_stiffness(params, stiffness)).b_control[0])
 
 
 def mode1_vanishing_stiffness(params: BeamParameters):
@@ -49,6 +65,9 @@ class Chapter5Files:
     ident: Stage | None
     clamp: Stage | None
     clamp_frf: Stage | None
+    measured: Stage | None = None
+    measured_frf: Stage | None = None
+    measured_ident: Stage | None = None
 
 
 def read_files(directory) -> Chapter5Files:
@@ -267,6 +286,58 @@ def _model_vs_measured(page: Page, f: Chapter5Files, directory: Path) -> None:
     page.para(" ".join(parts))
 
 
+def _measured_beam(page: Page, f: Chapter5Files, directory: Path) -> None:
+    """The thesis's measured beam (``examples/thesis_measured.toml``): its modes against Table
+    6.1's, what the control path sees of each, and what the identification finds."""
+    t5 = thesis()["chapter5"]
+    page.heading("The thesis's measured beam (examples/thesis_measured.toml)")
+    if f.measured is None:
+        page.missing("measured.h5")
+        return
+    page.para(
+        "The beam `ppftool update` fitted to Table 6.1's five open-loop poles and the measured "
+        f"{num(t5['mode1_measured_hz']['value'], 3)} Hz mode 1 ({cite(t5['mode1_measured_hz'])}), "
+        "the measured beam chapter 6 runs too, through the same FRF test and identification. "
+        "The share of a mode is its term of the drive-point DC gain (residue over the squared "
+        "frequency) over the sum of the modes' terms: what the control path sees of it."
+    )
+    page.code([s.command() for s in (f.measured, f.measured_frf, f.measured_ident) if s])
+    poles = t5["measured_poles"]
+    thesis_hz = dict(zip(poles["beam_modes"], poles["freq_hz"]))
+    thesis_hz[1] = t5["mode1_measured_hz"]["value"]
+    modes = f.measured.show["model"]["modes"][:6]
+    shares = _shares(f.measured)[:6] / np.sum(np.abs(_shares(f.measured)))
+    found = {}
+    if f.measured_ident is not None:
+        for p in f.measured_ident.show["identify"]["poles"]:
+            m = min(modes, key=lambda m: abs(m["freq_hz"] - p["freq_hz"]))
+            if abs(m["freq_hz"] - p["freq_hz"]) <= 0.03 * m["freq_hz"]:  # that mode's, not another
+                found[m["n"]] = p["freq_hz"]
+    rows = []
+    for m, share in zip(modes, shares):
+        t = thesis_hz.get(m["n"])
+        ident = found.get(m["n"])
+        rows.append(
+            [
+                str(m["n"]),
+                fixed(m["freq_hz"], 2),
+                "–" if t is None else fixed(t, 2),
+                "–" if t is None else pct(m["freq_hz"], t, 2),
+                f"{100 * share:+.2f} %",
+                "not identified" if ident is None else fixed(ident, 2),
+            ]
+        )
+    page.table(
+        ["mode", "model Hz", "thesis Hz", "model - thesis", "control-path share", "identified Hz"],
+        rows,
+    )
+    if (directory / "measured_id.png").exists():
+        page.figure(
+            "measured_id.png",
+            "The measured beam's FRF against its identified model (ppftool plot measured_id.h5)",
+        )
+
+
 def render(files: Chapter5Files, directory: Path) -> str:
     """The chapter 5 page (draws its figures into ``directory``)."""
     page = Page("Chapter 5: measuring and identifying the beam")
@@ -281,6 +352,7 @@ def render(files: Chapter5Files, directory: Path) -> str:
     _measurement(page, files)
     _identification(page, files)
     _model_vs_measured(page, files, directory)
+    _measured_beam(page, files, directory)
     return page.markdown()
 
 

@@ -15,6 +15,11 @@ The stage files, in the chapter folder (``chapters.mk`` builds them):
   at ppftool's mode frequency; ``{case}_rule_thesis{m}.h5`` the same at the thesis's literal
   frequency; ``three_rule_random.h5`` a random run whose before/after FRFs are Fig. 6.7.
 
+``measured/`` holds the same files of the thesis's measured beam (``examples/thesis_measured.toml``)
+and ``measured/causes/*/`` its rule designs run another way
+(:mod:`~ppftool.chapters.chapter6_causes`: the summary at the top, both beams side by side, the
+causes tried).
+
 :mod:`ppftool.chapters.options` turns the thesis's numbers into those stages' options;
 :func:`render` writes the page from the files: :mod:`~ppftool.chapters.chapter6_files` finds
 them, :mod:`~ppftool.chapters.chapter6_designs` renders the controllers' sections (Tables 6.1,
@@ -23,6 +28,13 @@ them, :mod:`~ppftool.chapters.chapter6_designs` renders the controllers' section
 
 from pathlib import Path
 
+from ppftool.chapters.chapter6_causes import (
+    MEASURED,
+    both_beams_section,
+    causes_section,
+    read_beams,
+    summary_section,
+)
 from ppftool.chapters.chapter6_designs import (
     compensation_section,
     design_section,
@@ -31,11 +43,12 @@ from ppftool.chapters.chapter6_designs import (
 )
 from ppftool.chapters.chapter6_files import Chapter6Files, design_names, model_modes, read_files
 from ppftool.chapters.chapter6_runs import frf_section, runs_section, sine_figures
-from ppftool.chapters.common import Page
+from ppftool.chapters.common import Page, fixed
 
 
-def render(files: Chapter6Files, directory: Path) -> str:
-    """The chapter 6 page (draws its figures into ``directory``)."""
+def render(files: Chapter6Files, directory: Path, fast: bool = False) -> str:
+    """The chapter 6 page (draws its figures into ``directory``; ``fast``: fewer points in the
+    causes' predicted sweep)."""
     page = Page("Chapter 6: one, two and three PPF filters on the beam")
     modes = model_modes(files)
     page.para(
@@ -51,6 +64,8 @@ def render(files: Chapter6Files, directory: Path) -> str:
             if s is not None:
                 made.append(s.command())
     page.code(made)
+    beams = read_beams(directory)
+    summary_section(page, beams)
     design_section(page, files, modes)
     table_6_1_section(page, files, modes)
     runs_section(page, files)
@@ -59,6 +74,9 @@ def render(files: Chapter6Files, directory: Path) -> str:
     optimize_section(page, files)
     compensation_section(page, files)
     frf_section(page, files, directory, modes)
+    both_beams_section(page, beams)
+    measured_section(page, beams, directory)
+    causes_section(page, beams, directory, fast)
     page.heading("Root loci of the designs (Figs. 6.1, 6.3)")
     for name in ("one_rule", "two_rule", "three_rule"):
         if (directory / f"{name}.png").exists():
@@ -70,10 +88,34 @@ def render(files: Chapter6Files, directory: Path) -> str:
     return page.markdown()
 
 
+def measured_section(page: Page, beams, directory: Path) -> None:
+    """The measured beam's pipeline: how its files were made, Table 6.1 and Fig. 6.7."""
+    files = beams.measured
+    page.heading("The measured beam")
+    if files.beam is None:
+        page.missing(f"{MEASURED}/beam.h5")
+        return
+    model = files.beam.show["model"]
+    page.para(
+        f"The thesis's measured beam (`{MEASURED}/`: `examples/thesis_measured.toml`, fitted by "
+        "`ppftool update` to Table 6.1's open-loop poles and the measured 9.45 Hz mode 1), "
+        "through the same pipeline as the analytic beam (its model, FRF and identification "
+        "are chapter 5's): modes "
+        + ", ".join(f"{fixed(m['freq_hz'], 2)}" for m in model["modes"][:6])
+        + " Hz. How its files were made:"
+    )
+    made = [s.command() for s in (files.beam, files.frf, files.ident) if s is not None]
+    for name in design_names():
+        made += [s.command() for s in (files.designs[name], files.sampled[name]) if s is not None]
+    page.code(made)
+    table_6_1_section(page, files, beams.measured_modes, beam=MEASURED)
+    frf_section(page, files, directory, beams.measured_modes, beam=MEASURED)
+
+
 def build(directory, fast: bool = False) -> Path:
     """Write ``README.md`` and the chapter's figures into ``directory``; returns the README."""
     directory = Path(directory)
     files = read_files(directory)
     readme = directory / "README.md"
-    readme.write_text(render(files, directory))
+    readme.write_text(render(files, directory, fast))
     return readme

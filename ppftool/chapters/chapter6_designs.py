@@ -121,11 +121,15 @@ def design_section(page: Page, files: Chapter6Files, modes) -> None:
         page.para(text)
 
 
-def table_6_1_section(page: Page, files: Chapter6Files, modes) -> None:
-    """Table 6.1: the two-filter loop's poles in the s- and z-plane beside the thesis's."""
+def table_6_1_section(page: Page, files: Chapter6Files, modes, beam: str = "") -> None:
+    """Table 6.1: the two-filter loop's poles in the s- and z-plane beside the thesis's (of the
+    analytic beam, or of the ``beam`` named)."""
     z = files.sampled.get("two_rule")
     t61 = thesis()["chapter6"]["table_6_1"]
-    page.heading("Table 6.1: the two-filter loop predicted in the s-plane and the z-plane")
+    page.heading(
+        "Table 6.1: the two-filter loop predicted in the s-plane and the z-plane"
+        + (f" ({beam} beam)" if beam else "")
+    )
     if z is None:
         page.missing("two_rule_z.h5")
         return

@@ -223,10 +223,14 @@ def predicted_peak_changes(z: Stage, modes_hz, points: int = 1500) -> dict:
     return out
 
 
-def frf_section(page: Page, files: Chapter6Files, directory: Path, modes) -> None:
-    """Fig. 6.7: the random run's open- and closed-loop FRFs, the prediction and the peaks."""
+def frf_section(page: Page, files: Chapter6Files, directory: Path, modes, beam: str = "") -> None:
+    """Fig. 6.7: the random run's open- and closed-loop FRFs, the prediction and the peaks (of
+    the analytic beam, or of the ``beam`` named, its figure then named after it)."""
     t = thesis()["chapter6"]["frf_three_filter"]
-    page.heading("Fig. 6.7: open- against closed-loop FRF of the three-filter loop")
+    page.heading(
+        "Fig. 6.7: open- against closed-loop FRF of the three-filter loop"
+        + (f" ({beam} beam)" if beam else "")
+    )
     run = files.random
     if run is None:
         page.missing(RANDOM)
@@ -245,7 +249,7 @@ def frf_section(page: Page, files: Chapter6Files, directory: Path, modes) -> Non
     fig = chapter_figures.open_closed_frf(
         g["frf"]["freq_hz"], g["frf"]["open"], g["frf"]["closed"], predicted, shown
     )
-    name = "fig6_7_frf.png"
+    name = f"fig6_7_frf_{beam}.png" if beam else "fig6_7_frf.png"
     chapter_figures.save(fig, directory / name)
     page.para(
         f"`{RANDOM}`: the `three_rule` controller on the truth plant with a random disturbance "
@@ -290,8 +294,14 @@ def frf_section(page: Page, files: Chapter6Files, directory: Path, modes) -> Non
         if first is not None and first > 0:
             text += (
                 f" So mode 1, below every filter, rises (predicted {first:+.1f} dB) where the "
-                "thesis found it unaffected: on the thesis's beam it was all but invisible at "
-                "the sensor, on ppftool's analytic beam it is not (chapters 4 and 5)."
+                "thesis found it unaffected"
+                + (
+                    ": below every filter the DC loop gain amplifies it, whether or not the "
+                    "control path sees it."
+                    if beam
+                    else ": on the thesis's beam it was all but invisible at the sensor, on "
+                    "ppftool's analytic beam it is not (chapters 4 and 5)."
+                )
             )
         text += (
             " Simulated and predicted changes differ where the run's H1 estimate is coarse "

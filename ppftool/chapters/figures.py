@@ -9,20 +9,37 @@ against an imperfect clamp's FRF (5.7), the sine tests of each controller (6.2, 
 open- against closed-loop FRF (6.7).
 """
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from ppftool.plotting.common import figure_bytes, place_legend, source_style
+from ppftool.plotting.common import DEFAULT_DPI, figure_bytes, place_legend, source_style
 from ppftool.plotting.run import envelope_block, switched_envelopes
 from ppftool.units import db as _db
 
+DRAFT_DPI = 50
+"""The figures' resolution in a fast (smoke) build: rendering is a third of a page's time."""
+
+_dpi = [DEFAULT_DPI]
+
+
+@contextmanager
+def resolution(dpi: int):
+    """Every :func:`save` inside the block renders at ``dpi``."""
+    _dpi.append(dpi)
+    try:
+        yield
+    finally:
+        _dpi.pop()
+
 
 def save(fig: Figure, path) -> None:
-    """Write ``fig`` to ``path`` as PNG (or the format its suffix names: pdf, svg)."""
+    """Write ``fig`` to ``path`` as PNG (or the format its suffix names: pdf, svg), at the
+    :func:`resolution` in force."""
     path = Path(path)
-    path.write_bytes(figure_bytes(fig, path.suffix.lstrip(".") or "png"))
+    path.write_bytes(figure_bytes(fig, path.suffix.lstrip(".") or "png", _dpi[-1]))
 
 
 def _unit_circle(ax):
@@ -193,6 +210,45 @@ def damping_vs_rate(sweep, rows, fmax_hz: float, marks=()) -> Figure:
     return fig
 
 
+def root_loci(panels, z_plane: bool = False) -> Figure:
+    """Root loci side by side (Figs. 3.1-3.3 in the s-plane, 3.6 and 3.11-3.13 in the z-plane).
+
+    ``panels``: dicts ``{title, poles (K, n), zeros (optional), marks: [(label, points)],
+    box (optional): (x0, x1, y0, y1)}``; each branch is drawn from its open-loop pole (x), the
+    zeros as circles, each mark's points in a marker of its own.
+    """
+    fig = Figure(figsize=(5.2 * len(panels), 5.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    markers = ("*", "D", "s", "^", "v", "P")
+    for ax, panel in zip(axes, panels):
+        if z_plane:
+            _unit_circle(ax)
+        else:
+            ax.axvline(0, color="k", lw=0.8)
+            ax.set_xlabel("Re s, rad/s")
+            ax.set_ylabel("Im s, rad/s")
+            ax.grid(True, alpha=0.3)
+        poles = panel["poles"]
+        for j in range(poles.shape[1]):
+            ax.plot(poles[:, j].real, poles[:, j].imag, lw=0.9, color=f"C{j % 10}")
+        ax.plot(poles[0].real, poles[0].imag, "x", color="k", ms=6, label="open-loop poles")
+        zeros = np.asarray(panel.get("zeros", ()))
+        if zeros.size:
+            ax.plot(zeros.real, zeros.imag, "o", mfc="none", color="k", ms=6, label="zeros")
+        for k, (label, points) in enumerate(panel.get("marks", ())):
+            points = np.atleast_1d(points)
+            style = {"color": "C3", "ms": 8, "mfc": "none" if k else "C3"}
+            ax.plot(points.real, points.imag, markers[k % len(markers)], label=label, **style)
+        if panel.get("box") is not None:
+            x0, x1, y0, y1 = panel["box"]
+            ax.set_xlim(x0, x1)
+            ax.set_ylim(y0, y1)
+            ax.set_aspect("auto")
+        ax.set_title(panel["title"], fontsize=9)
+        place_legend(ax, fontsize=7)
+    return fig
+
+
 # --------------------------------------------------------------------------------------------
 # chapter 4
 
@@ -298,4 +354,68 @@ def open_closed_frf(freq_hz, open_loop, closed_loop, predicted=None, modes_hz=()
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Three-filter controller: open against closed loop")
+    return fig
+
+
+def findings_by_cause(panels) -> Figure:
+    """Chapter 6's sine tests on the measured beam under each cause tried, beside the thesis's.
+
+    ``panels``: sequence of ``(label, thesis_db or None, {variant: reduction_db or None})``, one
+    per sine test; the thesis's reduction is a grey bar, a test the thesis saw grow (None) an
+    arrow pointing below 0 dB; each variant a marker of its own.
+    """
+    fig = Figure(figsize=(10, 4.8), layout="constrained")
+    ax = fig.subplots()
+    x = np.arange(len(panels))
+    variants = list(dict.fromkeys(v for _, _, values in panels for v in values))
+    label = "thesis"
+    for k, (_, target, _) in enumerate(panels):
+        if target is None:
+            ax.annotate("", (k, -2.0), (k, 0.0), arrowprops={"arrowstyle": "->", "color": "0.4"})
+            ax.text(k, -2.2, "thesis: grew", ha="center", va="top", fontsize=7, color="0.3")
+        else:
+            ax.bar(k, target, width=0.7, color="0.85", zorder=0, label=label)
+            label = None  # one legend entry for the bars
+    width = 0.6 / max(len(variants), 1)
+    markers = "osD^v<>"
+    for j, name in enumerate(variants):
+        y = [values.get(name) for _, _, values in panels]
+        y = np.array([np.nan if v is None else v for v in y], dtype=float)
+        ax.plot(x - 0.3 + (j + 0.5) * width, y, markers[j % len(markers)], ls="none", label=name)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_ylim(bottom=min(-3.0, ax.get_ylim()[0]))  # room for the arrows below 0 dB
+    ax.set_xticks(x, [name for name, _, _ in panels], rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("sine reduction, dB (positive: reduced)")
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Sine tests on the measured beam: the thesis's loop and each cause tried")
+    return fig
+
+
+def reduction_sweeps(labels, targets, *sweeps) -> Figure:
+    """Chapter 6's sine tests' predicted reductions against a cause's strength, one panel each.
+
+    ``labels``, ``targets``: each test's name and the thesis's reduction (None: it grew);
+    ``sweeps``: ``(x label, x values (numbers, or words for a categorical axis), rows)`` with
+    ``rows[test][point]`` the reduction, dB. The thesis's reductions are dashed lines in the
+    test's colour.
+    """
+    fig = Figure(figsize=(6 * len(sweeps), 4.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(sweeps), sharey=True))
+    for ax, (xlabel, xs, rows) in zip(axes, sweeps):
+        x = np.arange(len(xs)) if isinstance(xs[0], str) else np.asarray(xs, dtype=float)
+        for k, (label, target, row) in enumerate(zip(labels, targets, rows)):
+            colour = f"C{k % 10}"
+            ls = "-" if target is not None else "--"
+            ax.plot(x, row, "o", ls=ls, color=colour, ms=4, label=label)
+            if target is not None:
+                ax.axhline(target, color=colour, lw=0.8, ls=":")
+        if isinstance(xs[0], str):
+            ax.set_xticks(x, xs)
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xlabel(xlabel)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("predicted sine reduction, dB (positive: reduced)")
+    axes[-1].legend(fontsize=7)
+    fig.suptitle("Sine tests on the measured beam: what a delay or a smoothing filter does")
     return fig

@@ -94,11 +94,22 @@ def model_parameters(stage: Stage):
     return model_from_record(stage.groups["model"]).parameters
 
 
+def with_support_stiffness(params, stiffness: float):
+    """``params`` with ``stiffness`` (N m / rad) at both supports: ``support_stiffness`` and each
+    end's, which a ``/model`` record read back sets explicitly (they would otherwise win)."""
+    return replace(
+        params,
+        support_stiffness=stiffness,
+        support_stiffness_left=stiffness,
+        support_stiffness_right=stiffness,
+    )
+
+
 def mode1_hz(params, stiffness: float) -> float:
     """Mode 1 of the beam ``params`` with support stiffness ``stiffness`` (N m / rad), Hz."""
     from ppftool.model import build_model
 
-    return float(build_model(replace(params, support_stiffness=stiffness)).freq_hz[0])
+    return float(build_model(with_support_stiffness(params, stiffness)).freq_hz[0])
 
 
 def clamp_stiffness(params, target_hz: float) -> float:

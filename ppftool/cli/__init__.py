@@ -24,7 +24,7 @@ import typer
 from typer._click.exceptions import MissingParameter, NoArgsIsHelpError
 
 from ppftool import __version__
-from ppftool.cli import control, export, imports, plant, view
+from ppftool.cli import control, export, imports, plant, update, view
 from ppftool.cli.command import FLAGS, Command, Group, Interrupted, flag_for
 from ppftool.cli.common import reset_messages, set_invocation
 from ppftool.errors import ParameterError, PpfError
@@ -47,6 +47,7 @@ for _command in (
     plant.model,
     plant.measure,
     plant.identify,
+    update.update,
     control.design,
     control.discretize,
     control.run,

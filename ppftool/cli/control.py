@@ -234,6 +234,10 @@ def discretize(
     delay: Annotated[
         float, typer.Option(help="Computational delay, samples (a fraction, or whole samples).")
     ] = 0.0,
+    state_update: Annotated[
+        Literal["simultaneous", "in-place"],
+        typer.Option(help="in-place: x2 from new x1 (PPF_T8.C)."),
+    ] = "simultaneous",
     sweep_fs: Annotated[
         str | None,
         typer.Option(help="LO:HI:N: the sampled loop across N rates (chapter 3's study)."),
@@ -268,23 +272,21 @@ def discretize(
     \b
     Examples:
       ppftool design ... | ppftool discretize --fs 2500 --emit-c ppf_filters.h -o z.h5
-      ppftool discretize d.h5 --fs 2.5kHz --method zoh --delay 1 -o z.h5
+      ppftool discretize d.h5 --fs 2.5kHz --method zoh --delay 1 --state-update in-place -o z.h5
       ppftool discretize d.h5 --sweep-fs 500:5000:20 -o sweep.h5
     """
     parameters = {k: v for k, v in locals().items() if k not in SHARED}
+    if state_update == "simultaneous":  # the default's record stays what it was before it
+        del parameters["state_update"]
     from ppftool import discretize as dz
     from ppftool import emit
     from ppftool.design import filters_from_record
 
     check_output(output)
     settings = dz.DiscretizeSettings(
-        fs=fs,
-        method=method,
-        prewarp=prewarp,
-        delay=delay,
-        allow_unstable=allow_unstable,
-        max_amplification_db=max_amplification_db,
-    )
+        fs=fs, method=method, prewarp=prewarp, delay=delay, allow_unstable=allow_unstable,
+        max_amplification_db=max_amplification_db, state_update=state_update,
+    )  # fmt: skip
     sweep_spec = dz.parse_sweep(sweep_fs) if sweep_fs is not None else None
     for path, option in ((emit_c, "emit_c"), (emit_mat, "emit_mat")):
         check_file_option(path, option)  # before any work: empty, a folder, no such folder
@@ -301,10 +303,8 @@ def discretize(
     for rate in sweep_spec[:2] if sweep_spec is not None else ():
         settings.check_filters(filters, "sweep_fs", rate)  # before the work, not after it
     plants = [f"/{n}" for n, p in (("identify", identified), ("model", truth)) if p is not None]
-    detail(
-        f"{len(filters)} filters, {method} at {fs:g} Hz, delay {delay:g} samples, "
-        f"predicted on {' and '.join(plants)}"
-    )
+    detail(f"{len(filters)} filters, {method} at {fs:g} Hz, delay {delay:g} samples, "
+           f"{state_update} update, predicted on {' and '.join(plants)}")  # fmt: skip
     result = dz.discretize_filters(
         filters,
         d["sign"],

@@ -21,6 +21,8 @@ METAVARS = {
     "frequency": "HZ",
     "voltage": "V",
     "time": "S",
+    "stiffness": "N/M",
+    "mass": "KG",
 }
 """Quantity -> the metavar of its options in help."""
 

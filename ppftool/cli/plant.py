@@ -23,6 +23,7 @@ from ppftool.cli.options import Estimator, estimator, quantity, window
 from ppftool.errors import DataError, ParameterError
 
 _MODEL = "Beam"
+_SUPPORTS = "Supports and masses"
 _PATCH = "Patches and sensor"
 _CHAIN = "Signal chain"
 
@@ -64,11 +65,66 @@ def model(
             rich_help_panel=_MODEL,
         ),
     ] = None,
+    zeta_file: Annotated[
+        str | None,
+        typer.Option(
+            metavar="FILE",
+            help="Modal damping from a file: one ratio a line, or a CSV with a zeta column "
+            "(and mode_n); # comments. Not with --zeta.",
+            rich_help_panel=_MODEL,
+        ),
+    ] = None,
     support_stiffness: Annotated[
         float | None,
         typer.Option(
             help="Rotational spring at each end, N m/rad: 0 pinned, large = clamped [0].",
-            rich_help_panel=_MODEL,
+            rich_help_panel=_SUPPORTS,
+        ),
+    ] = None,
+    support_stiffness_left: Annotated[
+        float | None,
+        typer.Option(
+            help="Rotational spring at x = 0, N m/rad [--support-stiffness].",
+            rich_help_panel=_SUPPORTS,
+        ),
+    ] = None,
+    support_stiffness_right: Annotated[
+        float | None,
+        typer.Option(
+            help="Rotational spring at x = L, N m/rad [--support-stiffness].",
+            rich_help_panel=_SUPPORTS,
+        ),
+    ] = None,
+    support_coupling: Annotated[
+        float | None,
+        typer.Option(
+            help="End coupling Kc, N m/rad: energy Kc (w'(L) - w'(0))^2 / 2, the clamps' axial "
+            "grip off the neutral axis; stiffens the symmetric modes alone [0].",
+            rich_help_panel=_SUPPORTS,
+        ),
+    ] = None,
+    translational_stiffness_left: Annotated[
+        float | None,
+        quantity("stiffness", "Translational spring at x = 0 [rigid].", rich_help_panel=_SUPPORTS),
+    ] = None,
+    translational_stiffness_right: Annotated[
+        float | None,
+        quantity("stiffness", "Translational spring at x = L [rigid].", rich_help_panel=_SUPPORTS),
+    ] = None,
+    added_mass: Annotated[
+        float | None,
+        quantity(
+            "mass",
+            "A point mass on the beam (glue, wires, a clamp) [0].",
+            rich_help_panel=_SUPPORTS,
+        ),
+    ] = None,
+    added_mass_at: Annotated[
+        str | None,
+        typer.Option(
+            metavar="LENGTH",
+            help="Where the point mass sits, from the left end [mid-span].",
+            rich_help_panel=_SUPPORTS,
         ),
     ] = None,
     actuator_at: Annotated[
@@ -117,6 +173,21 @@ def model(
         float | None,
         typer.Option(help="PZT strain constant d31, m/V [-190e-12].", rich_help_panel=_PATCH),
     ] = None,
+    stepped_patches: Annotated[
+        bool,
+        typer.Option(
+            "--stepped-patches/--massless-patches",
+            help="Give both patch pairs their mass and stiffness (the beam stepped under each) "
+            "[massless, as the thesis].",
+            rich_help_panel=_PATCH,
+        ),
+    ] = False,
+    patch_density: Annotated[
+        float | None,
+        quantity(
+            "density", "PZT density, with --stepped-patches [7800kg/m^3].", rich_help_panel=_PATCH
+        ),
+    ] = None,
     gauge_length: Annotated[
         str | None,
         typer.Option(
@@ -156,18 +227,23 @@ def model(
     verbose: VerboseOpt = False,
     output: OutputOpt = "-",
 ):
-    """Build the analytic simply-supported beam model and write /model.
+    """Build the analytic beam model (simply supported by default) and write /model.
 
-    Lengths take m, cm, mm, in or ft (a bare number is metres).
+    Lengths take m, cm, mm, in or ft (a bare number is metres). Any option of "Supports and
+    masses" beyond --support-stiffness and --support-coupling, or --stepped-patches, makes the
+    beam a general one, solved exactly section by section.
 
     \b
     Examples:
       ppftool model --modes 30 --support-stiffness 50 -o beam.h5
+      ppftool model --stepped-patches --support-stiffness-left 40 --added-mass 5g -o real.h5
+      ppftool model --stepped-patches --thickness 3.075mm --support-coupling 7.7 -o fit.h5
       ppftool model --length 600mm --youngs 200GPa --density 7850kg/m^3 -o steel.h5
       ppftool model --config examples/steel_strip.toml -o steel.h5
     """
     given = {k: v for k, v in locals().items() if k not in SHARED and v is not None}
     from ppftool.model import BeamParameters, build_model, model_record
+    from ppftool.model_beam import parameters_record
     from ppftool.stagefile import new_stage_file
 
     check_output(output)
@@ -179,7 +255,8 @@ def model(
         )
     beam = build_model(params)
     detail(f"{params.modes} modes, {params.length:g} m span")
-    write_stage(new_stage_file(), "model", model_record(beam), asdict(beam.parameters), output)
+    record = parameters_record(beam.parameters)
+    write_stage(new_stage_file(), "model", model_record(beam), record, output)
 
 
 _EXCITE = "Excitation"

@@ -210,7 +210,8 @@ def plot(
     stage_file = read_input(file)
     if not stage_file.stages:
         raise PpfError(f"{stage_file.name} holds no ppftool stage to plot")
-    stage, kind = plotting.resolve(stage_file.stages, kind)
+    kinds = plotting.drawable({s: stage_file.groups[s] for s in stage_file.stages})
+    stage, kind = plotting.resolve(stage_file.stages, kind, kinds)
     if with_model and stage != "measure":
         raise ParameterError(
             "with_model",

@@ -10,7 +10,10 @@ xi = x - L/2, a = L/2, theta = beta a and kappa = K a / EI the exact frequency e
 - antisymmetric modes, psi = sin(beta xi) - sin(theta) sinh(beta xi) / sinh(theta):
   ``2 theta sin(theta) - kappa (cos(theta) - sin(theta) coth(theta)) = 0``
 
-from w = 0 and EI w'' = -+K w' at the ends (the spring moment opposes the rotation). Root n lies in
+from w = 0 and EI w'' = -+K w' at the ends (the spring moment opposes the rotation). An end coupling
+Kc (strain energy Kc (w'(L) - w'(0))^2 / 2: the clamps' axial grip off the neutral axis) leaves the
+antisymmetric modes alone (w'(L) = w'(0)) and adds 2 Kc to each end's spring in the symmetric ones
+(w'(L) = -w'(0), energy 2 Kc w'(0)^2): their kappa is (K + 2 Kc) a / EI. Root n lies in
 beta L in [n pi, (n + 1/2) pi): n pi when pinned, the clamped-clamped root (4.7300, 7.8532, ...)
 when K -> infinity. Hyperbolic ratios are evaluated as decaying exponentials so that no cosh
 overflows for high modes. Mode shapes are mass normalised, int rho A psi^2 dx = 1, and signed so
@@ -40,17 +43,39 @@ class Beam:
         Mass per unit length rho A, kg/m.
     support_stiffness : float
         Rotational spring at each end, N m / rad (0 = pinned).
+    coupling : float
+        End coupling Kc, N m / rad: the strain energy gains Kc (w'(L) - w'(0))^2 / 2.
+
+    Examples
+    --------
+    >>> beam = Beam(1.0, 1.0, 1.0, support_stiffness=2.0, coupling=3.0)
+    >>> beam.kappa, beam.symmetric_kappa
+    (1.0, 4.0)
     """
 
     length: float
     ei: float
     rho_a: float
     support_stiffness: float = 0.0
+    coupling: float = 0.0
 
     @property
     def kappa(self) -> float:
-        """Dimensionless support stiffness K (L/2) / EI."""
+        """Dimensionless support stiffness K (L/2) / EI (the antisymmetric modes')."""
         return self.support_stiffness * self.length / 2 / self.ei
+
+    @property
+    def symmetric_kappa(self) -> float:
+        """The symmetric modes' (K + 2 Kc) (L/2) / EI: the coupling stiffens each end by 2 Kc."""
+        return (self.support_stiffness + 2 * self.coupling) * self.length / 2 / self.ei
+
+    def modes(self, count: int) -> "ModeSet":
+        """The first ``count`` mass-normalised modes (:func:`modes_of`)."""
+        return modes_of(self, count)
+
+    def static_slope_change(self, moment_span, sensor_span) -> float:
+        """The static response to a unit moment pair (:func:`static_slope_change`)."""
+        return static_slope_change(self, moment_span, sensor_span)
 
 
 def _symmetric_equation(theta, kappa):
@@ -77,15 +102,17 @@ def wavenumbers(beam: Beam, modes: int) -> np.ndarray:
     """
     from scipy.optimize import brentq  # here, not at the top: `show` imports this module
 
-    kappa = beam.kappa
     roots = np.empty(modes)
     for n in range(1, modes + 1):
-        # theta = beta L / 2 lies in [n pi / 2, (n + 1) pi / 2 - pi / 4)
+        # theta = beta L / 2 lies in [n pi / 2, (n + 1) pi / 2 - pi / 4) whatever kappa is, so
+        # the two families alternate even when the coupling gives them different kappas
         k = (n + 1) // 2
         if n % 2:  # symmetric, theta in ((k - 1/2) pi, k pi)
             lo, hi, equation = (k - 0.5) * np.pi, k * np.pi, _symmetric_equation
+            kappa = beam.symmetric_kappa
         else:  # antisymmetric, theta in (k pi, (k + 1/2) pi)
             lo, hi, equation = k * np.pi, (k + 0.5) * np.pi, _antisymmetric_equation
+            kappa = beam.kappa
         theta = brentq(
             equation,
             lo - _BRACKET_OFFSET,
@@ -198,7 +225,7 @@ def static_slope_change(beam: Beam, moment_span, sensor_span) -> float:
     g1 == g2), the quantity an averaging curvature sensor integrates. The modal expansion
     sum_n psi_n^(sensor) psi_n^(moment) / omega_n^2 converges to this value.
     """
-    length, ei, k = beam.length, beam.ei, beam.support_stiffness
+    length, ei, k, kc = beam.length, beam.ei, beam.support_stiffness, beam.coupling
     x1, x2 = moment_span
     span = x2 - x1
 
@@ -212,14 +239,17 @@ def static_slope_change(beam: Beam, moment_span, sensor_span) -> float:
 
     # unknowns m0, m1 (end moment and shear of the linear bending moment) and s0 = w'(0)
     # EI w'(x) = m0 x + m1 x^2 / 2 - r1(x) + EI s0,  EI w(x) = m0 x^2/2 + m1 x^3/6 - r2(x) + EI s0 x
+    # The end moments are the springs' energy gradients: m(0) = K w'(0) - Kc (w'(L) - w'(0)),
+    # m(L) = -K w'(L) - Kc (w'(L) - w'(0)), with w'(L) = (m0 L + m1 L^2 / 2 - span) / EI + s0.
+    kk = k + kc
     system = np.array(
         [
-            [1.0, 0.0, -k],  # m(0) = K w'(0)
-            [1.0 + k * length / ei, length + k * length**2 / (2 * ei), k],  # m(L) = -K w'(L)
+            [1.0 + kc * length / ei, kc * length**2 / (2 * ei), -k],
+            [1.0 + kk * length / ei, length + kk * length**2 / (2 * ei), k],
             [length**2 / 2, length**3 / 6, ei * length],  # w(L) = 0
         ]
     )
-    rhs = np.array([0.0, k * span / ei, float(r2(length))])
+    rhs = np.array([kc * span / ei, kk * span / ei, float(r2(length))])
     m0, m1, s0 = np.linalg.solve(system, rhs)
 
     def slope(x):

@@ -53,7 +53,11 @@ class PlotOptions:
 
 
 KINDS = {
-    "model": {"frf": "magnitude and phase of each input -> sensor, with the mode table"},
+    "model": {
+        "frf": "magnitude and phase of each input -> sensor, with the mode table",
+        "update": "an updated model (ppftool update): measured against nominal and updated FRF, "
+        "each mode's frequency error before and after",
+    },
     "measure": {"frf": "measured FRF, phase and coherence (--with-model: the model's too)"},
     "identify": {"frf": "measured against identified FRF, poles and zeros, the fit's error"},
     "design": {
@@ -74,6 +78,9 @@ KINDS = {
 }
 """Stage -> kind -> what the figure shows; the first kind of each stage is its default."""
 
+MODULE_OF = {("model", "update"): "update"}
+"""The module (of ``ppftool.plotting``) drawing a figure that is not its stage module's."""
+
 X_QUANTITY = {"time": "time", "zplane": None}
 """The quantity of a kind's main x axis where it is not a frequency in Hz (``--xlim``'s units
 are checked against it): time in s; ``None``, the z-plane's Re z."""
@@ -85,14 +92,40 @@ def kinds_help() -> str:
     Examples
     --------
     >>> kinds_help().splitlines()[0]
-    'model: frf'
+    'model: frf, update'
     """
     return "\n".join(f"{stage}: {', '.join(kinds)}" for stage, kinds in KINDS.items())
 
 
-def resolve(stages: list[str], kind: str | None) -> tuple[str, str]:
+#: Kinds drawn only from an optional part of their stage's group: (stage, kind) -> that part.
+OPTIONAL_PARTS = {("model", "update"): "update", ("discretize", "sweep"): "sweep"}
+
+
+def drawable(groups: dict) -> dict[str, list[str]]:
+    """The kinds each stage group of a file can draw (``groups``: stage -> group, as a stage
+    file holds them): :data:`KINDS`, less those whose optional part the group lacks.
+
+    Examples
+    --------
+    >>> drawable({"model": {}, "discretize": {"sweep": {}}})
+    {'model': ['frf'], 'discretize': ['zplane', 'spillover', 'sweep']}
+    """
+    return {
+        stage: [
+            kind
+            for kind in KINDS[stage]
+            if (stage, kind) not in OPTIONAL_PARTS or OPTIONAL_PARTS[stage, kind] in group
+        ]
+        for stage, group in groups.items()
+        if stage in KINDS
+    }
+
+
+def resolve(stages: list[str], kind: str | None, kinds: dict | None = None) -> tuple[str, str]:
     """The stage and kind to draw for a file holding ``stages`` (pipeline order): the last
-    stage's default kind, or the last stage that has ``kind``.
+    stage's default kind, or the last stage that has ``kind``; ``kinds`` (:func:`drawable`),
+    what each stage of this file can draw, is what an unknown ``kind``'s error lists (default:
+    :data:`KINDS`).
 
     Raises
     ------
@@ -111,9 +144,10 @@ def resolve(stages: list[str], kind: str | None) -> tuple[str, str]:
     if kind is None:
         return stages[-1], next(iter(KINDS[stages[-1]]))
     for stage in reversed(stages):
-        if kind in KINDS[stage]:
+        if kind in KINDS[stage]:  # a missing optional part: the figure names what makes it
             return stage, kind
-    held = "; ".join(f"/{s}: {', '.join(KINDS[s])}" for s in stages)
+    kinds = kinds or {stage: list(KINDS[stage]) for stage in stages}
+    held = "; ".join(f"/{s}: {', '.join(kinds[s])}" for s in stages)
     raise ParameterError("kind", f"no stage of the file draws {kind!r}; it can draw {held}")
 
 
@@ -121,6 +155,6 @@ def draw(sources: list[Source], stage: str, kind: str, options: PlotOptions):
     """The figure ``kind`` of ``stage``, for ``sources`` (the first the file asked for)."""
     from ppftool.plotting.common import layout_warnings_ignored
 
-    module = importlib.import_module(f"ppftool.plotting.{stage}")
+    module = importlib.import_module(f"ppftool.plotting.{MODULE_OF.get((stage, kind), stage)}")
     with layout_warnings_ignored():
         return getattr(module, f"draw_{kind}")(sources, options)
