@@ -17,7 +17,7 @@ import re
 import stat
 import tempfile
 
-from ppftool.errors import StageFileError
+from ppftool.errors import PpfError, StageFileError
 
 
 def write_atomically(path: str, data: bytes) -> None:
@@ -216,3 +216,41 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def read_file_bytes(path: str, expected: str, error: type[PpfError] = StageFileError) -> bytes:
+    """The bytes of the file ``path``, or one ``error`` naming it: missing, a folder, unreadable.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    expected : str
+        What it should be, for the message about a folder (``"a CSV file"``).
+    error : type
+        The error to raise: :class:`StageFileError` for a stage file, :class:`DataError` for
+        another tool's file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from ppftool.errors import DataError
+    >>> read_file_bytes(tempfile.mkdtemp(), "a CSV file", DataError)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ppftool.errors.DataError: /...: is a folder, expected a CSV file
+    """
+    with _open_input(path, expected, error) as handle:
+        return handle.read()
+
+
+def _open_input(path: str, expected: str, error: type[PpfError]):
+    """``open(path, "rb")``, or the one ``error`` of :func:`read_file_bytes`."""
+    try:
+        return open(path, "rb")
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a folder, expected {expected}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror})") from None

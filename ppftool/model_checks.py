@@ -260,17 +260,10 @@ def read_zeta_file(path: str, modes: int, default: float) -> tuple[float, ...]:
     >>> read_zeta_file(path, 20, 0.01)
     (0.01, 0.02)
     """
+    from ppftool.atomic_files import read_file_bytes
     from ppftool.exchange.csv_table import read_csv_table  # the file layer, for this file alone
 
-    try:  # the messages of stagefile.read_file_bytes, which a stage module may not import
-        with open(path, "rb") as handle:
-            raw = handle.read()
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise DataError(f"{path}: is a folder, expected a file of damping ratios") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    raw = read_file_bytes(path, "a file of damping ratios", DataError)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:

@@ -23,8 +23,8 @@ import h5py
 import numpy as np
 
 from ppftool import __version__
-from ppftool.atomic_files import write_atomically
-from ppftool.errors import DataError, PpfError, StageFileError
+from ppftool.atomic_files import read_file_bytes, write_atomically
+from ppftool.errors import DataError, StageFileError
 from ppftool.stage_schema import check_groups
 
 FORMAT = "ppftool"
@@ -160,43 +160,6 @@ class StageFile:
             return System(A, B, C, D)
         except DataError as exc:
             raise DataError(f"{self.name}: /{stage}/A, B, C, D: {exc}") from None
-
-
-def read_file_bytes(path: str, expected: str, error: type[PpfError] = StageFileError) -> bytes:
-    """The bytes of the file ``path``, or one ``error`` naming it: missing, a folder, unreadable.
-
-    Parameters
-    ----------
-    path : str
-        The file.
-    expected : str
-        What it should be, for the message about a folder (``"a CSV file"``).
-    error : type
-        The error to raise: :class:`StageFileError` for a stage file, :class:`DataError` for
-        another tool's file.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> read_file_bytes(tempfile.mkdtemp(), "a CSV file", DataError)  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    ppftool.errors.DataError: /...: is a folder, expected a CSV file
-    """
-    with _open_input(path, expected, error) as handle:
-        return handle.read()
-
-
-def _open_input(path: str, expected: str, error: type[PpfError]):
-    """``open(path, "rb")``, or the one ``error`` of :func:`read_file_bytes`."""
-    try:
-        return open(path, "rb")
-    except FileNotFoundError:
-        raise error(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise error(f"{path}: is a folder, expected {expected}") from None
-    except OSError as exc:
-        raise error(f"{path}: cannot read ({exc.strerror})") from None
 
 
 def read_stage_file(path: str) -> StageFile:

@@ -16,6 +16,7 @@ import h5py
 import numpy as np
 
 from ppftool.atomic_files import (
+    _open_input,
     is_special_file,
     put_in_place,
     remove_stale,
@@ -30,7 +31,6 @@ from ppftool.stagefile import (
     Record,
     StageFile,
     _damaged,
-    _open_input,
     _read_file,
     _write_file,
     _write_group,
