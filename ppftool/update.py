@@ -22,7 +22,7 @@ import numpy as np
 
 from ppftool.errors import DataError, ParameterError, require_instance
 from ppftool.model import BeamModel, BeamParameters, build_model
-from ppftool.update_fit import TIE, covariance, fit_from, restarts
+from ppftool.update_fit import TIE, Fit, covariance, fit_from, restarts
 from ppftool.update_pairing import PAIR_TOLERANCE, Measurement, monotone_pairs
 from ppftool.update_parameters import coordinates, option_name, parse_fit, parse_start
 
@@ -288,7 +288,6 @@ def update_model(
     names = parse_fit(settings.fit)
     coords = coordinates(nominal, names, parse_start(settings.start))
     problem = _Problem(coords, measurement, settings)
-    problem.pair(coords.start)
     nominal_prediction = problem.predict(coords.start)
     starts = restarts(coords) if settings.restarts else [coords.start]
     fits = []
@@ -298,34 +297,31 @@ def update_model(
         except DataError:
             if k == 0:  # the given start's failure is the user's to hear; another is skipped
                 raise
-    lowest = min(fit[3] for fit in fits)
+    lowest = min(fit.chi2 for fit in fits)
     # the first start (the given one first) within rounding of the lowest: a mirror image that
     # fits exactly as well does not replace the start's own side
-    best = next(fit for fit in fits if fit[3] <= lowest * (1 + TIE) + TIE)
-    theta, free, jac, chi2, notes, pairings, pole_pairs, zero_pairs = best
-    problem.pole_pairs, problem.zero_pairs = pole_pairs, zero_pairs
+    ties = [fit for fit in fits if fit.chi2 <= lowest * (1 + TIE) + TIE]
+    best = ties[0]
+    problem.pole_pairs, problem.zero_pairs = best.pole_pairs, best.zero_pairs
+    notes = list(best.notes)
     if len(starts) > 1:
-        ties = sum(
-            fit[3] <= lowest * (1 + TIE) + TIE
-            and np.max(np.abs(fit[0] - theta), initial=0.0) > 1e-3
-            for fit in fits
-        )
-        worst = max(fit[3] for fit in fits)
-        notes = notes + [
+        worst = max(fit.chi2 for fit in fits)
+        notes.append(
             f"fitted from {len(starts)} starts (the given one, the beam mirrored end for end, "
             f"and ends spread apart or a position mirrored, which the poles cannot tell apart): "
-            f"the lowest chi-square {chi2:.4g} is kept"
-            + (f", the highest ended at {worst:.4g}" if worst > chi2 * 1.01 else "")
-        ]
-        if ties:
+            f"the lowest chi-square {best.chi2:.4g} is kept"
+            + (f", the highest ended at {worst:.4g}" if worst > best.chi2 * 1.01 else "")
+        )
+        if any(np.max(np.abs(fit.theta - best.theta), initial=0.0) > 1e-3 for fit in ties):
             notes.append(
                 "another start fits exactly as well with other values (the beam's mirror "
                 "image): the data cannot tell them apart, and the given start's side is kept"
             )
-    return _result(problem, coords, theta, free, jac, chi2, nominal_prediction, notes, pairings)
+    return _result(problem, coords, best, nominal_prediction, notes)
 
 
-def _result(problem, coords, theta, free, jac, chi2, nominal, notes, pairings) -> UpdateResult:
+def _result(problem, coords, fit: Fit, nominal, notes) -> UpdateResult:
+    theta, free, jac, chi2 = fit.theta, fit.free, fit.jac, fit.chi2
     count = problem.count()
     cov, scaled = covariance(jac, free, chi2, count)
     std_theta = np.sqrt(np.abs(np.diag(cov)))
@@ -367,7 +363,7 @@ def _result(problem, coords, theta, free, jac, chi2, nominal, notes, pairings) -
         degrees_of_freedom=dof,
         covariance_scaled=scaled,
         evaluations=problem.evaluations,
-        pairings=pairings,
+        pairings=fit.pairings,
         notes=tuple(notes),
         use=tuple(problem.s.use),
         source=m.source,

@@ -27,6 +27,8 @@ chi-square; a start whose fit is as good with other values (a mirror image the d
 from the given start's) leaves the given start's side, and a note says so.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ppftool.errors import DataError
@@ -103,9 +105,21 @@ def restarts(coords) -> list[np.ndarray]:
     return unique
 
 
-def fit_from(problem, coords, theta):
-    """The fit from one start: ``theta``, which parameters stayed free, the Jacobian, the
-    chi-square, the notes, the pairings made and the final pairs."""
+class Fit(NamedTuple):
+    """What the fit from one start ended with (:func:`fit_from`)."""
+
+    theta: np.ndarray
+    free: np.ndarray  # which parameters stayed fitted (the others: not identifiable)
+    jac: np.ndarray  # the weighted Jacobian at ``theta``
+    chi2: float
+    notes: list
+    pairings: int  # how many times the modes were paired
+    pole_pairs: np.ndarray
+    zero_pairs: np.ndarray | None
+
+
+def fit_from(problem, coords, theta) -> Fit:
+    """The fit from the start ``theta``, the measurement paired afresh."""
     problem.pair(theta)
     free = np.ones(len(coords.names), dtype=bool)
     notes: list[str] = []
@@ -124,7 +138,7 @@ def fit_from(problem, coords, theta):
         if pairings >= MAX_PAIRINGS or not problem.pair(theta):
             break
         pairings += 1
-    return theta, free, jac, chi2, notes, pairings, problem.pole_pairs, problem.zero_pairs
+    return Fit(theta, free, jac, chi2, notes, pairings, problem.pole_pairs, problem.zero_pairs)
 
 
 def _loose_note(coords, theta, k: int) -> str:

@@ -78,12 +78,15 @@ def free_decay(signal, fs):
     return omega_n / (2 * np.pi), -sigma / omega_n
 
 
-def simulate_free_response(prediction, controller, sign, row, samples):
+def simulate_free_response(prediction, controller, sign, row, samples, in_place=False):
     """The loop of PPF_T8.C step by step, from the real part of the row's eigenvector.
 
     The per-sample equations are written here from the causal convention (ADC read before the
     DAC write: the feedthrough sees the control held since the previous step); only the initial
-    state comes from the loop matrix (its layout [plant, controller, held control]).
+    state comes from the loop matrix (its layout [plant, controller, held control]). With
+    ``in_place`` the filters' states are updated in the C code's own order, ``controller``
+    holding the coefficients it holds: each filter's ``x1`` first, then its ``x2`` from the NEW
+    ``x1``.
     """
     P, K = prediction.plant, controller
     loop = prediction.loop
@@ -92,13 +95,19 @@ def simulate_free_response(prediction, controller, sign, row, samples):
     n, nc = loop.n_plant, loop.n_controller
     x, xc = v[:n].real.copy(), v[n : n + nc].real.copy()
     held = v[n + nc].real if loop.A0.shape[0] > n + nc else 0.0
+    a, b = K.A, K.B[:, 0]
     trace = np.empty((samples, n + nc))
     for k in range(samples):
         trace[k, :n], trace[k, n:] = x, xc
         y = (P.C @ x)[0] + P.D[0, 0] * held
         u = sign * ((K.C @ xc)[0] + K.D[0, 0] * y)
         x = P.A @ x + P.B[:, 0] * u
-        xc = K.A @ xc + K.B[:, 0] * y
+        if in_place:
+            for i in range(0, nc, 2):  # x1 = a11 x1 + a12 x2 + b1 y; x2 = a21 x1 + a22 x2 + b2 y
+                xc[i] = a[i, i] * xc[i] + a[i, i + 1] * xc[i + 1] + b[i] * y
+                xc[i + 1] = a[i + 1, i] * xc[i] + a[i + 1, i + 1] * xc[i + 1] + b[i + 1] * y
+        else:
+            xc = a @ xc + b * y
         held = u
     return trace[:, int(np.argmax(np.abs(v[: n + nc])))]
 
@@ -501,31 +510,6 @@ def test_the_record_and_summary_carry_both_plants_whole_band_reports(small_model
 # ---- PPF_T8.C's in-place state update --------------------------------------------------------
 
 
-def c_order_free_response(prediction, coefficients, sign, row, samples):
-    """The loop of PPF_T8.C step by step in its own order, from the real part of the row's
-    eigenvector: ``u`` from the states, then each filter's ``x1`` updated and its ``x2`` computed
-    from the NEW ``x1`` (the C code's lines, written here with the coefficients it holds)."""
-    P, K = prediction.plant, coefficients
-    loop = prediction.loop
-    lam, V = np.linalg.eig(loop.matrix(1.0))
-    v = V[:, int(np.argmin(np.abs(lam - row.z)))]
-    n, nc = loop.n_plant, loop.n_controller
-    x, xc = v[:n].real.copy(), v[n : n + nc].real.copy()
-    held = v[n + nc].real if loop.A0.shape[0] > n + nc else 0.0
-    a, b = K.A, K.B[:, 0]
-    trace = np.empty((samples, n + nc))
-    for k in range(samples):
-        trace[k, :n], trace[k, n:] = x, xc
-        y = (P.C @ x)[0] + P.D[0, 0] * held
-        u = sign * ((K.C @ xc)[0] + K.D[0, 0] * y)
-        x = P.A @ x + P.B[:, 0] * u
-        for i in range(0, nc, 2):  # x1 = a11 x1 + a12 x2 + b1 y; x2 = a21 x1 + a22 x2 + b2 y
-            xc[i] = a[i, i] * xc[i] + a[i, i + 1] * xc[i + 1] + b[i] * y
-            xc[i + 1] = a[i + 1, i] * xc[i] + a[i + 1, i + 1] * xc[i + 1] + b[i + 1] * y
-        held = u
-    return trace[:, int(np.argmax(np.abs(v[: n + nc])))]
-
-
 @pytest.fixture(scope="module")
 def in_place(model, thesis_design):
     truth = (model.A, model.B, model.C, model.D)
@@ -542,8 +526,8 @@ def test_in_place_poles_are_the_free_decay_of_the_c_code_s_own_update_order(in_p
         row = structural(in_place.truth, open_hz)
         periods = float(np.clip(3.0 / (2 * np.pi * row.zeta), 10, 60))
         samples = int(periods * FS / row.freq_hz)
-        trace = c_order_free_response(
-            in_place.truth, in_place.coefficients(), in_place.sign, row, samples
+        trace = simulate_free_response(
+            in_place.truth, in_place.coefficients(), in_place.sign, row, samples, in_place=True
         )
         freq, zeta = free_decay(trace, FS)
         assert freq == pytest.approx(row.freq_hz, rel=0.01)
