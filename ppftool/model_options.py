@@ -20,11 +20,15 @@ LENGTH_FIELDS = (
     "gauge_length",
     "added_mass_at",
 )
-# Fields given as other quantities (a unit kind of ppftool.units.UNITS).
+# Fields given as other quantities (a unit kind of ppftool.units.UNITS): the `model` options
+# that take units (cli/plant.py's quantity() options), so that a TOML table and update --start
+# take the same.
 QUANTITY_FIELDS = {
     "youngs": "pressure",
     "density": "density",
     "patch_youngs": "pressure",
+    "bridge_volts": "voltage",
+    "smoothing_hz": "frequency",
     "translational_stiffness_left": "stiffness",
     "translational_stiffness_right": "stiffness",
     "patch_density": "density",

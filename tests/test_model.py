@@ -386,3 +386,22 @@ def test_support_coupling_on_the_command_line_and_in_toml(tmp_path):
         result = run_cli("model", "--support-coupling", value, "-o", "x.h5", cwd=tmp_path)
         assert_one_line_error(result, 2, f"Error: --support-coupling: {fragment}")
         assert not (tmp_path / "x.h5").exists()
+
+
+@pytest.mark.parametrize(
+    "field, text, value",
+    [
+        ("youngs", "68.9GPa", 68.9e9),
+        ("density", "2.7g/cm^3", 2700.0),
+        ("patch_youngs", "66GPa", 66e9),
+        ("bridge_volts", "500mV", 0.5),
+        ("smoothing_hz", "5kHz", 5000.0),
+        ("translational_stiffness_left", "2kN/m", 2000.0),
+        ("added_mass", "12g", 0.012),
+        ("actuator_at", "6in", 0.1524),
+    ],
+)
+def test_a_field_typed_with_its_unit_parses_as_the_model_option_takes_it(field, text, value):
+    from ppftool.model_options import parse_field
+
+    assert parse_field(field, text, "start") == pytest.approx(value, rel=1e-12)
