@@ -15,6 +15,9 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	# an editable install leaves ppftool's own modules uncompiled (pip compiles only what it
+	# copies), and with PYTHONDONTWRITEBYTECODE set every command would compile them again
+	$(BIN)/python -m compileall -q ppftool
 	touch $(STAMP)
 
 # --dist loadgroup: the tests that share an expensive fixture (xdist_group) run on one worker

@@ -39,13 +39,10 @@ Examples
 """
 
 from importlib import import_module as _import_module
-from importlib.metadata import PackageNotFoundError as _PackageNotFoundError
-from importlib.metadata import version as _version
 
-try:
-    __version__ = _version("ppftool")
-except _PackageNotFoundError:  # running from a source tree that was never installed
-    __version__ = "0.0.0"
+# the one place the version is written: pyproject.toml reads it from here (importlib.metadata
+# would cost every command about 50 ms of start-up)
+__version__ = "0.1.0"
 
 # public name -> the module that defines it
 _API = {

@@ -9,7 +9,6 @@ top-down first and then in sweeps until nothing moves. This module owns that tun
 """
 
 import numpy as np
-from scipy.optimize import fsolve
 
 from ppftool.errors import DataError
 from ppftool.numerics.continuous_loop import PpfFilter, continuous_loop, filter_gains
@@ -57,6 +56,8 @@ def single_mode_placement(zeta_s: float, zeta_target: float):
             r**2 * (1 - g) - W**4,
         ]
 
+    from scipy.optimize import fsolve  # here: design's other methods and discretize skip it
+
     x, _, ier, message = fsolve(equations, guess, full_output=True, xtol=1e-13)
     if ier != 1 or np.any(x <= 0):
         raise DataError(
@@ -100,6 +101,8 @@ def _double_pair_on_loop(plant, sign, others, start: PpfFilter, zeta_target: flo
         return [f.real, f.imag, df.real, df.imag]
 
     x0 = np.log([start.omega, start.zeta, start.gain, 2 * np.pi * start.target_hz])
+    from scipy.optimize import fsolve
+
     x, _, ier, _ = fsolve(residual, x0, full_output=True, xtol=1e-12)
     if ier != 1 or np.max(np.abs(residual(x))) > 1e-8:
         return None

@@ -23,7 +23,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from ppftool.numerics.jit import lazy_njit
 from ppftool.numerics.modal import ModalFractions, zpk_fractions
@@ -292,6 +291,8 @@ def _random_record(chain, rms, total, noise, rng, report) -> tuple[np.ndarray, n
     # the start is drawn through the covariance's unique symmetric square root: eigh's
     # eigenvectors are fixed only up to sign, which LAPACK's kernels choose differently on
     # different CPUs (AVX-512 against AVX2), and the seed must give the same record on both
+    import scipy.linalg  # here: `import frf` reads this module's names and starts without it
+
     eigval, eigvec = scipy.linalg.eigh(cov)
     root = (eigvec * np.sqrt(np.clip(eigval, 0.0, None))) @ eigvec.T
     start = root @ rng.standard_normal(2 * n)

@@ -84,6 +84,24 @@ def test_match_eigenvalues_undoes_a_permutation():
     assert not ambiguous
 
 
+@pytest.mark.parametrize("spread", [1e-3, 0.1, 0.4, 1.0])
+def test_match_eigenvalues_is_the_optimal_assignment_with_or_without_its_shortcut(spread):
+    # the nearest pairing is taken without scipy's assignment only where it is unambiguous;
+    # it must then be the assignment's own, and where it is not, the assignment decides
+    from scipy.optimize import linear_sum_assignment
+
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        previous = rng.standard_normal(30) + 1j * rng.standard_normal(30)
+        current = rng.permutation(previous + spread * rng.standard_normal(30) * np.exp(2j))
+        ordered, unambiguous = rl.match_eigenvalues(previous, current)
+        _, columns = linear_sum_assignment(np.abs(previous[:, None] - current[None, :]))
+        np.testing.assert_array_equal(ordered, current[columns])
+        separation = np.abs(previous[:, None] - previous[None, :]) + np.diag([np.inf] * 30)
+        safe = np.abs(ordered - previous) <= 0.3 * separation.min(axis=1) + 1e-12 * 3
+        assert unambiguous == bool(np.all(safe))
+
+
 def test_merged_locus_is_sorted_by_gain_without_repeats():
     a = rl.root_locus(A0, E, [0.0, 0.2, 0.4])  # well short of the coalescence: no halving
     b = rl.root_locus(A0, E, [0.2, 0.3], start=a.poles[1])

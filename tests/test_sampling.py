@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 from helpers import ppf_block, two_mode_plant
-from scipy.signal import cont2discrete, lsim
+from scipy.signal import cont2discrete, lsim, tf2ss
 
 from ppftool.errors import ParameterError
 from ppftool.numerics import sampling
@@ -114,6 +114,16 @@ def test_zoh_filter_equals_scipy_zoh():
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("method", ["zoh", "bilinear"])
+def test_a_multi_input_plant_samples_as_scipy_cont2discrete(method):
+    # sampling writes cont2discrete's formulas itself (scipy.signal's import costs start-up)
+    A, B, C, D = two_mode_plant()
+    ours = (sampling.zoh if method == "zoh" else sampling.tustin)((A, B, C, D), FS)
+    ref = cont2discrete((A, B, C, D), 1 / FS, method=method)[:4]
+    for a, b in zip(ours, ref):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+
+
 def test_system_control_statespace_and_matrices_sample_alike():
     A, B, C, D = two_mode_plant()
     ref = sampling.zoh((A, B, C, D), FS)
@@ -138,6 +148,11 @@ def test_matched_filter_has_the_mapped_poles_of_python_control_and_the_dc_gain()
         assert dc.real == pytest.approx(f.gain, rel=1e-12)
         # both zeros at z = -1 (Franklin & Powell): no response at Nyquist
         assert abs(block.frequency_response([FS / 2])[0, 0, 0]) < 1e-12 * f.gain
+        # the controllable canonical form, as scipy's tf2ss realises the same K(z)
+        den = np.real(np.poly(np.linalg.eigvals(block.A)))
+        num = np.polymul([1.0, 2.0, 1.0], [f.gain * den.sum() / 4.0])
+        for mine, theirs in zip(block, tf2ss(num, den)):
+            np.testing.assert_allclose(mine, theirs, rtol=1e-12, atol=1e-12)
 
 
 # ---- the bank ------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""Start-up (issue 16): the commands that compute little import neither numba nor scipy.signal.
+"""Start-up (issue 16): the commands that compute little import neither numba nor scipy.signal,
+and design and discretize, which work on state-space matrices, not signals, skip scipy.signal.
 
 Each case runs ``ppftool.cli.main`` in a new interpreter (the only honest way: this process has
 imported everything already) and then reports which heavy modules ``sys.modules`` holds. Not a
@@ -14,6 +15,10 @@ from helpers import run_cli
 
 #: What a command that never simulates, filters or fits should not pay for.
 HEAVY = ("numba", "scipy.signal", "scipy.optimize", "matplotlib", "control")
+#: What a command that only reads and writes files should not pay for: scipy at all.
+NO_SCIPY = (*HEAVY, "scipy")
+#: What a command that designs or samples filters should not pay for.
+LIGHT_SIGNAL = ("numba", "scipy.signal", "matplotlib", "control")
 
 #: Run ``main(argv)``, then print the heavy modules loaded as the last line of stdout.
 PROBE = """
@@ -32,7 +37,7 @@ print(json.dumps({{"status": status, "loaded": [m for m in heavy if m in sys.mod
 def loaded_after(*argv, cwd) -> list[str]:
     """The heavy modules a new interpreter holds after ``ppftool ARGV`` (which must succeed)."""
     done = subprocess.run(
-        [sys.executable, "-c", PROBE.format(heavy=HEAVY), *map(str, argv)],
+        [sys.executable, "-c", PROBE.format(heavy=NO_SCIPY), *map(str, argv)],
         capture_output=True,
         cwd=cwd,
         timeout=120,
@@ -45,12 +50,14 @@ def loaded_after(*argv, cwd) -> list[str]:
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
-    """A small model file and its measured FRF exported to CSV, made in this process."""
+    """A small model file, its measured FRF exported to CSV and a design on it, made in this
+    process."""
     folder = tmp_path_factory.mktemp("startup")
     for argv in (
         ["model", "--modes", "4", "-o", "beam.h5"],
         ["measure", "beam.h5", "--duration", "10", "--nperseg", "2048", "--quiet", "-o", "frf.h5"],
         ["export", "frf.h5", "--what", "frf", "-o", "frf.csv"],
+        ["design", "beam.h5", "--plant", "model", "--target", "33", "-o", "design.h5"],
     ):
         assert run_cli(*argv, cwd=folder).returncode == 0
     return folder
@@ -59,15 +66,28 @@ def files(tmp_path_factory):
 @pytest.mark.parametrize(
     "argv, free_of",
     [
-        (["--help"], HEAVY),
-        (["--version"], HEAVY),
-        (["model", "-o", "new.h5"], ("numba", "scipy.signal", "matplotlib", "control")),
-        (["show", "frf.h5"], HEAVY),
-        (["show", "frf.h5", "--json"], HEAVY),
-        (["export", "frf.h5", "--what", "frf", "-o", "again.csv"], HEAVY),
-        (["import", "frf", "frf.csv", "-o", "imported.h5"], HEAVY),
+        (["--help"], NO_SCIPY),
+        (["--version"], NO_SCIPY),
+        (["model", "-o", "new.h5"], LIGHT_SIGNAL),
+        (["show", "frf.h5"], NO_SCIPY),
+        (["show", "frf.h5", "--json"], NO_SCIPY),
+        (["export", "frf.h5", "--what", "frf", "-o", "again.csv"], NO_SCIPY),
+        (["import", "frf", "frf.csv", "-o", "imported.h5"], NO_SCIPY),
+        # scipy.signal imports scipy.stats (about 1 s); the sampled maps are scipy.linalg's
+        (["design", "beam.h5", "--plant", "model", "--target", "33", "-o", "d.h5"], LIGHT_SIGNAL),
+        (["discretize", "design.h5", "--fs", "2500", "-o", "z.h5"], LIGHT_SIGNAL),
     ],
-    ids=["help", "version", "model", "show", "show-json", "export-frf", "import-frf"],
+    ids=[
+        "help",
+        "version",
+        "model",
+        "show",
+        "show-json",
+        "export-frf",
+        "import-frf",
+        "design",
+        "discretize",
+    ],
 )
 def test_light_commands_leave_the_heavy_modules_unimported(files, argv, free_of):
     # `model` solves its frequency equation with scipy's brentq, so scipy.optimize is its due

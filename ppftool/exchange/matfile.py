@@ -13,7 +13,6 @@ import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-import scipy.io
 
 from ppftool.errors import DataError, ParameterError
 from ppftool.exchange.checks import find_name
@@ -57,6 +56,8 @@ def read_mat(path: str, data: bytes | None = None) -> dict[str, np.ndarray]:
     raw = read_file_bytes(path, "a .mat file", DataError) if data is None else data
     if raw[512:520] == _HDF5_SIGNATURE or raw.startswith(b"MATLAB 7.3"):
         raise _v73(path)
+    import scipy.io  # here, not at the top: export and import of CSV and UFF start without it
+
     try:
         variables = scipy.io.loadmat(io.BytesIO(raw), squeeze_me=True)
     except NotImplementedError:  # scipy's word for a v7.3 header
@@ -220,6 +221,7 @@ def mat_bytes(variables: dict[str, object]) -> bytes:
 
     Examples
     --------
+    >>> import scipy.io
     >>> data = mat_bytes({"H": np.array([1 + 2j, 3.0])})
     >>> scipy.io.loadmat(io.BytesIO(data))["H"].shape  # a column, as tfestimate gives it
     (2, 1)
@@ -227,6 +229,8 @@ def mat_bytes(variables: dict[str, object]) -> bytes:
     for name in variables:
         if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,62}", name):
             raise ParameterError("variables", f"{name!r} is not a valid MATLAB variable name")
+    import scipy.io
+
     buffer = io.BytesIO()
     scipy.io.savemat(buffer, variables, format="5", oned_as="column")
     return buffer.getvalue()

@@ -66,19 +66,32 @@ def match_eigenvalues(previous, current, predicted=None):
         True when every eigenvalue lies within a safe fraction of its distance to the nearest
         other prediction, so the assignment cannot have swapped two branches.
     """
-    from scipy.optimize import linear_sum_assignment
-
     previous = np.asarray(previous)
     predicted = previous if predicted is None else np.asarray(predicted)
     current = np.asarray(current)
-    _, columns = linear_sum_assignment(np.abs(predicted[:, None] - current[None, :]))
+    distance = np.abs(predicted[:, None] - current[None, :])
+    # when each prediction's nearest eigenvalue is a different one, within the safe fraction
+    # (below 1/2) of that prediction's distance to the others, the pairing is the optimal
+    # assignment itself: an exchange costs at least (1 - 2 x fraction) x the separations more.
+    # So the O(n^3) assignment is paid only where that fails.
+    nearest = distance.argmin(axis=1)
+    if np.unique(nearest).size == nearest.size and _unambiguous(
+        previous, current[nearest], predicted
+    ):
+        return current[nearest], True
+    from scipy.optimize import linear_sum_assignment
+
+    _, columns = linear_sum_assignment(distance)
     ordered = current[columns]
-    miss = np.abs(ordered - predicted)
-    separation = np.abs(predicted[:, None] - predicted[None, :])
-    np.fill_diagonal(separation, np.inf)
+    return ordered, _unambiguous(previous, ordered, predicted)
+
+
+def _unambiguous(previous, ordered, predicted) -> bool:
+    """Whether every entry of ``ordered`` lies within the safe fraction of its prediction's
+    distance to the nearest other prediction (so no assignment could have swapped two)."""
     scale = max(float(np.max(np.abs(previous), initial=0.0)), 1.0)
-    unambiguous = bool(np.all(miss <= _SAFE_FRACTION * separation.min(axis=1) + 1e-12 * scale))
-    return ordered, unambiguous
+    miss = np.abs(ordered - predicted)
+    return bool(np.all(miss <= _SAFE_FRACTION * _nearest_other(predicted) + 1e-12 * scale))
 
 
 def _nearest_other(points):
@@ -101,9 +114,7 @@ def _continued(previous, current, predicted):
     prediction, that order is the assignment's own (any swap would cost more), so the O(n^3)
     assignment is only needed where the check fails.
     """
-    scale = max(float(np.max(np.abs(previous), initial=0.0)), 1.0)
-    miss = np.abs(current - predicted)
-    if np.all(miss <= _SAFE_FRACTION * _nearest_other(predicted) + 1e-12 * scale):
+    if _unambiguous(previous, current, predicted):
         return current, True
     return match_eigenvalues(previous, current, predicted)
 

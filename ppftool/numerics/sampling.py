@@ -1,14 +1,19 @@
 """Continuous to sampled: the maps of ppftool's sampled loop, and sampled responses and poles.
 
 This module owns the discretisations (every result a sampled
-:class:`~ppftool.numerics.system.System`, ``dt`` set): the zero-order-hold plant
-(``scipy.signal.cont2discrete`` ``'zoh'``), with a computational delay when the real-time loop has
-one (:func:`zoh_with_delay`), and the zeros of its sampled response; Tustin (``'bilinear'``,
-optionally prewarped at a chosen frequency) and the other maps of a PPF filter (ZOH, matched
-pole-zero); the parallel filter bank of the thesis's C loop (block-diagonal ``Ad`` of 2x2 blocks,
-stacked ``Bd``, side-by-side ``Cd``, one ``Dd``); the frequency response of a sampled system and
-the equivalent s-plane poles of z-plane ones. :mod:`ppftool.numerics.discrete_loop` closes the
-loop on them.
+:class:`~ppftool.numerics.system.System`, ``dt`` set): the zero-order-hold plant, with a
+computational delay when the real-time loop has one (:func:`zoh_with_delay`), and the zeros of its
+sampled response; Tustin (``'bilinear'``, optionally prewarped at a chosen frequency) and the
+other maps of a PPF filter (ZOH, matched pole-zero); the parallel filter bank of the thesis's C
+loop (block-diagonal ``Ad`` of 2x2 blocks, stacked ``Bd``, side-by-side ``Cd``, one ``Dd``); the
+frequency response of a sampled system and the equivalent s-plane poles of z-plane ones.
+:mod:`ppftool.numerics.discrete_loop` closes the loop on them.
+
+ZOH and Tustin are ``cont2discrete``'s own formulas (``scipy.linalg.expm`` of the augmented
+matrix; the bilinear map as two ``scipy.linalg.solve``), written here rather than imported because
+importing ``scipy.signal`` costs ``design`` and ``discretize`` about 1 s of start-up (it imports
+``scipy.stats``); ``tests/test_sampling.py`` holds them to ``cont2discrete``, and the start-up rows
+of ``make bench`` measure what it saves.
 """
 
 import math
@@ -16,7 +21,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg
-from scipy.signal import cont2discrete, tf2ss
 
 from ppftool.errors import ParameterError
 from ppftool.numerics.statespace import (
@@ -37,8 +41,27 @@ def _check_fs(fs) -> float:
 
 
 def _sampled(matrices, dt: float, like: System) -> System:
-    """A sampled System from cont2discrete's matrices, with the continuous system's port names."""
-    return System(*matrices[:4], dt=dt, inputs=like.inputs, outputs=like.outputs)
+    """A sampled System from (Ad, Bd, Cd, Dd), with the continuous system's port names."""
+    return System(*matrices, dt=dt, inputs=like.inputs, outputs=like.outputs)
+
+
+def _zoh_matrices(s: System, dt: float):
+    """``cont2discrete(..., method='zoh')``: ``expm(dt [[A, B], [0, 0]])`` holds Ad and Bd."""
+    n, m = s.B.shape
+    augmented = np.zeros((n + m, n + m))
+    augmented[:n, :n], augmented[:n, n:] = s.A, s.B
+    upper = scipy.linalg.expm(dt * augmented)[:n]
+    return upper[:, :n], upper[:, n:], s.C, s.D
+
+
+def _bilinear_matrices(s: System, dt: float):
+    """``cont2discrete(..., method='bilinear')``, the generalised bilinear map with alpha = 1/2."""
+    eye = np.eye(s.n_states)
+    ima = eye - 0.5 * dt * s.A
+    bd = scipy.linalg.solve(ima, dt * s.B)
+    ad = scipy.linalg.solve(ima, eye + 0.5 * dt * s.A)
+    cd = scipy.linalg.solve(ima.T, s.C.T).T
+    return ad, bd, cd, s.D + 0.5 * (s.C @ bd)
 
 
 # --------------------------------------------------------------------------------------------
@@ -46,7 +69,7 @@ def _sampled(matrices, dt: float, like: System) -> System:
 
 
 def zoh(system, fs: float) -> System:
-    """Zero-order-hold discretisation of a continuous system (``cont2discrete``, ``'zoh'``).
+    """Zero-order-hold discretisation of a continuous system (as ``cont2discrete``'s ``'zoh'``).
 
     Parameters
     ----------
@@ -68,8 +91,8 @@ def zoh(system, fs: float) -> System:
     """
     s = as_system(system)
     fs = _check_fs(fs)
-    matrices = cont2discrete((s.A, s.B, s.C, s.D), 1.0 / fs, method="zoh")
-    return _sampled(matrices, float(matrices[4]), s)
+    dt = 1.0 / fs
+    return _sampled(_zoh_matrices(s, dt), dt, s)
 
 
 def tustin(system, fs: float, prewarp_hz: float | None = None) -> System:
@@ -112,8 +135,7 @@ def tustin(system, fs: float, prewarp_hz: float | None = None) -> System:
             )
         w0 = 2 * np.pi * prewarp_hz
         dt_map = 2 * np.tan(w0 * dt / 2) / w0
-    matrices = cont2discrete((s.A, s.B, s.C, s.D), dt_map, method="bilinear")
-    return _sampled(matrices, dt, s)
+    return _sampled(_bilinear_matrices(s, dt_map), dt, s)
 
 
 def tustin_s(freq_hz, fs: float, prewarp_hz: float | None = None) -> np.ndarray:
@@ -260,8 +282,8 @@ def matched_filter(f, fs: float) -> System:
     Poles ``z = exp(p T)``; both zeros at ``s = infinity`` map to ``z = -1`` and the DC gain is
     kept, so ``K(z) = g (1 + a1 + a0) / 4 * (z + 1)^2 / (z^2 + a1 z + a0)``. Written here because
     python-control's ``sample_system(..., 'matched')`` leaves the zeros at infinity, which adds two
-    samples of delay to the filter. Realised in the controllable canonical form of
-    ``scipy.signal.tf2ss``.
+    samples of delay to the filter. Realised in the controllable canonical form (the one
+    ``scipy.signal.tf2ss`` gives).
 
     Parameters
     ----------
@@ -272,7 +294,11 @@ def matched_filter(f, fs: float) -> System:
     poles = np.exp(np.roots([1.0, 2 * f.zeta * f.omega, f.omega**2]) / fs)
     den = np.real(np.poly(poles))
     num = f.gain * den.sum() / 4.0 * np.array([1.0, 2.0, 1.0])
-    A, B, C, D = tf2ss(num, den)
+    # K(z) = b0 + (r1 z + r2) / (z^2 + a1 z + a0), r = num - b0 den
+    remainder = num - num[0] * den
+    A = np.array([[-den[1], -den[2]], [1.0, 0.0]])
+    B = np.array([[1.0], [0.0]])
+    C, D = remainder[None, 1:], np.array([[num[0]]])
     block = f.block()
     return System(A, B, C, D, 1.0 / fs, block.inputs, block.outputs)
 
@@ -280,7 +306,7 @@ def matched_filter(f, fs: float) -> System:
 def discrete_filter(f, fs: float, method: str = "tustin", prewarp: bool = False) -> System:
     """One PPF filter in the z-plane at ``fs``: ``tustin`` (as the thesis), ``zoh`` or ``matched``.
 
-    Tustin and ZOH go through ``scipy.signal.cont2discrete`` (:func:`tustin`, :func:`zoh`) on the
+    Tustin and ZOH are :func:`tustin` and :func:`zoh` (``cont2discrete``'s formulas) on the
     filter's balanced 2x2 block (:meth:`ppftool.numerics.continuous_loop.PpfFilter.block`);
     ``prewarp`` (Tustin only) makes the filter exact at its own frequency.
 
