@@ -141,3 +141,22 @@ def test_discrete_stability_limit_of_a_scalar_loop_is_closed_form():
 def test_stability_limit_edge_cases():
     assert rl.stability_limit(lambda a: np.array([[1.0]])) == 0.0  # unstable from the start
     assert rl.stability_limit(lambda a: np.array([[-1.0]])) == np.inf  # never unstable
+
+
+def test_nearest_other_is_the_dense_nearest_distance_on_loci_clouds_and_lines():
+    # the sorted-window search must be exact, its dense fallback included
+    rng = np.random.default_rng(5)
+    w = 2 * np.pi * np.sort(rng.uniform(5, 5000, 203))
+    for zeta in (0.01, 0.3):  # light damping: the window decides; heavy: the fallback does
+        upper = w * (-zeta + 1j * np.sqrt(1 - zeta**2))
+        clouds = [
+            np.concatenate([upper, upper.conj()]),
+            rng.standard_normal(500) + 1j * rng.standard_normal(500),
+            rng.standard_normal(300) + 0j,  # all on the real axis
+            np.concatenate([rng.standard_normal(200) * 100 + 1j * np.repeat(np.arange(20), 10),
+                            np.full(5, 1 + 1j)]),  # rows of points, and a repeated point
+        ]  # fmt: skip
+        for points in clouds:
+            dense = np.abs(points[:, None] - points[None, :])
+            np.fill_diagonal(dense, np.inf)
+            np.testing.assert_array_equal(rl._nearest_other(points), dense.min(axis=1))

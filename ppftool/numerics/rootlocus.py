@@ -19,6 +19,8 @@ from ppftool.errors import ParameterError
 # A step is accepted when every eigenvalue moved less than this fraction of its distance to the
 # nearest other eigenvalue; otherwise the step is halved (the assignment could be ambiguous).
 _SAFE_FRACTION = 0.3
+# neighbours on each side, in order of imaginary part, that _nearest_other compares first
+_WINDOW = 3
 # Halvings allowed per grid step: below 2**-10 of a step only exact multiple roots stay ambiguous,
 # and there either labelling is as good as the other.
 _MAX_HALVINGS = 10
@@ -95,16 +97,38 @@ def _unambiguous(previous, ordered, predicted) -> bool:
 
 
 def _nearest_other(points):
-    """Each point's distance to the nearest other one, in O(n log n) for many points."""
-    if points.size < 64:
+    """Each point's distance to the nearest other one, exact, in O(n log n) for many points.
+
+    The points sorted by imaginary part are compared with their ``_WINDOW`` neighbours on each
+    side; a point whose distance so found exceeds its imaginary gap to the first point beyond the
+    window (so a point further on might be nearer) is compared with all of them. A root locus's
+    poles lie along the imaginary axis, so that is rare, and this costs a fraction of a k-d tree.
+    """
+    points = np.asarray(points)
+    n = points.size
+    if n < 64:
         separation = np.abs(points[:, None] - points[None, :])
         np.fill_diagonal(separation, np.inf)
         return separation.min(axis=1)
-    from scipy.spatial import cKDTree
-
-    xy = np.column_stack([points.real, points.imag])
-    distance, _ = cKDTree(xy).query(xy, k=2)
-    return distance[:, 1]
+    order = np.argsort(points.imag, kind="stable")
+    p = points[order]
+    best = np.full(n, np.inf)
+    for k in range(1, _WINDOW + 1):
+        d = np.abs(p[k:] - p[:-k])
+        np.minimum(best[k:], d, out=best[k:])
+        np.minimum(best[:-k], d, out=best[:-k])
+    reach = np.full(n, np.inf)  # the imaginary gap to the nearer first point beyond the window
+    gap = p.imag[_WINDOW + 1 :] - p.imag[: -_WINDOW - 1]
+    np.minimum(reach[: -_WINDOW - 1], gap, out=reach[: -_WINDOW - 1])
+    np.minimum(reach[_WINDOW + 1 :], gap, out=reach[_WINDOW + 1 :])
+    unsure = np.flatnonzero(best > reach)
+    if unsure.size:
+        rows = np.abs(p[unsure, None] - p[None, :])
+        rows[np.arange(unsure.size), unsure] = np.inf
+        best[unsure] = rows.min(axis=1)
+    out = np.empty(n)
+    out[order] = best
+    return out
 
 
 def _continued(previous, current, predicted):

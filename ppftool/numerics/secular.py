@@ -56,6 +56,8 @@ _SERIES_RTOL = 1e-17
 _SERIES_REACH = 0.25
 #: Fewer points than this are summed plainly: the series' bookkeeping costs more there.
 _SERIES_FROM_POINTS = 24
+# poles on each side, in order of imaginary part, among which a point's nearest pole is sought
+_HOME_WINDOW = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,9 +94,8 @@ class PoleChannel:
 
     @cached_property
     def _series(self):
-        """Per pole j: Taylor coefficients of the other terms, their remainder factors, reach."""
-        from scipy.spatial import cKDTree
-
+        """The poles' order by imaginary part and that part sorted (to find each point's nearest
+        pole), and per pole j: Taylor coefficients of the other terms, remainder factors, reach."""
         p, r = self.poles, self.residues
         inv = p[:, None] - p[None, :]  # p_j - p_k
         np.fill_diagonal(inv, np.inf)
@@ -106,39 +107,46 @@ class PoleChannel:
         s_coef = np.stack([w.sum(axis=1) for w in powers], axis=1)
         fifth = dist ** (_ORDER + 1)
         nearest = 1.0 / dist.max(axis=1) if p.size > 1 else np.full(p.size, np.inf)
-        xy = np.column_stack([p.real, p.imag])
-        return cKDTree(xy), g_coef, s_coef, fifth @ np.abs(r), fifth.sum(axis=1), nearest
+        order = np.argsort(p.imag, kind="stable")
+        return order, p.imag[order], g_coef, s_coef, fifth @ np.abs(r), fifth.sum(axis=1), nearest
 
     def evaluate(self, s):
         """``(H(s), H'(s), sum_k 1 / (s - p_k))`` at the points ``s``."""
         s = np.asarray(s, dtype=complex).ravel()
         if self.poles.size > 1 and s.size >= _SERIES_FROM_POINTS:
-            tree, g_coef, s_coef, g_rem, s_rem, nearest = self._series
-            _, home = tree.query(np.column_stack([s.real, s.imag]))
-            return _channel_values(
-                s, home, self.poles, self.residues, self.feedthrough,
-                g_coef, s_coef, g_rem, s_rem, nearest,
-            )  # fmt: skip
+            return _channel_values(s, self.poles, self.residues, self.feedthrough, *self._series)
         empty = np.zeros((0, _ORDER), dtype=complex)
         return _channel_values(
-            s, np.zeros(s.size, dtype=np.intp), self.poles, self.residues, self.feedthrough,
-            empty, empty, np.zeros(0), np.zeros(0), np.zeros(0),
+            s, self.poles, self.residues, self.feedthrough, np.zeros(0, dtype=np.intp),
+            np.zeros(0), empty, empty, np.zeros(0), np.zeros(0), np.zeros(0),
         )  # fmt: skip
 
 
 @lazy_njit(error_model="numpy")
-def _channel_values(s, home, poles, residues, feedthrough, g_coef, s_coef, g_rem, s_rem, nearest):
+def _channel_values(
+    s, poles, residues, feedthrough, order, imag, g_coef, s_coef, g_rem, s_rem, nearest
+):
     """:meth:`PoleChannel.evaluate` at each point: the Taylor series about its nearest pole
-    ``home`` where the series' remainder bound is below rounding (``g_coef`` empty: never),
-    else the plain sum over every pole. Compiled: the O(n) sums and the per-point bookkeeping
-    are every Aberth-Ehrlich sweep's cost on a large plant."""
+    where the series' remainder bound is below rounding (``g_coef`` empty: never), else the
+    plain sum over every pole. Compiled: the O(n) sums and the per-point bookkeeping are every
+    Aberth-Ehrlich sweep's cost on a large plant.
+
+    The nearest pole is sought among the ``_HOME_WINDOW`` on each side of the point's place in
+    the poles' ``order`` by imaginary part (``imag`` sorted). A point within the series' reach
+    (a quarter of the distance to the next pole) of a pole finds it there unless more poles
+    than that lie between them in imaginary part; it then takes the plain sum, which is exact.
+    """
     H = np.empty(s.size, dtype=np.complex128)
     dH = np.empty_like(H)
     S = np.empty_like(H)
     grow = 1.0 / (1.0 - _SERIES_REACH) ** 2
     for i in range(s.size):
         if g_coef.shape[0] > 0:
-            j = home[i]
+            at = np.searchsorted(imag, s[i].imag)
+            j = order[min(at, poles.size - 1)]
+            for c in range(max(at - _HOME_WINDOW, 0), min(at + _HOME_WINDOW, poles.size)):
+                if abs(s[i] - poles[order[c]]) < abs(s[i] - poles[j]):
+                    j = order[c]
             d = s[i] - poles[j]
             size = abs(d)
             if size > 0.0 and size <= _SERIES_REACH * nearest[j]:
