@@ -20,13 +20,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m compileall -q ppftool
 	touch $(STAMP)
 
-# --dist loadgroup: the tests that share an expensive fixture (xdist_group) run on one worker
+# --dist loadgroup: the tests that share an expensive fixture (xdist_group) run on one worker.
+# One BLAS thread per worker: two workers on two cores, each with OpenBLAS's two spinning
+# threads, made dense eigenvalue tests ten times slower (the suite 289 s against 203 s).
+TEST_ENV := OPENBLAS_NUM_THREADS=1
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 # everything but the tests marked slow (the example scripts, the chapter builds): CI runs all
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not slow"
+	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not slow"
 
 lint: $(STAMP)
 	$(BIN)/ruff check ppftool tests bench

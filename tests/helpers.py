@@ -84,6 +84,17 @@ def run_subprocess(*args, stdin: bytes | None = None, cwd=None) -> subprocess.Co
     )
 
 
+def in_matched_order(ours, theirs):
+    """``theirs`` reordered to pair one to one with ``ours`` (an optimal assignment on the
+    distances): two eigenvalue sets compared entry by entry, where sorting would pair a
+    conjugate pair crosswise when rounding leaves their real parts unequal."""
+    from scipy.optimize import linear_sum_assignment
+
+    ours, theirs = np.asarray(ours), np.asarray(theirs)
+    _, columns = linear_sum_assignment(np.abs(ours[:, None] - theirs[None, :]))
+    return theirs[columns]
+
+
 def assert_one_line_error(result, status, fragment):
     """The command failed with ``status`` and one ``Error: ...`` line naming ``fragment``."""
     err = result.stderr.decode()

@@ -4,6 +4,7 @@ search, each against the loop's eigenvalues or the designs it compares."""
 
 import numpy as np
 import pytest
+from helpers import in_matched_order
 
 from ppftool import design as d
 from ppftool import design_rule
@@ -77,11 +78,8 @@ def test_locus_branches_start_at_the_open_loop_poles_and_end_at_the_design(beam)
     result = d.design_filters(beam, [33.0])
     step = result.steps[0]
     assert step.locus.gains[0] == 0
-    np.testing.assert_allclose(
-        np.sort_complex(step.locus.poles[0][: beam.n_states]),
-        np.sort_complex(beam.poles()),
-        rtol=1e-9,
-    )
+    start = step.locus.poles[0][: beam.n_states]
+    np.testing.assert_allclose(start, in_matched_order(start, beam.poles()), rtol=1e-9)
     assert step.kinds[step.structure_branch] == "structure"
     assert step.kinds[step.filter_branch] == "filter"
     assert step.open_loop_freq_hz[step.structure_branch] == pytest.approx(33.2, abs=0.1)
@@ -90,9 +88,8 @@ def test_locus_branches_start_at_the_open_loop_poles_and_end_at_the_design(beam)
             continuous_loop.filter_gains(result.filters)
         )
     )
-    np.testing.assert_allclose(
-        np.sort_complex(step.chosen_poles), np.sort_complex(closed), rtol=1e-8
-    )
+    chosen = step.chosen_poles
+    np.testing.assert_allclose(chosen, in_matched_order(chosen, closed), rtol=1e-8)
     assert np.all(np.diff(step.locus.gains) > 0)
 
 
@@ -151,4 +148,4 @@ def test_given_gains_are_taken_and_each_step_closes_the_ones_before(beam):
         continuous_loop.continuous_loop(beam, filters[:1], -1).matrix([g])
     )
     start = steps[1].locus.poles[0][: first_closed.size]
-    np.testing.assert_allclose(np.sort_complex(start), np.sort_complex(first_closed), rtol=1e-9)
+    np.testing.assert_allclose(start, in_matched_order(start, first_closed), rtol=1e-9)

@@ -45,9 +45,11 @@ _REAL_AXIS = 1e-12
 
 
 #: Loops with fewer states than this take the dense ``eigvals``: below it LAPACK's O(n^3) is
-#: faster than this module's O(n^2) Python iteration (:attr:`RankOneLoop.worthwhile`; on one
-#: idle core the two meet near 60 states: 28 beam modes and three filters).
-STRUCTURED_FROM_STATES = 64
+#: faster than this module's O(n^2) iteration (:attr:`RankOneLoop.worthwhile`). With the
+#: compiled sweeps the two meet near 30 states (12 beam modes and three filters: the rule's
+#: three-filter design 1.40 s either way); at the thesis beam's 46 the rule takes 1.6 s here
+#: against 3.0 s dense.
+STRUCTURED_FROM_STATES = 32
 #: Terms of the Taylor series of the other poles' sum about a pole (:class:`PoleChannel`), the
 #: bound on its remainder relative to the value it is added to, and the largest step from the
 #: pole (as a fraction of the distance to the nearest other pole) at which the series is used.
