@@ -195,7 +195,7 @@ $(1)/%_optimize.h5: $(1)/id.h5 $$(CH_OPTS)
 	$$(PPF) design $$< $$$$($$(CHX) options design $$* $$<) --method optimize \
 	  --min-gain-margin $$(CH_THESIS_MARGIN) $(2) -o $$@
 $(1)/%_compensated.h5: $(1)/id.h5 $$(CH_OPTS)
-	$$(PPF) design $$< $$$$($$(CHX) options design $$* $$<) --feedthrough-compensation plant \
+	$$(PPF) design $$< $$$$($$(CHX) options compensated $$* $$<) \
 	  --min-gain-margin $$(CH_THESIS_MARGIN) $(2) -o $$@
 $(1)/three_ppftool.h5: $(1)/id.h5 $$(CH_OPTS)
 	$$(PPF) design $$< $$$$($$(CHX) options targets three $$<) $$(CH_RECOMMENDED) $(2) -o $$@

@@ -80,6 +80,11 @@ def test_design_options_carry_the_thesis_ratios_of_table_6_2(tmp_path):
     targets = [float(words[i + 1]) for i, w in enumerate(words) if w == "--target"]
     modes = {m["n"]: m["freq_hz"] for m in stage.show["model"]["modes"]}
     assert targets == pytest.approx([modes[4], modes[3], modes[2]], rel=1e-5)
+    # one compensation word on the command line (the page lists the command as run)
+    assert words[-2:] == ["--feedthrough-compensation", "none"]
+    compensated = options.design_options("three", stage, compensation="plant")
+    assert compensated == [*words[:-1], "plant"]
+    assert compensated.count("--feedthrough-compensation") == 1
 
 
 def test_sine_options_use_the_thesis_amplitude_or_the_stated_assumption(tmp_path):

@@ -4,6 +4,7 @@
 python -m ppftool.chapters build 6 build/chapter6 [--fast]
 python -m ppftool.chapters summary build
 python -m ppftool.chapters options design two build/chapter6/id.h5
+python -m ppftool.chapters options compensated two build/chapter6/id.h5
 python -m ppftool.chapters options targets three build/chapter6/id.h5
 python -m ppftool.chapters options sine two 3 build/chapter6/beam.h5 [--thesis-frequency]
 python -m ppftool.chapters options six-mode-model build/chapter3/beam.h5
@@ -38,7 +39,10 @@ def main(argv=None) -> None:
     b.add_argument("directory")
     b.add_argument("--fast", action="store_true", help="thinner computations (smoke run)")
     o = sub.add_parser("options", help="print a stage's command-line options")
-    o.add_argument("what", choices=("design", "targets", "sine", "six-mode-model", "clamp-model"))
+    o.add_argument(
+        "what",
+        choices=("design", "compensated", "targets", "sine", "six-mode-model", "clamp-model"),
+    )
     o.add_argument("args", nargs="+")
     o.add_argument("--thesis-frequency", action="store_true")
     s = sub.add_parser("summary", help="one line per chapter page built under a folder")
@@ -66,9 +70,11 @@ FAILED = "--chapters-options-failed"
 
 
 def _options(a) -> list[str]:
-    if a.what in ("design", "targets"):
+    if a.what in ("design", "compensated", "targets"):
         case, path = a.args
-        return options.design_options(case, _stage(path), targets_only=a.what == "targets")
+        compensation = "plant" if a.what == "compensated" else "none"
+        targets_only = a.what == "targets"
+        return options.design_options(case, _stage(path), targets_only, compensation)
     if a.what == "sine":
         case, mode, path = a.args
         return options.sine_options(case, int(mode), _stage(path), a.thesis_frequency)

@@ -36,12 +36,13 @@ def thesis_ratios(case: str) -> list[float]:
     ]
 
 
-def design_options(case: str, stage: Stage, targets_only: bool = False) -> list[str]:
+def design_options(
+    case: str, stage: Stage, targets_only: bool = False, compensation: str = "none"
+) -> list[str]:
     """``ppftool design`` options for a thesis controller on the beam of ``stage``: a target at
     ppftool's frequency of each mode the thesis controlled, the thesis's ratio and damping, and
     the thesis's loop, without feedthrough compensation (only the targets with
-    ``targets_only``). A later ``--feedthrough-compensation plant`` on the same command line
-    overrides the last (the chapter 6 page's compensated designs)."""
+    ``targets_only``; ``compensation="plant"``: the chapter 6 page's compensated designs)."""
     filters = thesis()["chapter6"]["cases"][case]["filters"]
     words = []
     for f in filters:
@@ -52,7 +53,7 @@ def design_options(case: str, stage: Stage, targets_only: bool = False) -> list[
         words += ["--ratio", f"{r:.6g}"]
     for f in filters:
         words += ["--zeta-f", f"{f['zeta']:g}"]
-    return words + ["--feedthrough-compensation", "none"]
+    return words + ["--feedthrough-compensation", compensation]
 
 
 def tests_of(case: str) -> list[dict]:
