@@ -22,6 +22,15 @@ def test_pinned_frequencies_equal_closed_form_to_1e9():
     np.testing.assert_allclose(natural_frequencies(beam, 40), expected, rtol=1e-9, atol=0)
 
 
+def test_pinned_roots_are_n_pi_and_the_spring_equations_tend_to_them():
+    # a pinned beam skips the root search (beta L = n pi); a vanishing spring must agree
+    pinned = wavenumbers(Beam(1.0, 1.0, 1.0), 40)
+    assert np.array_equal(pinned, np.pi * np.arange(1, 41))
+    for coupling in (0.0, 1e-12):
+        nearly = wavenumbers(Beam(1.0, 1.0, 1.0, 1e-12, coupling), 40)
+        np.testing.assert_allclose(nearly, pinned, rtol=1e-11)
+
+
 def test_very_stiff_supports_approach_clamped_clamped():
     beam = Beam(1.0, 1.0, 1.0, support_stiffness=1e10)
     np.testing.assert_allclose(wavenumbers(beam, 4), CLAMPED_BETA_L, rtol=1e-7)

@@ -68,7 +68,7 @@ def files(tmp_path_factory):
     [
         (["--help"], NO_SCIPY),
         (["--version"], NO_SCIPY),
-        (["model", "-o", "new.h5"], LIGHT_SIGNAL),
+        (["model", "-o", "new.h5"], HEAVY),  # a pinned beam's roots are n pi: no root search
         (["show", "frf.h5"], NO_SCIPY),
         (["show", "frf.h5", "--json"], NO_SCIPY),
         (["export", "frf.h5", "--what", "frf", "-o", "again.csv"], NO_SCIPY),
@@ -90,7 +90,6 @@ def files(tmp_path_factory):
     ],
 )
 def test_light_commands_leave_the_heavy_modules_unimported(files, argv, free_of):
-    # `model` solves its frequency equation with scipy's brentq, so scipy.optimize is its due
     loaded = loaded_after(*argv, cwd=files)
     assert not set(loaded) & set(free_of), loaded
 

@@ -100,6 +100,10 @@ def wavenumbers(beam: Beam, modes: int) -> np.ndarray:
     >>> np.allclose(b, [1, 2, 3], rtol=1e-13, atol=0)
     True
     """
+    if beam.kappa == 0 and beam.symmetric_kappa == 0:
+        # pinned ends: both equations reduce to theta cos(theta) = 0 and theta sin(theta) = 0,
+        # so beta_n L = n pi exactly (and `model` of a pinned beam starts without scipy)
+        return np.pi * np.arange(1, modes + 1, dtype=float)
     from scipy.optimize import brentq  # here, not at the top: `show` imports this module
 
     roots = np.empty(modes)
