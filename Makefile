@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml
 
 # --dist loadgroup: the tests that share an expensive fixture (xdist_group) run on one worker.
 # One BLAS thread per worker: two workers on two cores, each with OpenBLAS's two spinning
-# threads, made dense eigenvalue tests ten times slower (the suite 289 s against 203 s).
+# threads, made the linear-algebra tests 10-15 % slower (and one of them, at its worst, 100x).
 TEST_ENV := OPENBLAS_NUM_THREADS=1
 test: $(STAMP)
 	$(TEST_ENV) $(BIN)/python -m pytest -q -n 2 --dist loadgroup

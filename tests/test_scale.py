@@ -4,7 +4,7 @@ sum, on a 60-mode beam (126 loop states, above the size where the structured pat
 
 import numpy as np
 import pytest
-from scipy.optimize import linear_sum_assignment
+from helpers import in_matched_order
 
 from ppftool.design import design_filters
 from ppftool.model import BeamParameters, build_model
@@ -34,9 +34,7 @@ def filters():
 
 def same_set(a, b):
     """Largest distance between two sets of eigenvalues matched one to one, relative."""
-    cost = np.abs(a[:, None] - b[None, :])
-    rows, cols = linear_sum_assignment(cost)
-    return float(cost[rows, cols].max() / np.abs(b).max())
+    return float(np.abs(a - in_matched_order(a, b)).max() / np.abs(b).max())
 
 
 def test_the_channel_series_agrees_with_the_plain_sum_near_and_far_from_every_pole(beam60):

@@ -6,6 +6,7 @@ import control
 import numpy as np
 import pytest
 import scipy.signal
+from helpers import in_matched_order
 
 from ppftool.errors import ParameterError
 from ppftool.numerics import statespace as ss
@@ -13,13 +14,11 @@ from ppftool.numerics import statespace as ss
 
 def assert_same_roots(ours, theirs, tol=1e-7):
     """The same multiset of complex numbers, each matched to its nearest (by assignment)."""
-    from scipy.optimize import linear_sum_assignment
-
     ours, theirs = np.asarray(ours), np.asarray(theirs)
     assert ours.size == theirs.size
-    rows, cols = linear_sum_assignment(np.abs(ours[:, None] - theirs[None, :]))
-    scale = np.maximum(np.abs(theirs[cols]), 1.0)
-    assert np.all(np.abs(ours[rows] - theirs[cols]) <= tol * scale), (ours, theirs)
+    paired = in_matched_order(ours, theirs)
+    scale = np.maximum(np.abs(paired), 1.0)
+    assert np.all(np.abs(ours - paired) <= tol * scale), (ours, theirs)
 
 
 def random_stable(rng, n, m, p):

@@ -71,6 +71,12 @@ def match_eigenvalues(previous, current, predicted=None):
     previous = np.asarray(previous)
     predicted = previous if predicted is None else np.asarray(predicted)
     current = np.asarray(current)
+    return _assigned(previous, current, predicted, _nearest_other(predicted))
+
+
+def _assigned(previous, current, predicted, separation):
+    """:func:`match_eigenvalues` with each prediction's distance to the others, ``separation``,
+    already known."""
     distance = np.abs(predicted[:, None] - current[None, :])
     # when each prediction's nearest eigenvalue is a different one, within the safe fraction
     # (below 1/2) of that prediction's distance to the others, the pairing is the optimal
@@ -78,22 +84,23 @@ def match_eigenvalues(previous, current, predicted=None):
     # So the O(n^3) assignment is paid only where that fails.
     nearest = distance.argmin(axis=1)
     if np.unique(nearest).size == nearest.size and _unambiguous(
-        previous, current[nearest], predicted
+        previous, current[nearest], predicted, separation
     ):
         return current[nearest], True
     from scipy.optimize import linear_sum_assignment
 
     _, columns = linear_sum_assignment(distance)
     ordered = current[columns]
-    return ordered, _unambiguous(previous, ordered, predicted)
+    return ordered, _unambiguous(previous, ordered, predicted, separation)
 
 
-def _unambiguous(previous, ordered, predicted) -> bool:
+def _unambiguous(previous, ordered, predicted, separation) -> bool:
     """Whether every entry of ``ordered`` lies within the safe fraction of its prediction's
-    distance to the nearest other prediction (so no assignment could have swapped two)."""
+    distance to the nearest other prediction, ``separation`` (so no assignment could have
+    swapped two)."""
     scale = max(float(np.max(np.abs(previous), initial=0.0)), 1.0)
     miss = np.abs(ordered - predicted)
-    return bool(np.all(miss <= _SAFE_FRACTION * _nearest_other(predicted) + 1e-12 * scale))
+    return bool(np.all(miss <= _SAFE_FRACTION * separation + 1e-12 * scale))
 
 
 def _nearest_other(points):
@@ -138,9 +145,10 @@ def _continued(previous, current, predicted):
     prediction, that order is the assignment's own (any swap would cost more), so the O(n^3)
     assignment is only needed where the check fails.
     """
-    if _unambiguous(previous, current, predicted):
+    separation = _nearest_other(predicted)
+    if _unambiguous(previous, current, predicted, separation):
         return current, True
-    return match_eigenvalues(previous, current, predicted)
+    return _assigned(previous, current, predicted, separation)
 
 
 def _spectrum(A0, E, gain, guess, eigenvalues):
